@@ -1,0 +1,180 @@
+"""Errors raised by rassor-pin.
+
+Every error is a :class:`RassorError`; each kind of failure has its own subclass that
+carries the offending values as attributes. Where the failure is a bad value given by the
+user, the subclass also inherits :class:`ValueError`. Messages say what to change.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+class RassorError(Exception):
+    """Base class of every error raised by rassor-pin."""
+
+
+# --- URDF and model structure -------------------------------------------------------------
+
+
+class UrdfError(RassorError, ValueError):
+    """A URDF that cannot be used.
+
+    Attributes:
+        path: The URDF file (or ``None`` for a URDF given as a string).
+    """
+
+    def __init__(self, message: str, path: str | Path | None = None) -> None:
+        self.path = None if path is None else Path(path)
+        where = f"{self.path}: " if self.path is not None else ""
+        super().__init__(where + message)
+
+
+class UrdfParseError(UrdfError):
+    """The file is missing, unreadable or not well-formed URDF/XML (e.g. truncated)."""
+
+
+class JointStructureError(UrdfError):
+    """Not exactly two actuated revolute joints in one chain (or a ``continuous`` joint).
+
+    Attributes:
+        joints: Names of the offending joints.
+    """
+
+    def __init__(self, message: str, path: str | Path | None = None, joints: tuple[str, ...] = ()):
+        self.joints = joints
+        super().__init__(message, path)
+
+
+class AxisError(UrdfError):
+    """Joint axes that are not parallel (same direction), or whose sign flips G's sign.
+
+    Attributes:
+        joint: The joint whose axis is wrong.
+        axis: Its axis in the world frame (unit vector).
+    """
+
+    def __init__(self, message: str, path: str | Path | None, joint: str, axis: Any):
+        self.joint = joint
+        self.axis = axis
+        super().__init__(message, path)
+
+
+class GravityPlaneError(UrdfError):
+    """Gravity (world -z) is not in the plane of motion, or the arm is not horizontal at q = 0.
+
+    Attributes:
+        joint: The joint concerned.
+        value: The offending quantity (cosine or angle [rad]).
+    """
+
+    def __init__(self, message: str, path: str | Path | None, joint: str, value: float):
+        self.joint = joint
+        self.value = value
+        super().__init__(message, path)
+
+
+class OffAxisMassError(UrdfError):
+    """A centre of mass off the link's axis: dynamics with sin terms the 9-parameter θ lacks.
+
+    Attributes:
+        link: The body (Pinocchio joint's child link) whose centre of mass is off-axis.
+        offset_m: Distance of the centre of mass from the link's axis line [m].
+        angle_rad: Angle of the centre of mass off the axis line [rad].
+    """
+
+    def __init__(
+        self, message: str, path: str | Path | None, link: str, offset_m: float, angle_rad: float
+    ):
+        self.link = link
+        self.offset_m = offset_m
+        self.angle_rad = angle_rad
+        super().__init__(message, path)
+
+
+class MissingInertiaError(UrdfError):
+    """A moving link has no ``<inertial>`` element.
+
+    Attributes:
+        link: The link without inertia.
+    """
+
+    def __init__(self, message: str, path: str | Path | None, link: str):
+        self.link = link
+        super().__init__(message, path)
+
+
+class NonPhysicalParameterError(RassorError, ValueError):
+    """A physical parameter outside its physical range (negative mass, g <= 0, ...).
+
+    Attributes:
+        name: The parameter's name.
+        value: The value given.
+    """
+
+    def __init__(self, message: str, name: str, value: Any):
+        self.name = name
+        self.value = value
+        super().__init__(message)
+
+
+# --- scenarios, logs, runs ----------------------------------------------------------------
+
+
+class ScenarioError(RassorError, ValueError):
+    """A scenario (TOML file or settings) with an unknown key or a bad value.
+
+    Attributes:
+        key: Dotted key, e.g. ``"gains.k"``.
+        value: The value given.
+        path: The scenario file, if any.
+    """
+
+    def __init__(self, message: str, key: str, value: Any = None, path: str | Path | None = None):
+        self.key = key
+        self.value = value
+        self.path = None if path is None else Path(path)
+        where = f"{self.path}: " if self.path is not None else ""
+        super().__init__(f"{where}[{key}] {message}")
+
+
+class LogError(RassorError, ValueError):
+    """A logged-data file that cannot be used as it is.
+
+    Attributes:
+        path: The log file.
+        column: The offending column, if any.
+        row: The 1-based data row (after the header), if any.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        path: str | Path | None = None,
+        column: str | None = None,
+        row: int | None = None,
+    ):
+        self.path = None if path is None else Path(path)
+        self.column = column
+        self.row = row
+        where = f"{self.path}: " if self.path is not None else ""
+        super().__init__(where + message)
+
+
+class SimulationDivergedError(RassorError, RuntimeError):
+    """The closed loop left any physical range (non-finite or runaway state).
+
+    Attributes:
+        t: Simulation time at which divergence was detected [s].
+        q: Joint angles at that time [rad].
+        dq: Joint velocities at that time [rad/s].
+        theta_hat: Parameter estimate at that time.
+    """
+
+    def __init__(self, message: str, t: float, q: Any, dq: Any, theta_hat: Any):
+        self.t = t
+        self.q = q
+        self.dq = dq
+        self.theta_hat = theta_hat
+        super().__init__(message)

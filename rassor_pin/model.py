@@ -1,0 +1,844 @@
+"""A RASSOR-like URDF in Pinocchio: loading, validation, known constants and the true θ.
+
+The paper's model (eqs 1–6) holds for any two-link chain of parallel revolute joints whose
+plane of motion is vertical, provided that (paper Fig. 1 conventions):
+
+* the arm is horizontal at q1 = 0 and a positive q1 lifts it,
+* the arm's centre of mass and the drum's centre of mass (at q2 = 0) lie on the arm's line,
+  the drum's pointing away from the arm's pivot.
+
+Any URDF that satisfies these, with real link inertias and any fixed child links, maps
+exactly onto θ; :func:`load_model` checks every condition and refuses clearly otherwise.
+A URDF whose zero angles differ from the paper's (e.g. example-robot-data's double pendulum,
+which hangs along z at q = 0) is used with ``q_offset``: q_paper = q_urdf + q_offset [rad].
+
+The map from Pinocchio's 20 dynamic parameters π (10 per body, about the joint frame) to the
+rigid part of θ is read off Pinocchio's own joint-torque regressor (``K``), see
+:func:`rigid_parameter_map`.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import sys
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import (
+    AxisError,
+    GravityPlaneError,
+    JointStructureError,
+    MissingInertiaError,
+    NonPhysicalParameterError,
+    OffAxisMassError,
+    UrdfError,
+    UrdfParseError,
+)
+from .theta import N_THETA, THETA_NAMES
+
+LUNAR_GRAVITY = 1.65
+"""Magnitude of lunar surface gravity used in the paper's Table 1 [m/s²]."""
+MARS_GRAVITY = 3.721
+"""Magnitude of Martian surface gravity [m/s²]."""
+EARTH_GRAVITY = 9.80665
+"""Standard gravity [m/s²]."""
+
+DEFAULT_URDF = "rassor.urdf"
+REGOLITH_LINK = "regolith"
+
+TOL_AXIS = 1e-6
+"""Tolerance on axis parallelism and on gravity lying in the plane (|cos|, dimensionless)."""
+TOL_ANGLE = 1e-4
+"""Largest accepted angle of a centre of mass off the arm's line, or of the arm off horizontal
+at q = 0 [rad]; beyond it the sin terms that θ cannot express are refused."""
+TOL_STRUCTURE = 1e-4
+"""Largest accepted relative residual |τ_Pinocchio − Y θ| / |τ| on random states: a backstop
+behind the geometric checks, of the order of TOL_ANGLE (centres of mass within TOL_ANGLE of
+the arm's line leave residuals of that relative size)."""
+
+
+# --- locating files ------------------------------------------------------------------------
+
+
+def urdf_dir() -> Path:
+    """The folder of the URDFs shipped with rassor-pin.
+
+    In a source checkout this is the top-level ``urdf/`` folder; in an installed package
+    it is ``<prefix>/share/rassor-pin/urdf``.
+    """
+    candidates = [
+        Path(__file__).resolve().parent.parent / "urdf",
+        Path(sys.prefix) / "share" / "rassor-pin" / "urdf",
+    ]
+    for candidate in candidates:
+        if (candidate / DEFAULT_URDF).is_file():
+            return candidate
+    raise UrdfParseError(
+        "the shipped URDFs were not found (looked in "
+        + ", ".join(str(c) for c in candidates)
+        + "); reinstall rassor-pin with `pip install .`"
+    )
+
+
+def urdf_path(name: str = DEFAULT_URDF) -> Path:
+    """Path of a shipped URDF, e.g. ``urdf_path("rassor_drum.urdf")``."""
+    return urdf_dir() / name
+
+
+def example_robot_data_dir() -> Path:
+    """The ``share`` folder of the example-robot-data package (robots/ lives below it).
+
+    The example-robot-data wheel ships the robot files but no Python loader module; its
+    files are found through the installed distribution's file list.
+    """
+    try:
+        files = importlib.metadata.files("example-robot-data") or []
+    except importlib.metadata.PackageNotFoundError as exc:
+        raise UrdfParseError(
+            "example-robot-data is not installed; `pip install example-robot-data`"
+        ) from exc
+    for f in files:
+        parts = Path(str(f)).parts
+        if "example-robot-data" in parts and "robots" in parts:
+            full = Path(str(f.locate()))
+            i = full.parts.index("example-robot-data")
+            return Path(*full.parts[:i])
+    raise UrdfParseError("example-robot-data is installed but ships no robots/ folder")
+
+
+def example_robot_urdf(relative: str) -> Path:
+    """Path of a URDF of example-robot-data, e.g.
+    ``"double_pendulum_description/urdf/double_pendulum.urdf"``."""
+    path = example_robot_data_dir() / "example-robot-data" / "robots" / relative
+    if not path.is_file():
+        raise UrdfParseError(f"no such example-robot-data file: {path}")
+    return path
+
+
+# --- results --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class KnownConstants:
+    """What the paper treats as known, read from the URDF (§II).
+
+    Attributes:
+        m1: Mass of the lifting arm's body (with every link fixed to it) [kg].
+        a1: Arm length: distance between the two joint axes [m].
+        m_ex: Mass of the empty bucket drum (the drum body without the regolith link) [kg].
+        g: Magnitude of gravity [m/s²].
+        m1_lc1: The arm's first moment along the arm's line, m1·l_c1 [kg·m]; equals m1·a1
+            for the paper's point-mass arm.
+        I1: The arm's moment of inertia about joint 1's axis [kg·m²].
+        drum_first_moment: The empty drum's first moment along the q2 = 0 line [kg·m].
+        drum_inertia: The empty drum's moment of inertia about the drum axis [kg·m²].
+    """
+
+    m1: float
+    a1: float
+    m_ex: float
+    g: float
+    m1_lc1: float
+    I1: float
+    drum_first_moment: float
+    drum_inertia: float
+
+
+@dataclass(frozen=True, eq=False)
+class RobotModel:
+    """A validated two-joint excavator model in Pinocchio, with the paper's θ.
+
+    Attributes:
+        model: Pinocchio model, gravity set to (0, 0, −g) [m/s²].
+        visual_model: Visual geometry (``None`` if loaded without geometry).
+        collision_model: Collision geometry (``None`` if loaded without geometry).
+        urdf_path: The URDF file (``None`` if loaded from a string).
+        urdf_text: The URDF's XML text as loaded.
+        gravity: Magnitude g [m/s²].
+        q_offset: q_paper = q_urdf + q_offset [rad], shape (2,).
+        joint_names: (arm joint, drum joint).
+        link_names: (arm link, drum link): the child links of the two joints.
+        regolith_link: Name of the regolith link, or ``None`` if the URDF has none.
+        constants: The known constants.
+        m_reg: The URDF's regolith mass [kg] (0 if there is no regolith link).
+        pi: Pinocchio's dynamic parameters of both bodies, shape (20,).
+        K: Map from π to the rigid part of θ (p1, p2, p3, G1, G2), shape (5, 20).
+        B: Parameters of canonical bodies, shape (20, 5): columns 0–2 give (p1, p2, p3) from
+            the inertial part of Pinocchio's regressor, columns 3–4 give (G1, G2) from its
+            gravity part, see :mod:`rassor_pin.regressor`. K[:3] B[:, :3] = I and
+            K[3:] B[:, 3:] = I.
+        theta: The URDF's true θ, shape (9,).
+        effort_limit: Joint torque limits from ``<limit effort>`` [N·m], shape (2,).
+        velocity_limit: Joint speed limits from ``<limit velocity>`` [rad/s], shape (2,).
+        position_limits: (lower, upper) in the paper's q convention [rad], each shape (2,).
+        structure_residual: max relative |τ_Pinocchio − Y θ| / |τ| over random states.
+    """
+
+    model: pin.Model
+    visual_model: pin.GeometryModel | None
+    collision_model: pin.GeometryModel | None
+    urdf_path: Path | None
+    urdf_text: str
+    gravity: float
+    q_offset: np.ndarray
+    joint_names: tuple[str, str]
+    link_names: tuple[str, str]
+    regolith_link: str | None
+    constants: KnownConstants
+    m_reg: float
+    pi: np.ndarray
+    K: np.ndarray
+    B: np.ndarray
+    theta: np.ndarray
+    effort_limit: np.ndarray
+    velocity_limit: np.ndarray
+    position_limits: tuple[np.ndarray, np.ndarray]
+    structure_residual: float
+    regolith_inertia: pin.Inertia | None = field(default=None, repr=False)
+
+    @property
+    def m2(self) -> float:
+        """Drum + regolith mass [kg]."""
+        return float(self.model.inertias[2].mass)
+
+    @property
+    def name(self) -> str:
+        """The URDF file's name, or ``"<string>"``."""
+        return self.urdf_path.name if self.urdf_path is not None else "<string>"
+
+    def create_data(self) -> pin.Data:
+        """A fresh Pinocchio ``Data`` for :attr:`model`."""
+        return self.model.createData()
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """Paper joint angles [rad] to the URDF's joint angles [rad]."""
+        return np.asarray(q, dtype=float) - self.q_offset
+
+    def theta_dict(self) -> dict[str, float]:
+        """θ keyed by name."""
+        return {n: float(v) for n, v in zip(THETA_NAMES, self.theta, strict=True)}
+
+    def with_regolith_mass(self, mass: float) -> RobotModel:
+        """The same robot with another regolith mass [kg].
+
+        The regolith link keeps its centre of mass and its inertia scales with its mass, so in
+        the shipped point-mass URDF a2 is kept and m2 = m_ex + m_reg.
+
+        Raises:
+            NonPhysicalParameterError: ``mass`` negative or not finite.
+            UrdfError: the URDF has no regolith link.
+        """
+        if not np.isfinite(mass) or mass < 0:
+            raise NonPhysicalParameterError(
+                f"regolith mass = {mass!r} kg must be finite and >= 0", "regolith_mass", mass
+            )
+        if self.regolith_link is None or self.regolith_inertia is None:
+            raise UrdfError(
+                f"there is no link named {REGOLITH_LINK!r} (fixed to the drum) whose mass could "
+                "be set; add one, or change the drum link's mass in the URDF",
+                self.urdf_path,
+            )
+        old = self.regolith_inertia
+        if old.mass > 0:
+            scale = mass / old.mass
+            new = pin.Inertia(mass, old.lever.copy(), old.inertia * scale)
+        else:
+            new = pin.Inertia(mass, old.lever.copy(), np.zeros((3, 3)))
+        model = self.model.copy()
+        empty = pin.Inertia.FromDynamicParameters(
+            model.inertias[2].toDynamicParameters() - old.toDynamicParameters()
+        )
+        model.inertias[2] = pin.Inertia.FromDynamicParameters(
+            empty.toDynamicParameters() + new.toDynamicParameters()
+        )
+        return _finish(
+            model,
+            visual=self.visual_model,
+            collision=self.collision_model,
+            path=self.urdf_path,
+            text=self.urdf_text,
+            gravity=self.gravity,
+            q_offset=self.q_offset,
+            regolith_link=self.regolith_link,
+            regolith_inertia=new,
+            tol_angle=TOL_ANGLE,
+        )
+
+    def with_gravity(self, gravity: float) -> RobotModel:
+        """The same robot under another gravity magnitude [m/s²]."""
+        _check_gravity(gravity)
+        model = self.model.copy()
+        return _finish(
+            model,
+            visual=self.visual_model,
+            collision=self.collision_model,
+            path=self.urdf_path,
+            text=self.urdf_text,
+            gravity=gravity,
+            q_offset=self.q_offset,
+            regolith_link=self.regolith_link,
+            regolith_inertia=self.regolith_inertia,
+            tol_angle=TOL_ANGLE,
+        )
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def load_model(
+    urdf: str | Path | None = None,
+    gravity: float = LUNAR_GRAVITY,
+    *,
+    q_offset: Sequence[float] = (0.0, 0.0),
+    urdf_string: str | None = None,
+    regolith_link: str = REGOLITH_LINK,
+    with_geometry: bool = True,
+    package_dirs: Sequence[str | Path] = (),
+    tol_angle: float = TOL_ANGLE,
+) -> RobotModel:
+    """Load and validate a URDF of a lifting arm + bucket drum.
+
+    Args:
+        urdf: URDF file; the shipped ``urdf/rassor.urdf`` if ``None`` and no ``urdf_string``.
+        gravity: Magnitude g of gravity along the world's −z [m/s²] (default lunar, 1.65).
+        q_offset: q_paper = q_urdf + q_offset [rad], for URDFs whose zero angles differ from
+            the paper's (the arm horizontal at q1 = 0, drum's centre of mass on the arm's
+            line at q2 = 0).
+        urdf_string: URDF XML text instead of a file.
+        regolith_link: Name of the link (fixed to the drum) that holds the regolith.
+        with_geometry: Also load visual and collision geometry (for meshcat).
+        package_dirs: Folders in which ``package://`` mesh paths are resolved
+            (example-robot-data's folder is always added).
+        tol_angle: Largest accepted angle of a centre of mass off the arm's line [rad].
+
+    Returns:
+        The validated model with its known constants and true θ.
+
+    Raises:
+        UrdfParseError: missing, unreadable or malformed (e.g. truncated) file.
+        JointStructureError: not exactly two revolute joints in one chain, or a
+            ``continuous``/prismatic joint.
+        MissingInertiaError: a moving link without ``<inertial>``.
+        AxisError: joint axes not parallel, or a positive q1 that lowers the arm.
+        GravityPlaneError: gravity not in the plane of motion, or arm not horizontal at q = 0.
+        OffAxisMassError: a centre of mass off the arm's line.
+        NonPhysicalParameterError: g <= 0, negative mass, non-physical inertia.
+    """
+    _check_gravity(gravity)
+    path: Path | None
+    if urdf_string is None:
+        path = Path(urdf) if urdf is not None else urdf_path()
+        if not path.is_file():
+            raise UrdfParseError(
+                "no such file; give the path of a .urdf file (or omit it for the shipped "
+                "RASSOR model)",
+                path,
+            )
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UrdfParseError(f"cannot be read as UTF-8 text ({exc})", path) from exc
+    else:
+        path = None
+        text = urdf_string
+    root = _parse_xml(text, path)
+    _check_xml_structure(root, path)
+    try:
+        model = pin.buildModelFromXML(text)
+    except Exception as exc:  # pinocchio raises bare RuntimeError/ValueError
+        raise UrdfParseError(f"Pinocchio could not build a model from it: {exc}", path) from exc
+    visual = collision = None
+    if with_geometry:
+        dirs = [str(d) for d in package_dirs]
+        if path is not None:
+            dirs.append(str(path.parent))
+        try:
+            dirs.append(str(example_robot_data_dir()))
+        except UrdfParseError:
+            pass
+        try:
+            visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, None, dirs)
+            collision = pin.buildGeomFromUrdfString(
+                model, text, pin.GeometryType.COLLISION, None, dirs
+            )
+        except Exception as exc:
+            raise UrdfParseError(
+                f"its visual/collision geometry could not be loaded ({exc}); fix the mesh "
+                "paths, pass package_dirs=..., or load with with_geometry=False",
+                path,
+            ) from exc
+    reg_name = regolith_link if _has_link(root, regolith_link) else None
+    reg_inertia = _fixed_link_inertia(model, reg_name) if reg_name is not None else None
+    return _finish(
+        model,
+        visual=visual,
+        collision=collision,
+        path=path,
+        text=text,
+        gravity=gravity,
+        q_offset=np.asarray(q_offset, dtype=float).reshape(2),
+        regolith_link=reg_name,
+        regolith_inertia=reg_inertia,
+        tol_angle=tol_angle,
+    )
+
+
+def _check_gravity(gravity: float) -> None:
+    if not isinstance(gravity, int | float) or not math.isfinite(gravity) or gravity <= 0:
+        raise NonPhysicalParameterError(
+            f"gravity = {gravity!r} m/s² must be a positive number (lunar 1.65, Mars 3.721, "
+            "Earth 9.81)",
+            "gravity",
+            gravity,
+        )
+
+
+def _parse_xml(text: str, path: Path | None) -> ET.Element:
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        line, col = exc.position
+        raise UrdfParseError(
+            f"not well-formed XML at line {line}, column {col} ({exc}); is the file truncated?",
+            path,
+        ) from exc
+    if root.tag != "robot":
+        raise UrdfParseError(f"the root element is <{root.tag}>, not <robot>", path)
+    return root
+
+
+def _has_link(root: ET.Element, name: str) -> bool:
+    return any(link.get("name") == name for link in root.iter("link"))
+
+
+def _check_xml_structure(root: ET.Element, path: Path | None) -> None:
+    """Joint types and inertias, checked on the XML where the names are still known."""
+    moving = []
+    for joint in root.iter("joint"):
+        jtype = joint.get("type", "")
+        name = joint.get("name", "?")
+        if jtype == "fixed":
+            continue
+        if jtype == "continuous":
+            raise JointStructureError(
+                f"joint {name!r} is `continuous` (Pinocchio gives it nq = 2, cos and sin); "
+                'make it type="revolute" with a <limit lower=... upper=... effort=... '
+                'velocity=...>',
+                path,
+                (name,),
+            )
+        if jtype != "revolute":
+            raise JointStructureError(
+                f"joint {name!r} is {jtype!r}; the paper's model has exactly two revolute "
+                "joints (arm, drum): make the others fixed",
+                path,
+                (name,),
+            )
+        moving.append(joint)
+    names = tuple(j.get("name", "?") for j in moving)
+    if len(moving) != 2:
+        raise JointStructureError(
+            f"found {len(moving)} actuated revolute joints {list(names)}; the paper's model "
+            "needs exactly two in one chain (arm joint, then drum joint): make the others fixed",
+            path,
+            names,
+        )
+    inertial_links = {
+        link.get("name") for link in root.iter("link") if link.find("inertial") is not None
+    }
+    for joint in moving:
+        child = joint.find("child")
+        child_name = child.get("link") if child is not None else None
+        if child_name not in inertial_links:
+            raise MissingInertiaError(
+                f"link {child_name!r} (child of joint {joint.get('name')!r}) has no <inertial>; "
+                "give it <inertial><mass .../><inertia .../></inertial> (a point mass has "
+                "zero inertia entries)",
+                path,
+                str(child_name),
+            )
+
+
+def _fixed_link_inertia(model: pin.Model, link: str) -> pin.Inertia | None:
+    """Inertia of a link merged into its parent body, in the parent joint's frame."""
+    if not model.existFrame(link):
+        return None
+    frame = model.frames[model.getFrameId(link)]
+    if frame.parentJoint != 2:
+        return None
+    # Pinocchio stores a merged link's inertia on the frame of its fixed joint (or the body's).
+    total = frame.placement.act(frame.inertia)
+    if frame.previousFrame < len(model.frames):
+        prev = model.frames[frame.previousFrame]
+        if prev.type == pin.FrameType.FIXED_JOINT:
+            total = total + prev.placement.act(prev.inertia)
+    return total
+
+
+# --- validation and θ -----------------------------------------------------------------------
+
+
+def _joint_axes_world(model: pin.Model, data: pin.Data, q: np.ndarray) -> list[np.ndarray]:
+    pin.computeJointJacobians(model, data, q)
+    axes = []
+    for j in (1, 2):
+        J = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.WORLD)
+        w = np.array(J[3:, j - 1], dtype=float)
+        axes.append(w / np.linalg.norm(w))
+    return axes
+
+
+def rigid_parameter_map(model: pin.Model, q_offset: np.ndarray) -> np.ndarray:
+    """The 5×20 map K from Pinocchio's π to (p1, p2, p3, G1, G2), read off its regressor.
+
+    With Y_π(q, v, a) Pinocchio's joint-torque regressor (τ = Y_π π) in paper angles:
+
+    * p2 = M22 → row 2 of Y_π(0, 0, e2) − Y_π(0, 0, 0);
+    * p1 ± 2 p3 = M11 at q2 = 0 and q2 = π → row 1 of Y_π(q, 0, e1) − Y_π(q, 0, 0);
+    * G2 = G_2(0), G1 = G_1(0) − G_2(0) → Y_π(0, 0, 0) (eq. 4 at q = 0).
+
+    Args:
+        model: Pinocchio model with gravity set.
+        q_offset: q_paper = q_urdf + q_offset [rad].
+
+    Returns:
+        K, shape (5, 20).
+    """
+    data = model.createData()
+    z = np.zeros(2)
+
+    def Y(q_paper: np.ndarray, a: np.ndarray) -> np.ndarray:
+        return np.array(pin.computeJointTorqueRegressor(model, data, q_paper - q_offset, z, a))
+
+    e1, e2 = np.eye(2)
+    q0 = np.zeros(2)
+    qpi = np.array([0.0, np.pi])
+    G0 = Y(q0, z)
+    M11_0 = (Y(q0, e1) - G0)[0]
+    Gpi = Y(qpi, z)
+    M11_pi = (Y(qpi, e1) - Gpi)[0]
+    p2 = (Y(q0, e2) - G0)[1]
+    p1 = 0.5 * (M11_0 + M11_pi)
+    p3 = 0.25 * (M11_0 - M11_pi)
+    return np.vstack([p1, p2, p3, G0[0] - G0[1], G0[1]])
+
+
+def _dyn(inertia: pin.Inertia) -> np.ndarray:
+    return np.array(inertia.toDynamicParameters(), dtype=float)
+
+
+def _first_moment_params(direction: np.ndarray) -> np.ndarray:
+    """Dynamic parameters [m, mc, I] of a pure first moment (m = 0, mc = direction, I = 0)."""
+    params = np.zeros(10)
+    params[1:4] = direction
+    return params
+
+
+def _finish(
+    model: pin.Model,
+    *,
+    visual: pin.GeometryModel | None,
+    collision: pin.GeometryModel | None,
+    path: Path | None,
+    text: str,
+    gravity: float,
+    q_offset: np.ndarray,
+    regolith_link: str | None,
+    regolith_inertia: pin.Inertia | None,
+    tol_angle: float,
+) -> RobotModel:
+    """Validate the Pinocchio model against the paper's structure and compute θ."""
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
+    names = (model.names[1], model.names[2])
+    if model.njoints != 3 or model.nq != 2 or model.nv != 2:
+        raise JointStructureError(
+            f"the model has {model.njoints - 1} joints with nq = {model.nq}; need exactly two "
+            "revolute joints",
+            path,
+            tuple(model.names[1:]),
+        )
+    if model.parents[2] != 1:
+        raise JointStructureError(
+            f"joints {names[0]!r} and {names[1]!r} are not in one chain (the drum joint must "
+            "be below the arm joint); attach the drum joint's parent link to the arm",
+            path,
+            names,
+        )
+    link_names = _child_link_names(model)
+    for j, link in zip((1, 2), link_names, strict=True):
+        inertia = model.inertias[j]
+        if not np.isfinite(inertia.mass) or inertia.mass < 0:
+            raise NonPhysicalParameterError(
+                f"link {link!r}: mass {inertia.mass} kg must be >= 0", f"{link}.mass", inertia.mass
+            )
+        eig = np.linalg.eigvalsh(inertia.inertia)
+        if eig.min() < -1e-12 * max(1.0, eig.max()):
+            raise NonPhysicalParameterError(
+                f"link {link!r}: rotational inertia about its centre of mass has eigenvalue "
+                f"{eig.min():.3g} kg·m² < 0; fix ixx..izz",
+                f"{link}.inertia",
+                eig.tolist(),
+            )
+    if model.inertias[2].mass <= 0:
+        raise NonPhysicalParameterError(
+            f"the drum body {link_names[1]!r} has no mass; the paper's m2 must be > 0",
+            f"{link_names[1]}.mass",
+            model.inertias[2].mass,
+        )
+
+    data = model.createData()
+    q0 = -q_offset  # the paper's q = 0 in URDF angles
+    u1, u2 = _joint_axes_world(model, data, q0)
+    if abs(u1[2]) > TOL_AXIS:
+        raise GravityPlaneError(
+            f"joint {names[0]!r}: its axis {np.round(u1, 6).tolist()} (world frame) is not "
+            f"horizontal (cos to the vertical {u1[2]:.3g}), so gravity (−z) is not in the plane "
+            "of motion; rotate the joint so its axis is horizontal",
+            path,
+            names[0],
+            float(u1[2]),
+        )
+    if np.linalg.norm(np.cross(u1, u2)) > TOL_AXIS or float(u1 @ u2) < 0:
+        raise AxisError(
+            f"joint {names[1]!r}: axis {np.round(u2, 6).tolist()} is not parallel to, and in the "
+            f"same direction as, joint {names[0]!r}'s axis {np.round(u1, 6).tolist()} (world "
+            "frame); give both joints the same axis",
+            path,
+            names[1],
+            u2,
+        )
+    pin.forwardKinematics(model, data, q0)
+    p1w = np.array(data.oMi[1].translation)
+    p2w = np.array(data.oMi[2].translation)
+    arm = p2w - p1w
+    arm -= (arm @ u1) * u1
+    a1 = float(np.linalg.norm(arm))
+    if a1 < 1e-9:
+        raise JointStructureError(
+            f"joint {names[1]!r}'s axis coincides with joint {names[0]!r}'s (arm length {a1} m); "
+            "the drum joint must sit at the arm's end",
+            path,
+            names,
+        )
+    x_hat = arm / a1
+    # The paper's arm direction at q1 = 0: horizontal, and lifted by a positive q1.
+    target = np.cross(np.array([0.0, 0.0, 1.0]), u1)
+    target /= np.linalg.norm(target)
+    delta = math.atan2(float(np.cross(u1, x_hat) @ target), float(x_hat @ target))
+    if abs(abs(delta) - math.pi) <= tol_angle:
+        raise AxisError(
+            f"joint {names[0]!r}: a positive angle lowers the arm (axis "
+            f"{np.round(u1, 6).tolist()}), so G1 and G2 would be negative; reverse both joint "
+            "axes (e.g. 0 1 0 -> 0 -1 0)",
+            path,
+            names[0],
+            u1,
+        )
+    if abs(delta) > tol_angle:
+        raise GravityPlaneError(
+            f"joint {names[0]!r}: at the paper's q1 = 0 the arm is {math.degrees(delta):.4g}° "
+            "away from horizontal-and-lifting-with-positive-q1; the paper needs it horizontal "
+            "(G = G1 cos q1 + ...). Rotate the joint's origin, or load with q_offset = "
+            f"({q_offset[0] - delta:.6f}, {q_offset[1]:.6f}) rad",
+            path,
+            names[0],
+            delta,
+        )
+    y_hat = np.cross(u1, x_hat)  # in-plane, perpendicular to the arm (vertical at q = 0)
+
+    # Centres of mass relative to the arm's line (world frame, paper q = 0).
+    def first_moment(j: int, origin: np.ndarray) -> np.ndarray:
+        inertia = model.inertias[j]
+        c = data.oMi[j].act(np.array(inertia.lever))
+        h = inertia.mass * (c - origin)
+        return h - (h @ u1) * u1
+
+    h1 = first_moment(1, p1w)
+    h2 = first_moment(2, p2w)
+    for j, h, origin_name in ((1, h1, names[0]), (2, h2, names[1])):
+        mass = float(model.inertias[j].mass)
+        along, across = float(h @ x_hat), float(h @ y_hat)
+        norm = math.hypot(along, across)
+        if norm <= 1e-12 * max(mass, 1.0):
+            continue
+        angle = math.atan2(across, along)
+        if abs(angle) > tol_angle and abs(across) > 1e-12:
+            offset = abs(across) / mass if mass > 0 else float("inf")
+            fix = (
+                f"or load with q_offset = ({q_offset[0]:.6f}, {q_offset[1] + angle:.6f}) rad"
+                if j == 2
+                else "the arm's mass must lie on the pivot–drum-axis line"
+            )
+            raise OffAxisMassError(
+                f"link {link_names[j - 1]!r}: centre of mass is {offset:.4g} m off the arm's line "
+                f"through joint {origin_name!r} ({math.degrees(angle):.4g}°), which adds sin "
+                "terms the paper's 9-parameter model cannot express; move its <inertial> origin "
+                f"onto the line, {fix}",
+                path,
+                link_names[j - 1],
+                offset,
+                angle,
+            )
+
+    pi = np.concatenate([_dyn(model.inertias[1]), _dyn(model.inertias[2])])
+    K = rigid_parameter_map(model, q_offset)
+    # Five canonical bodies spanning the paper's structure, in each joint's local frame.
+    R1 = np.array(data.oMi[1].rotation)
+    R2 = np.array(data.oMi[2].rotation)
+    z10 = np.zeros(10)
+    u1l, u2l = R1.T @ u1, R2.T @ u2
+    # p3 = a1 G2 / g for every physical body, so no single set of bodies gives p3 without
+    # G2: the inertial part (p1, p2, p3) and the gravity part (G1, G2) of Pinocchio's
+    # regressor are mapped separately.
+    h1_body = np.concatenate([_first_moment_params(R1.T @ x_hat), z10])
+    h2_body = np.concatenate([z10, _first_moment_params(R2.T @ x_hat)])
+    basis_in = np.column_stack(
+        [
+            np.concatenate([_dyn(pin.Inertia(0.0, np.zeros(3), np.outer(u1l, u1l))), z10]),
+            np.concatenate([z10, _dyn(pin.Inertia(0.0, np.zeros(3), np.outer(u2l, u2l)))]),
+            h2_body,
+        ]
+    )
+    basis_g = np.column_stack([h1_body, h2_body])
+    B = np.hstack(
+        [
+            basis_in @ np.linalg.inv(K[:3] @ basis_in),
+            basis_g @ np.linalg.inv(K[3:] @ basis_g),
+        ]
+    )
+    theta = np.concatenate([K @ pi, np.array(model.damping), np.array(model.friction)])
+    if theta.size != N_THETA:
+        raise JointStructureError("unexpected parameter count", path, names)
+    residual = _structure_residual(model, pi, B, K, q_offset)
+    if residual > TOL_STRUCTURE:
+        raise OffAxisMassError(
+            f"Pinocchio's dynamics differ from the paper's structure by {residual:.3g} "
+            "(relative torque residual on random states); check the centres of mass and "
+            "joint placements",
+            path,
+            link_names[1],
+            float("nan"),
+            float("nan"),
+        )
+
+    u1b = u1l
+    I1_axis = float(u1b @ _origin_inertia(model.inertias[1]) @ u1b)
+    m_reg = 0.0
+    h_reg = 0.0
+    I_reg = 0.0
+    if regolith_inertia is not None:
+        m_reg = float(regolith_inertia.mass)
+        c_reg_world = R2 @ np.array(regolith_inertia.lever)
+        h_reg = m_reg * float(c_reg_world @ x_hat)
+        I_reg = float(u2l @ _origin_inertia(regolith_inertia) @ u2l)
+    I2_axis = float(u2l @ _origin_inertia(model.inertias[2]) @ u2l)
+    constants = KnownConstants(
+        m1=float(model.inertias[1].mass),
+        a1=a1,
+        m_ex=float(model.inertias[2].mass) - m_reg,
+        g=float(gravity),
+        m1_lc1=float(h1 @ x_hat),
+        I1=I1_axis,
+        drum_first_moment=float(h2 @ x_hat) - h_reg,
+        drum_inertia=I2_axis - I_reg,
+    )
+    lower = np.array(model.lowerPositionLimit, dtype=float) + q_offset
+    upper = np.array(model.upperPositionLimit, dtype=float) + q_offset
+    return RobotModel(
+        model=model,
+        visual_model=visual,
+        collision_model=collision,
+        urdf_path=path,
+        urdf_text=text,
+        gravity=float(gravity),
+        q_offset=q_offset.copy(),
+        joint_names=names,
+        link_names=link_names,
+        regolith_link=regolith_link,
+        constants=constants,
+        m_reg=m_reg,
+        pi=pi,
+        K=K,
+        B=B,
+        theta=theta,
+        effort_limit=np.array(model.effortLimit, dtype=float),
+        velocity_limit=np.array(model.velocityLimit, dtype=float),
+        position_limits=(lower, upper),
+        structure_residual=residual,
+        regolith_inertia=regolith_inertia,
+    )
+
+
+def _origin_inertia(inertia: pin.Inertia) -> np.ndarray:
+    """Rotational inertia about the frame's origin [kg·m²] (parallel-axis theorem)."""
+    c = np.array(inertia.lever)
+    return np.array(inertia.inertia) + inertia.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
+
+
+def _child_link_names(model: pin.Model) -> tuple[str, str]:
+    names = []
+    for j in (1, 2):
+        body = [f.name for f in model.frames if f.parentJoint == j and f.type == pin.FrameType.BODY]
+        names.append(body[0] if body else model.names[j])
+    return names[0], names[1]
+
+
+def _structure_residual(
+    model: pin.Model, pi: np.ndarray, B: np.ndarray, K: np.ndarray, q_offset: np.ndarray
+) -> float:
+    """max over random states of |Y_π π − Y_θ K π| / (|Y_π π| + scale)."""
+    rng = np.random.default_rng(0)
+    data = model.createData()
+    worst = 0.0
+    theta_r = K @ pi
+    scale = float(np.abs(theta_r).max()) + 1e-12
+    for _ in range(8):
+        q = rng.uniform(-np.pi, np.pi, 2) - q_offset
+        v = rng.uniform(-2, 2, 2)
+        a = rng.uniform(-2, 2, 2)
+        Y = np.array(pin.computeJointTorqueRegressor(model, data, q, v, a))
+        Yg = np.array(pin.computeJointTorqueRegressor(model, data, q, 0 * v, 0 * a))
+        tau = Y @ pi
+        tau_theta = (Y - Yg) @ (B[:, :3] @ theta_r[:3]) + Yg @ (B[:, 3:] @ theta_r[3:])
+        err = float(np.abs(tau - tau_theta).max())
+        worst = max(worst, err / (float(np.abs(tau).max()) + scale))
+    return worst
+
+
+def describe(robot: RobotModel) -> str:
+    """A human summary of the model's known constants and θ."""
+    c = robot.constants
+    lines = [
+        f"URDF: {robot.urdf_path if robot.urdf_path else '<string>'}",
+        f"joints: {robot.joint_names[0]} (q1), {robot.joint_names[1]} (q2); "
+        f"q_offset = {robot.q_offset.tolist()} rad",
+        f"known: m1 = {c.m1:.6g} kg, a1 = {c.a1:.6g} m, m_ex = {c.m_ex:.6g} kg, g = {c.g:.6g} m/s²",
+        f"       m1·lc1 = {c.m1_lc1:.6g} kg·m, I1 = {c.I1:.6g} kg·m²",
+        f"regolith: {robot.m_reg:.6g} kg (link {robot.regolith_link!r}); m2 = {robot.m2:.6g} kg",
+        "θ:",
+    ]
+    units = ("kg·m²", "kg·m²", "kg·m²", "N·m", "N·m", "N·m·s/rad", "N·m·s/rad", "N·m", "N·m")
+    for name, value, unit in zip(THETA_NAMES, robot.theta, units, strict=True):
+        lines.append(f"  {name:4s} = {value:.9g} {unit}")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "EARTH_GRAVITY",
+    "LUNAR_GRAVITY",
+    "MARS_GRAVITY",
+    "KnownConstants",
+    "RobotModel",
+    "describe",
+    "example_robot_urdf",
+    "load_model",
+    "rigid_parameter_map",
+    "urdf_dir",
+    "urdf_path",
+]

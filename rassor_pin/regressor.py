@@ -1,0 +1,194 @@
+"""The paper's regressors from Pinocchio's joint-torque regressor (the fast path).
+
+Pinocchio gives τ = Y_π(q, q̇, q̈) π with π the 10 dynamic parameters per body about each
+joint frame. :class:`~rassor_pin.model.RobotModel` carries matrices ``B`` that turn Y_π into
+the paper's θ-regressor (see :func:`rassor_pin.model.rigid_parameter_map`): the inertial part
+Y_π(q, q̇, q̈) − Y_π(q, 0, 0) times ``B[:, :3]`` gives the (p1, p2, p3) columns, the gravity
+part Y_π(q, 0, 0) times ``B[:, 3:]`` the (G1, G2) columns; friction columns are q̇ and
+sgn(q̇) (eqs 5–6).
+
+Every regressor here comes from six Pinocchio calls at one configuration q
+(:meth:`Regressor.basis`), none from :mod:`rassor_pin.paper`:
+
+* G: Y_π(q, 0, 0);
+* the columns of M(q): Y_π(q, 0, e_j) − Y_π(q, 0, 0), so M(q) a is linear in a;
+* the Coriolis form c(v) = V_m(q, v) v: Y_π(q, v, 0) − Y_π(q, 0, 0) for v = e1, e2, e1 + e2.
+  V_m(q, x) y is symmetric bilinear in (x, y) (Christoffel form), so by polarization
+  V_m(q, x) y = x1 y1 c(e1) + x2 y2 c(e2) + ½(x1 y2 + x2 y1)(c(e1 + e2) − c(e1) − c(e2)).
+
+Then Y1 (eq. 7), Y2 (eq. 14, with the mixed term V_m(q, q̇)(q̇_d + α e)), the momentum M q̇
+(for Y3, eq. 23) and Y4 (eq. 24) follow, using −Ṁ q̇ + V_m q̇ = −V_mᵀ q̇ (Property 3:
+Ṁ = V_m + V_mᵀ) with (V_mᵀ v)_i = vᵀ V_m(q, e_i) v.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .model import RobotModel
+from .theta import N_THETA, coulomb_sign
+
+__all__ = ["Regressor", "RegressorBasis"]
+
+_E = np.eye(2)
+_E12 = np.array([1.0, 1.0])
+_Z2 = np.zeros(2)
+
+
+class RegressorBasis:
+    """The regressor's building blocks at one configuration q.
+
+    A plain slotted class rather than a dataclass: one is built every controller step.
+
+    Attributes:
+        q: Joint angles (paper convention) [rad], shape (2,).
+        inertial: Five flattened 2×3 blocks (columns p1, p2, p3), shape (5, 6): M e1, M e2,
+            c(e1), c(e2), c(e1 + e2), each row-major [row 1 | row 2].
+        gravity: 2×2 block (columns G1, G2) of G(q).
+    """
+
+    __slots__ = ("gravity", "inertial", "q")
+
+    def __init__(self, q: np.ndarray, inertial: np.ndarray, gravity: np.ndarray) -> None:
+        self.q = q
+        self.inertial = inertial
+        self.gravity = gravity
+
+    def _assemble(self, weights: np.ndarray, dq: np.ndarray | None) -> np.ndarray:
+        Y = np.zeros((2, N_THETA))
+        Y[:, :3] = (weights @ self.inertial).reshape(2, 3)
+        if dq is not None:
+            Y[:, 3:5] = self.gravity
+            sg = coulomb_sign(dq)
+            Y[0, 5], Y[1, 6], Y[0, 7], Y[1, 8] = dq[0], dq[1], sg[0], sg[1]
+        return Y
+
+    @staticmethod
+    def _weights(a: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Weights of the five blocks for M a + V_m(q, x) y."""
+        x1, x2, y1, y2 = float(x[0]), float(x[1]), float(y[0]), float(y[1])
+        s = 0.5 * (x1 * y2 + x2 * y1)
+        return np.array([a[0], a[1], x1 * y1 - s, x2 * y2 - s, s])
+
+    def Y1(self, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Y1(q, q̇, q̈) of eq. (7), shape (2, 9)."""
+        return self._assemble(self._weights(ddq, dq, dq), dq)
+
+    def Y2(
+        self, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray, alpha: float
+    ) -> np.ndarray:
+        """Y2 of eq. (14) with e = q_d − q, ė = q̇_d − q̇; shape (2, 9)."""
+        e = qd - self.q
+        de = dqd - dq
+        return self._assemble(self._weights(ddqd + alpha * de, dq, dqd + alpha * e), dq)
+
+    def momentum(self, dq: np.ndarray) -> np.ndarray:
+        """Regressor of M(q) q̇ (the two halves of Y3, eq. 23), shape (2, 9)."""
+        return self._assemble(np.array([dq[0], dq[1], 0.0, 0.0, 0.0]), None)
+
+    def Y4(self, dq: np.ndarray) -> np.ndarray:
+        """Y4(q, q̇) of eq. (24): −V_m(q, q̇)ᵀ q̇ + G + F_v q̇ + F_s, shape (2, 9)."""
+        v1, v2 = float(dq[0]), float(dq[1])
+        # (V_mᵀ v)_i = vᵀ V_m(q, e_i) v: weights of V_m(q, e_i) v, rows contracted with v.
+        w = np.array(
+            [
+                [0.0, 0.0, v1 - 0.5 * v2, -0.5 * v2, 0.5 * v2],
+                [0.0, 0.0, -0.5 * v1, v2 - 0.5 * v1, 0.5 * v1],
+            ]
+        )
+        blocks = w @ self.inertial  # (2, 6): V_m(q, e_i) v for i = 1, 2
+        Y = self._assemble(np.zeros(5), dq)
+        Y[:, :3] = -(v1 * blocks[:, :3] + v2 * blocks[:, 3:])
+        return Y
+
+
+class Regressor:
+    """The paper's regressors Y1, Y2, Y3, Y4 computed with Pinocchio for one robot.
+
+    Holds its own Pinocchio ``Data``: one instance per thread.
+
+    Args:
+        robot: A model from :func:`rassor_pin.model.load_model`.
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._B_in = np.ascontiguousarray(robot.B[:, :3])
+        self._B_g = np.ascontiguousarray(robot.B[:, 3:])
+        self._offset = np.asarray(robot.q_offset, dtype=float)
+        self._buf = np.empty((6, 2, 20))
+
+    def pinocchio_regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Pinocchio's Y_π(q, q̇, q̈) (paper angles), shape (2, 20)."""
+        return np.array(
+            pin.computeJointTorqueRegressor(
+                self._model, self._data, np.asarray(q, float) - self._offset, dq, ddq
+            )
+        )
+
+    def basis(self, q: np.ndarray) -> RegressorBasis:
+        """The six Pinocchio evaluations at q [rad] from which every regressor follows."""
+        qp = np.asarray(q, dtype=float) - self._offset
+        m, d, buf = self._model, self._data, self._buf
+        f = pin.computeJointTorqueRegressor
+        buf[0] = f(m, d, qp, _Z2, _Z2)
+        buf[1] = f(m, d, qp, _Z2, _E[0])
+        buf[2] = f(m, d, qp, _Z2, _E[1])
+        buf[3] = f(m, d, qp, _E[0], _Z2)
+        buf[4] = f(m, d, qp, _E[1], _Z2)
+        buf[5] = f(m, d, qp, _E12, _Z2)
+        buf[1:] -= buf[0]
+        inertial = (buf[1:].reshape(10, 20) @ self._B_in).reshape(5, 6)
+        gravity = buf[0] @ self._B_g
+        return RegressorBasis(np.array(q, dtype=float), inertial, gravity)
+
+    # Convenience wrappers (one basis per call).
+    def Y1(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Y1(q, q̇, q̈) of eq. (7), shape (2, 9)."""
+        return self.basis(q).Y1(np.asarray(dq, float), np.asarray(ddq, float))
+
+    def Y2(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        qd: np.ndarray,
+        dqd: np.ndarray,
+        ddqd: np.ndarray,
+        alpha: float,
+    ) -> np.ndarray:
+        """Y2 of eq. (14), shape (2, 9)."""
+        return self.basis(q).Y2(
+            np.asarray(dq, float),
+            np.asarray(qd, float),
+            np.asarray(dqd, float),
+            np.asarray(ddqd, float),
+            alpha,
+        )
+
+    def momentum(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Regressor of M(q) q̇, shape (2, 9)."""
+        return self.basis(q).momentum(np.asarray(dq, float))
+
+    def Y3(
+        self, q: np.ndarray, dq: np.ndarray, q_prev: np.ndarray, dq_prev: np.ndarray
+    ) -> np.ndarray:
+        """Y3 of eq. (23): M(q) q̇ − M(q_prev) q̇_prev regressor, shape (2, 9)."""
+        return self.momentum(q, dq) - self.momentum(q_prev, dq_prev)
+
+    def Y4(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Y4(q, q̇) of eq. (24), shape (2, 9)."""
+        return self.basis(q).Y4(np.asarray(dq, float))
+
+    # Dynamics straight from Pinocchio (paper angles), for the plant and the tests.
+    def rnea(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Rigid-body inverse dynamics M q̈ + V_m q̇ + G (no friction) [N·m]."""
+        return np.array(pin.rnea(self._model, self._data, np.asarray(q) - self._offset, dq, ddq))
+
+    def friction(self, dq: np.ndarray) -> np.ndarray:
+        """F_v q̇ + F_s(q̇) from the URDF's ``<dynamics damping friction>`` [N·m]."""
+        return np.asarray(self._model.damping) * dq + np.asarray(
+            self._model.friction
+        ) * coulomb_sign(dq)

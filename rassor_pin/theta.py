@@ -1,0 +1,108 @@
+"""The paper's parameter vector θ (Property 1) and its physical meaning.
+
+θ = [p1, p2, p3, G1, G2, f_v1, f_v2, f_s1, f_s2] in that order everywhere, with (paper §II)
+
+* p1 = (m1 + m2) a1² + m2 a2²  [kg·m²]
+* p2 = m2 a2²                  [kg·m²]
+* p3 = m2 a1 a2                [kg·m²]
+* G1 = (m1 + m2) g a1          [N·m]
+* G2 = m2 g a2                 [N·m]
+* f_v1, f_v2 viscous friction  [N·m·s/rad]
+* f_s1, f_s2 Coulomb friction  [N·m]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .exceptions import NonPhysicalParameterError
+
+THETA_NAMES: tuple[str, ...] = ("p1", "p2", "p3", "G1", "G2", "fv1", "fv2", "fs1", "fs2")
+"""Names of θ's entries, in order."""
+
+THETA_UNITS: tuple[str, ...] = (
+    "kg*m^2",
+    "kg*m^2",
+    "kg*m^2",
+    "N*m",
+    "N*m",
+    "N*m*s/rad",
+    "N*m*s/rad",
+    "N*m",
+    "N*m",
+)
+"""SI units of θ's entries, in order."""
+
+N_THETA = len(THETA_NAMES)
+
+
+def theta_to_dict(theta: Sequence[float] | np.ndarray) -> dict[str, float]:
+    """θ as a plain dict keyed by :data:`THETA_NAMES` (for JSON)."""
+    values = np.asarray(theta, dtype=float).reshape(-1)
+    if values.size != N_THETA:
+        raise ValueError(f"θ has {N_THETA} entries {THETA_NAMES}, got {values.size}")
+    return {name: float(v) for name, v in zip(THETA_NAMES, values, strict=True)}
+
+
+def theta_from_dict(values: Mapping[str, float]) -> np.ndarray:
+    """Inverse of :func:`theta_to_dict`; every key of :data:`THETA_NAMES` is required."""
+    missing = [n for n in THETA_NAMES if n not in values]
+    if missing:
+        raise KeyError(f"θ is missing {missing}; give all of {THETA_NAMES}")
+    return np.array([float(values[n]) for n in THETA_NAMES])
+
+
+def theta_from_physical(
+    m1: float,
+    m2: float,
+    a1: float,
+    a2: float,
+    g: float,
+    fv: Sequence[float] = (0.0, 0.0),
+    fs: Sequence[float] = (0.0, 0.0),
+) -> np.ndarray:
+    """θ of the paper's point-mass model from physical constants (definitions after eqs 2 and 4).
+
+    Args:
+        m1: Lifting-arm mass, a point mass at the arm's tip [kg].
+        m2: Drum + regolith mass, a point mass at a2 from the drum axis [kg].
+        a1: Arm length, pivot to drum axis [m].
+        a2: Drum axis to the combined centre of mass [m].
+        g: Magnitude of gravity [m/s²].
+        fv: Viscous friction coefficients (f_v1, f_v2) [N·m·s/rad].
+        fs: Coulomb friction levels (f_s1, f_s2) [N·m].
+
+    Returns:
+        θ, shape (9,).
+    """
+    for name, value in (("m1", m1), ("m2", m2), ("a1", a1), ("g", g)):
+        if not np.isfinite(value) or value < 0:
+            raise NonPhysicalParameterError(
+                f"{name} = {value!r} must be a finite, non-negative number", name, value
+            )
+    return np.array(
+        [
+            (m1 + m2) * a1**2 + m2 * a2**2,
+            m2 * a2**2,
+            m2 * a1 * a2,
+            (m1 + m2) * g * a1,
+            m2 * g * a2,
+            fv[0],
+            fv[1],
+            fs[0],
+            fs[1],
+        ],
+        dtype=float,
+    )
+
+
+def coulomb_sign(dq: np.ndarray) -> np.ndarray:
+    """The sign function of the Coulomb friction F_s(q̇) = f_s sgn(q̇) (eq. 6).
+
+    One function for the plant, the regressors and the hand-written model, so that they agree
+    to the last bit. At q̇ = 0 exactly it is 0: there is no stiction model, a joint at rest
+    feels no Coulomb torque (the paper's sgn with sgn(0) = 0).
+    """
+    return np.sign(dq)
