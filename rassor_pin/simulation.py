@@ -1,0 +1,374 @@
+"""The fixed-rate closed loop: Pinocchio plant, sensor and actuator models, controller.
+
+Each control period h = 1/rate:
+
+1. the sensors read the plant (q, q̇) and the torque applied over the last period;
+2. the controller (eq. 15 + ICL eq. 26) returns τ for [t, t + h), held constant (ZOH);
+3. the actuators saturate τ at their limits;
+4. the plant, q̈ = ABA(q, q̇, τ − F_v q̇ − F_s sgn(q̇)), is integrated over h by RK4 in
+   ``substeps`` steps. The Coulomb sign is the same function as in the regressors
+   (:func:`rassor_pin.theta.coulomb_sign`, 0 at q̇ = 0: no stiction).
+
+Divergence (a non-finite or runaway state) raises :class:`SimulationDivergedError` at once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .controller import Gains, ICLController
+from .exceptions import SimulationDivergedError
+from .model import RobotModel
+from .regressor import Regressor
+from .theta import N_THETA
+from .trajectory import CosineTrajectory
+
+__all__ = [
+    "ActuatorModel",
+    "SensorModel",
+    "SimulationResult",
+    "simulate",
+]
+
+MAX_RATE = 1e3
+"""|q̇| [rad/s] beyond which the run is declared diverged."""
+MAX_ANGLE = 1e4
+"""|q| [rad] beyond which the run is declared diverged."""
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """What the controller measures (defaults: perfect sensors).
+
+    Attributes:
+        q_noise_std: White noise on q [rad].
+        dq_noise_std: White noise on q̇ [rad/s] (when q̇ is sensed).
+        tau_noise_std: White noise on the measured torque [N·m].
+        tau_bias: Constant torque-sensor bias per joint [N·m].
+        tau_drift: Linear torque-sensor drift per joint [N·m/s].
+        encoder_counts_per_rev: Quantize q to this many counts per revolution; q̇ is then
+            the backward difference of the (noisy, quantized) readings, low-pass filtered.
+        velocity_filter_hz: Cut-off of the first-order filter on differentiated q̇ [Hz].
+        seed: Seed of the noise generator.
+    """
+
+    q_noise_std: float = 0.0
+    dq_noise_std: float = 0.0
+    tau_noise_std: float = 0.0
+    tau_bias: tuple[float, float] = (0.0, 0.0)
+    tau_drift: tuple[float, float] = (0.0, 0.0)
+    encoder_counts_per_rev: int | None = None
+    velocity_filter_hz: float = 50.0
+    seed: int = 0
+
+    @property
+    def perfect(self) -> bool:
+        """No noise, bias, drift or quantization."""
+        return (
+            self.q_noise_std == 0
+            and self.dq_noise_std == 0
+            and self.tau_noise_std == 0
+            and not any(self.tau_bias)
+            and not any(self.tau_drift)
+            and self.encoder_counts_per_rev is None
+        )
+
+
+@dataclass(frozen=True)
+class ActuatorModel:
+    """Torque limits (defaults: ideal actuators).
+
+    Attributes:
+        saturate: Clip τ at the URDF's ``<limit effort>`` (times ``effort_scale``).
+        effort_scale: Multiplier on the URDF effort limits.
+        tau_limit: Explicit limits per joint [N·m]; overrides the URDF's.
+    """
+
+    saturate: bool = False
+    effort_scale: float = 1.0
+    tau_limit: tuple[float, float] | None = None
+
+    def limits(self, robot: RobotModel) -> np.ndarray | None:
+        """The limits in force [N·m], or ``None``."""
+        if self.tau_limit is not None:
+            return np.asarray(self.tau_limit, dtype=float)
+        if self.saturate:
+            lim = robot.effort_limit * self.effort_scale
+            if np.any(lim <= 0):
+                raise ValueError(
+                    f"URDF effort limits {robot.effort_limit.tolist()} N·m must be > 0 to saturate"
+                )
+            return lim
+        return None
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Every signal of one closed-loop run, one row per control period.
+
+    Attributes:
+        t: Sample times [s], shape (n,).
+        q, dq: True joint angles [rad] and rates [rad/s], (n, 2).
+        q_meas, dq_meas: Measured angles and rates, (n, 2).
+        qd, dqd: Desired angles and rates, (n, 2).
+        e: Tracking error q_d − q (true) [rad], (n, 2).
+        tau_cmd: Commanded torque [N·m], (n, 2).
+        tau: Applied (saturated) torque [N·m], (n, 2).
+        tau_meas: Measured torque over the previous period [N·m], (n, 2).
+        theta_hat: θ̂ used at each sample, (n, 9).
+        theta: True θ, (9,).
+        t_lambda, lambda_min: λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} sampled every ``lambda_every`` periods.
+        excitation_time: When λ_min first reached the threshold [s], or ``None``.
+        stack_points: Points in the history stack at the end.
+        S, b: Final Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
+        robot: The plant's model.
+        gains: The gains used.
+        rate: Control rate [Hz].
+        wall_s: Wall-clock time of the run [s].
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    q_meas: np.ndarray
+    dq_meas: np.ndarray
+    qd: np.ndarray
+    dqd: np.ndarray
+    e: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    tau_meas: np.ndarray
+    theta_hat: np.ndarray
+    theta: np.ndarray
+    t_lambda: np.ndarray
+    lambda_min: np.ndarray
+    excitation_time: float | None
+    stack_points: int
+    S: np.ndarray
+    b: np.ndarray
+    robot: RobotModel
+    gains: Gains
+    rate: float
+    wall_s: float
+
+    @property
+    def duration(self) -> float:
+        """Simulated time [s]."""
+        return float(self.t[-1])
+
+
+class _Plant:
+    """RK4 on Pinocchio's ABA with viscous + Coulomb friction."""
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.offset = robot.q_offset
+        self.fv = np.asarray(robot.model.damping, dtype=float).copy()
+        self.fs = np.asarray(robot.model.friction, dtype=float).copy()
+
+    def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        friction = self.fv * v + self.fs * np.sign(v)
+        return pin.aba(self.model, self.data, q - self.offset, v, tau - friction)
+
+    def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, n: int):  # type: ignore[no-untyped-def]
+        dt = h / n
+        for _ in range(n):
+            a1 = self.accel(q, v, tau)
+            v2 = v + 0.5 * dt * a1
+            a2 = self.accel(q + 0.5 * dt * v, v2, tau)
+            v3 = v + 0.5 * dt * a2
+            a3 = self.accel(q + 0.5 * dt * v2, v3, tau)
+            v4 = v + dt * a3
+            a4 = self.accel(q + dt * v3, v4, tau)
+            q = q + dt / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
+            v = v + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        return q, v
+
+
+class _Sensors:
+    def __init__(self, model: SensorModel, dt: float) -> None:
+        self.m = model
+        self.dt = dt
+        self.rng = np.random.default_rng(model.seed)
+        self.bias = np.asarray(model.tau_bias, dtype=float)
+        self.drift = np.asarray(model.tau_drift, dtype=float)
+        self.count_rad = (
+            None if model.encoder_counts_per_rev is None else 2 * math.pi / model.encoder_counts_per_rev
+        )
+        wc = 2 * math.pi * model.velocity_filter_hz
+        self.beta = math.exp(-wc * dt)
+        self._prev_q: np.ndarray | None = None
+        self._dq_f = np.zeros(2)
+
+    def read(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        m = self.m
+        qm = q + self.rng.normal(0.0, m.q_noise_std, 2) if m.q_noise_std > 0 else q.copy()
+        if self.count_rad is not None:
+            qm = np.round(qm / self.count_rad) * self.count_rad
+            if self._prev_q is None:
+                self._dq_f = dq.copy()
+            else:
+                raw = (qm - self._prev_q) / self.dt
+                self._dq_f = self.beta * self._dq_f + (1 - self.beta) * raw
+            self._prev_q = qm
+            return qm, self._dq_f.copy()
+        dqm = dq + self.rng.normal(0.0, m.dq_noise_std, 2) if m.dq_noise_std > 0 else dq.copy()
+        return qm, dqm
+
+    def torque(self, t: float, tau: np.ndarray) -> np.ndarray:
+        m = self.m
+        out = tau + self.bias + self.drift * t
+        if m.tau_noise_std > 0:
+            out = out + self.rng.normal(0.0, m.tau_noise_std, 2)
+        return out
+
+
+def simulate(
+    robot: RobotModel,
+    trajectory: CosineTrajectory,
+    gains: Gains | None = None,
+    *,
+    duration: float = 20.0,
+    rate: float = 1000.0,
+    q0: np.ndarray | None = None,
+    dq0: np.ndarray | None = None,
+    theta_hat0: np.ndarray | None = None,
+    sensors: SensorModel | None = None,
+    actuators: ActuatorModel | None = None,
+    substeps: int = 1,
+    lambda_every: int = 10,
+    implicit: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> SimulationResult:
+    """Run the closed loop of the paper's §V (by default with its initial conditions).
+
+    Args:
+        robot: The plant (and, through its URDF's structure, the controller's regressors).
+        trajectory: Desired trajectory.
+        gains: Controller gains and stack policy (paper Table 1 by default).
+        duration: Simulated time [s]; must exceed the window Δt.
+        rate: Control rate [Hz].
+        q0, dq0: Initial angles [rad] and rates [rad/s] (paper §V by default).
+        theta_hat0: θ̂(0) (zeros by default).
+        sensors: Sensor model (perfect by default).
+        actuators: Actuator model (ideal by default).
+        substeps: RK4 steps per control period.
+        lambda_every: Record λ_min every this many periods.
+        implicit: Implicit ICL update (explicit Euler if ``False``, for comparison).
+        progress: Called with the number of periods done, every 1 % of the run.
+
+    Raises:
+        SimulationDivergedError: the state became non-finite or ran away.
+        ValueError: duration <= Δt, bad rate, substeps < 1.
+    """
+    gains = gains or Gains()
+    sensors = sensors or SensorModel()
+    actuators = actuators or ActuatorModel()
+    if not (duration > gains.window):
+        raise ValueError(f"duration = {duration!r} s must exceed the window Δt = {gains.window} s")
+    if substeps < 1:
+        raise ValueError(f"substeps = {substeps!r} must be >= 1")
+    if q0 is None:
+        q0 = np.array([math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2])
+    if dq0 is None:
+        dq0 = np.zeros(2)
+    limits = actuators.limits(robot)
+    regressor = Regressor(robot)
+    controller = ICLController(
+        regressor, trajectory, gains, rate, theta_hat0, implicit=implicit, tau_limit=limits
+    )
+    plant = _Plant(robot)
+    sens = _Sensors(sensors, controller.dt)
+    h = controller.dt
+    n = int(round(duration * rate)) + 1
+    arrays = {
+        name: np.empty((n, 2))
+        for name in ("q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau_cmd", "tau", "tau_meas")
+    }
+    theta_hist = np.empty((n, N_THETA))
+    t_arr = np.arange(n) * h
+    lam_t: list[float] = []
+    lam_v: list[float] = []
+    q = np.array(q0, dtype=float)
+    dq = np.array(dq0, dtype=float)
+    tau_applied = np.zeros(2)
+    every = max(1, n // 100)
+    start = time.perf_counter()
+    A_q, A_dq, A_qm, A_dqm = arrays["q"], arrays["dq"], arrays["q_meas"], arrays["dq_meas"]
+    A_qd, A_dqd, A_tc, A_ta, A_tm = (
+        arrays["qd"],
+        arrays["dqd"],
+        arrays["tau_cmd"],
+        arrays["tau"],
+        arrays["tau_meas"],
+    )
+    stack = controller.stack
+    traj = trajectory
+    for k in range(n):
+        t = k * h
+        qm, dqm = sens.read(t, q, dq)
+        tau_m = sens.torque(t, tau_applied)
+        theta_hist[k] = controller.theta_hat
+        tau_cmd = controller.step(t, qm, dqm, tau_m if k > 0 else None)
+        tau_applied = tau_cmd if limits is None else np.clip(tau_cmd, -limits, limits)
+        A_q[k], A_dq[k], A_qm[k], A_dqm[k] = q, dq, qm, dqm
+        A_tc[k], A_ta[k], A_tm[k] = tau_cmd, tau_applied, tau_m
+        A_qd[k] = controller.qd
+        if k % lambda_every == 0:
+            lam_t.append(t)
+            lam_v.append(stack.lambda_min())
+        q, dq = plant.step(q, dq, tau_applied, h, substeps)
+        s = q[0] + q[1] + dq[0] + dq[1]
+        if not math.isfinite(s) or abs(dq[0]) > MAX_RATE or abs(dq[1]) > MAX_RATE or abs(
+            q[0]
+        ) + abs(q[1]) > MAX_ANGLE:
+            raise SimulationDivergedError(
+                f"the closed loop diverged at t = {t + h:.4f} s (q = {q.tolist()} rad, "
+                f"q̇ = {dq.tolist()} rad/s); lower the gains (k, gamma, k_icl) or the "
+                "trajectory's speed, or check the torque limits",
+                t + h,
+                q,
+                dq,
+                controller.theta_hat,
+            )
+        if progress is not None and (k + 1) % every == 0:
+            progress(k + 1)
+    if not np.all(np.isfinite(theta_hist[-1])):
+        raise SimulationDivergedError(
+            "θ̂ became non-finite; lower gamma or k_icl", float(t_arr[-1]), q, dq, theta_hist[-1]
+        )
+    qd_all, dqd_all, _ = traj.evaluate(t_arr)
+    A_dqd[:] = dqd_all
+    wall = time.perf_counter() - start
+    return SimulationResult(
+        t=t_arr,
+        q=A_q,
+        dq=A_dq,
+        q_meas=A_qm,
+        dq_meas=A_dqm,
+        qd=A_qd,
+        dqd=A_dqd,
+        e=A_qd - A_q,
+        tau_cmd=A_tc,
+        tau=A_ta,
+        tau_meas=A_tm,
+        theta_hat=theta_hist,
+        theta=robot.theta.copy(),
+        t_lambda=np.asarray(lam_t),
+        lambda_min=np.asarray(lam_v),
+        excitation_time=stack.excitation_time,
+        stack_points=stack.points,
+        S=stack.S.copy(),
+        b=stack.b.copy(),
+        robot=robot,
+        gains=gains,
+        rate=float(rate),
+        wall_s=wall,
+    )
