@@ -22,8 +22,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .theta import N_THETA
+
+_dpotrf = lapack.dpotrf
+_dpotrs = lapack.dpotrs
 
 __all__ = [
     "POLICIES",
@@ -71,6 +75,8 @@ class IntegralWindow:
         self._dT = np.zeros((n, 2))  # ∫τ over each interval
         self._sumY = np.zeros((2, N_THETA))
         self._sumT = np.zeros(2)
+        self._cross = np.zeros(n, dtype=bool)  # a q̇ sign change inside each interval
+        self.reversals = 0  # intervals in the window with a sign change
         self._prev_Y4: np.ndarray | None = None
         self._prev_dq: np.ndarray | None = None
         self.count = 0  # samples pushed
@@ -96,12 +102,20 @@ class IntegralWindow:
         if self._prev_Y4 is not None and self._prev_dq is not None:
             h = self.dt
             inc = 0.5 * h * (self._prev_Y4 + Y4)
+            crossed = False
             for i in (0, 1):
-                v0, v1 = self._prev_dq[i], dq[i]
-                if v0 * v1 < 0.0:  # sign change inside the period: exact for linear q̇
+                v0, v1 = float(self._prev_dq[i]), float(dq[i])
+                if (v0 < 0.0 < v1) or (v1 < 0.0 < v0) or ((v0 == 0.0) != (v1 == 0.0)):
+                    # sign change (or start/stop) inside the period: exact for linear q̇
                     f = abs(v0) / (abs(v0) + abs(v1))
-                    inc[i, 7 + i] = h * (f * np.sign(v0) + (1.0 - f) * np.sign(v1))
+                    inc[i, 7 + i] = h * (
+                        f * math.copysign(1.0, v0) * (v0 != 0.0)
+                        + (1.0 - f) * math.copysign(1.0, v1) * (v1 != 0.0)
+                    )
+                    crossed = True
             j = (k - 1) % self.n
+            self.reversals += int(crossed) - int(self._cross[j])
+            self._cross[j] = crossed
             self._sumY += inc - self._dY[j]
             self._dY[j] = inc
             dT = h * np.asarray(tau_interval, dtype=float)
@@ -124,6 +138,11 @@ class StackPolicy:
     """How data enter the history stack.
 
     Attributes:
+        skip_reversals: Leave out windows in which a joint's velocity changes sign. Near
+            q̇ = 0 Coulomb friction is set-valued (stiction, or chattering of the sgn(q̇)
+            feed-forward), so samples cannot integrate it: such windows carry errors that a
+            cumulative stack would keep forever. ``None``: on for ``"cumulative"``, off for
+            ``"paper"`` (which takes every sample).
         name: ``"paper"``: a point every controller sample, each of weight 1, until
             λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} reaches ``lambda_stop``, then frozen (paper §V).
             ``"cumulative"`` (the default): a point every sample with weight
@@ -137,7 +156,15 @@ class StackPolicy:
 
     name: str = "cumulative"
     lambda_stop: float = 20.0
-    data_gain: float = 1000.0
+    data_gain: float = 1e5
+    skip_reversals: bool | None = None
+
+    @property
+    def skips_reversals(self) -> bool:
+        """Whether windows containing a velocity reversal are left out."""
+        if self.skip_reversals is None:
+            return self.name != "paper"
+        return self.skip_reversals
 
     def __post_init__(self) -> None:
         if self.name not in POLICIES:
@@ -151,6 +178,9 @@ class StackPolicy:
 class HistoryStack:
     """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ over the selected data points (eq. 26).
 
+    Every point of a policy has the same weight w, so the unweighted sums are kept and
+    scaled on demand.
+
     Args:
         policy: Which points enter, with which weight.
         dt: Sample period h [s].
@@ -160,20 +190,30 @@ class HistoryStack:
         self.policy = policy
         self.dt = dt
         self.weight = 1.0 if policy.name == "paper" else policy.data_gain * dt
-        self.S = np.zeros((N_THETA, N_THETA))
-        self.b = np.zeros(N_THETA)
+        self.S_raw = np.zeros((N_THETA, N_THETA))
+        self.b_raw = np.zeros(N_THETA)
         self.points = 0
         self.frozen = False
         self.excitation_time: float | None = None
-        self._shift = np.eye(N_THETA) * policy.lambda_stop
+        self._stop_raw = policy.lambda_stop / self.weight
+        self._shift = np.eye(N_THETA) * self._stop_raw
+
+    @property
+    def S(self) -> np.ndarray:
+        """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, shape (9, 9)."""
+        return self.weight * self.S_raw
+
+    @property
+    def b(self) -> np.ndarray:
+        """Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ, shape (9,)."""
+        return self.weight * self.b_raw
 
     def add(self, calY: np.ndarray, calT: np.ndarray, t: float) -> bool:
         """Offer the point (𝒴, 𝒯) taken at time t [s]; returns whether it was added."""
         if self.frozen:
             return False
-        w = self.weight
-        self.S += w * (calY.T @ calY)
-        self.b += w * (calY.T @ calT)
+        self.S_raw += calY.T @ calY
+        self.b_raw += calT @ calY
         self.points += 1
         if self.excitation_time is None and self._reached():
             self.excitation_time = t
@@ -182,20 +222,20 @@ class HistoryStack:
         return True
 
     def _reached(self) -> bool:
-        """λ_min(S) >= lambda_stop, tested by a Cholesky factorization of S − λ_stop I."""
-        try:
-            np.linalg.cholesky(self.S - self._shift)
-        except np.linalg.LinAlgError:
+        """λ_min(S) >= lambda_stop, by a Cholesky factorization of S − λ_stop I (after the
+        necessary condition trace(S) >= 9 λ_stop)."""
+        if self.S_raw.trace() < N_THETA * self._stop_raw:
             return False
-        return True
+        _, info = _dpotrf(self.S_raw - self._shift, lower=0, clean=0)
+        return info == 0
 
     def lambda_min(self) -> float:
         """λ_min{Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ}."""
-        return lambda_min(self.S)
+        return self.weight * lambda_min(self.S_raw)
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
         """Σ wᵢ 𝒴ᵢᵀ(𝒯ᵢ − 𝒴ᵢ θ) = b − S θ (the ICL term of eq. 26 before k_icl Γ)."""
-        return self.b - self.S @ theta
+        return self.weight * (self.b_raw - self.S_raw @ theta)
 
 
 class ICLEstimator:
@@ -229,10 +269,15 @@ class ICLEstimator:
         self.stack = HistoryStack(policy, dt)
         self.theta_hat = np.array(theta0, dtype=float)
         self.implicit = implicit
-        self._hG = self.dt * self.gamma
-        self._hkG = self.dt * self.k_icl * self.gamma
-        self._eye = np.eye(N_THETA)
-        self._A_inv: np.ndarray | None = None  # cached (I + h k Γ S)⁻¹ while S is frozen
+        self._skip_reversals = policy.skips_reversals
+        # Implicit step, written symmetric positive definite for a Cholesky solve:
+        # (Γ⁻¹ + h k_icl S) θ̂⁺ = Γ⁻¹ θ̂ + h (Y2ᵀ r + k_icl b).
+        self._Ginv = np.linalg.inv(self.gamma)
+        self._Ginv = 0.5 * (self._Ginv + self._Ginv.T)
+        self._scalar_gamma = bool(np.allclose(self.gamma, self.gamma[0, 0] * np.eye(N_THETA)))
+        self._g0 = float(self.gamma[0, 0])
+        self._hkw = self.dt * self.k_icl * self.stack.weight
+        self._factor: np.ndarray | None = None  # Cholesky factor while S is unchanged
 
     def update(
         self,
@@ -255,22 +300,25 @@ class ICLEstimator:
         """
         data = self.window.push(momentum, Y4, dq, tau_interval)
         changed = False
-        if data is not None:
+        if data is not None and not (
+            self._skip_reversals and self.window.reversals > 0
+        ):
             changed = self.stack.add(data[0], data[1], t)
-        S, b = self.stack.S, self.stack.b
+        stack = self.stack
         th = self.theta_hat
+        h = self.dt
         if self.implicit:
-            rhs = th + self._hG @ gradient + self._hkG @ b
-            if changed or self._A_inv is None:
-                if changed and not self.stack.frozen:
-                    self._A_inv = None
-                    th_new = np.linalg.solve(self._eye + self._hkG @ S, rhs)
-                else:
-                    self._A_inv = np.linalg.inv(self._eye + self._hkG @ S)
-                    th_new = self._A_inv @ rhs
-            else:
-                th_new = self._A_inv @ rhs
+            Ginv_th = th / self._g0 if self._scalar_gamma else self._Ginv @ th
+            rhs = Ginv_th + h * gradient + self._hkw * stack.b_raw
+            if changed or self._factor is None:
+                c, info = _dpotrf(self._Ginv + self._hkw * stack.S_raw, lower=0, clean=0)
+                if info != 0:
+                    raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")
+                self._factor = c
+            th_new, _ = _dpotrs(self._factor, rhs, lower=0)
         else:
-            th_new = th + self._hG @ gradient + self._hkG @ (b - S @ th)
+            th_new = th + h * (self.gamma @ gradient) + self._hkw * (
+                self.gamma @ (stack.b_raw - stack.S_raw @ th)
+            )
         self.theta_hat = th_new
         return th_new

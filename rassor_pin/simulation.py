@@ -164,7 +164,14 @@ class SimulationResult:
 
 
 class _Plant:
-    """RK4 on Pinocchio's ABA with viscous + Coulomb friction."""
+    """RK4 on Pinocchio's ABA with viscous + Coulomb friction, exact at friction switches.
+
+    Within a period the Coulomb sign of each joint is held fixed, so every RK4 step
+    integrates a smooth right-hand side. When a joint's velocity changes sign inside the
+    step, the crossing is located (regula falsi on the step fraction), the state is advanced
+    to it and the rest of the step is integrated with the new sign. A joint at rest takes
+    the sign of the acceleration it would have without Coulomb friction (no stiction).
+    """
 
     def __init__(self, robot: RobotModel) -> None:
         self.model = robot.model
@@ -172,24 +179,78 @@ class _Plant:
         self.offset = robot.q_offset
         self.fv = np.asarray(robot.model.damping, dtype=float).copy()
         self.fs = np.asarray(robot.model.friction, dtype=float).copy()
+        self.has_coulomb = bool(np.any(self.fs != 0))
 
-    def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        friction = self.fv * v + self.fs * np.sign(v)
-        return pin.aba(self.model, self.data, q - self.offset, v, tau - friction)
+    def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, sgn: np.ndarray) -> np.ndarray:
+        return pin.aba(
+            self.model, self.data, q - self.offset, v, tau - self.fv * v - self.fs * sgn
+        )
+
+    def _rk4(self, q, v, tau, sgn, dt):  # type: ignore[no-untyped-def]
+        a1 = self.accel(q, v, tau, sgn)
+        v2 = v + 0.5 * dt * a1
+        a2 = self.accel(q + 0.5 * dt * v, v2, tau, sgn)
+        v3 = v + 0.5 * dt * a2
+        a3 = self.accel(q + 0.5 * dt * v2, v3, tau, sgn)
+        v4 = v + dt * a3
+        a4 = self.accel(q + dt * v3, v4, tau, sgn)
+        return q + dt / 6.0 * (v + 2 * v2 + 2 * v3 + v4), v + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+
+    def _start_sign(self, q, v, tau):  # type: ignore[no-untyped-def]
+        sgn = np.sign(v)
+        if self.has_coulomb and (v[0] == 0.0 or v[1] == 0.0):
+            a = self.accel(q, v, tau, sgn)
+            sgn = np.where(v == 0.0, np.sign(a), sgn)
+        return sgn
 
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, n: int):  # type: ignore[no-untyped-def]
         dt = h / n
         for _ in range(n):
-            a1 = self.accel(q, v, tau)
-            v2 = v + 0.5 * dt * a1
-            a2 = self.accel(q + 0.5 * dt * v, v2, tau)
-            v3 = v + 0.5 * dt * a2
-            a3 = self.accel(q + 0.5 * dt * v2, v3, tau)
-            v4 = v + dt * a3
-            a4 = self.accel(q + dt * v3, v4, tau)
-            q = q + dt / 6.0 * (v + 2 * v2 + 2 * v3 + v4)
-            v = v + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+            q, v = self._step_one(q, v, tau, dt)
         return q, v
+
+    def _step_one(self, q, v, tau, dt):  # type: ignore[no-untyped-def]
+        sgn = self._start_sign(q, v, tau)
+        remaining = dt
+        for _ in range(4):  # at most a few switches per step
+            qn, vn = self._rk4(q, v, tau, sgn, remaining)
+            if not self.has_coulomb:
+                return qn, vn
+            crossed = (sgn != 0) & (vn * sgn < 0)
+            if not crossed.any():
+                return qn, vn
+            # Earliest crossing: regula falsi (Illinois) on the fraction f of the step.
+            f_best = 1.0
+            j_best = 0
+            for j in np.flatnonzero(crossed):
+                lo, hi = 0.0, 1.0
+                v_lo, v_hi = float(v[j]), float(vn[j])
+                f = 1.0
+                for _it in range(6):
+                    f = lo + (hi - lo) * v_lo / (v_lo - v_hi)
+                    _, vf = self._rk4(q, v, tau, sgn, f * remaining)
+                    vj = float(vf[j])
+                    if abs(vj) <= 1e-12:
+                        break
+                    if vj * v_lo > 0:
+                        lo, v_lo = f, vj
+                        v_hi *= 0.5
+                    else:
+                        hi, v_hi = f, vj
+                        v_lo *= 0.5
+                if f < f_best:
+                    f_best, j_best = f, int(j)
+            q, v = self._rk4(q, v, tau, sgn, f_best * remaining)
+            v = v.copy()
+            v[j_best] = 0.0
+            remaining *= 1.0 - f_best
+            sgn = sgn.copy()
+            sgn[j_best] = 0.0
+            a = self.accel(q, v, tau, sgn)
+            sgn[j_best] = np.sign(a[j_best])
+            if remaining <= 0.0:
+                return q, v
+        return self._rk4(q, v, tau, sgn, remaining)
 
 
 class _Sensors:
