@@ -12,9 +12,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # for `import urdf_factory`
 
-import urdf_factory  # noqa: E402
+import urdf_factory
 
-from rassor_pin.model import RobotModel, load_model  # noqa: E402
+from rassor_pin.model import RobotModel, load_model
 
 SEED = 12345
 N_STATES = 20
