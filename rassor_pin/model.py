@@ -52,8 +52,9 @@ EARTH_GRAVITY = 9.80665
 DEFAULT_URDF = "rassor.urdf"
 REGOLITH_LINK = "regolith"
 
-TOL_AXIS = 1e-6
-"""Tolerance on axis parallelism and on gravity lying in the plane (|cos|, dimensionless)."""
+TOL_AXIS = 1e-4
+"""Tolerance on axis parallelism and on gravity lying in the plane (|cos|, dimensionless);
+``rpy="1.5708 0 0"`` (π/2 rounded) leaves 3.7e-6, well inside."""
 TOL_ANGLE = 1e-4
 """Largest accepted angle of a centre of mass off the arm's line, or of the arm off horizontal
 at q = 0 [rad]; beyond it the sin terms that θ cannot express are refused."""
@@ -449,6 +450,27 @@ def _check_xml_structure(root: ET.Element, path: Path | None) -> None:
             path,
             names,
         )
+    for link in root.iter("link"):
+        mass_el = link.find("inertial/mass")
+        if mass_el is None:
+            continue
+        raw = mass_el.get("value", "")
+        try:
+            mass = float(raw)
+        except ValueError:
+            raise NonPhysicalParameterError(
+                f"{path or '<string>'}: link {link.get('name')!r}: <mass value={raw!r}> is not a "
+                "number",
+                f"{link.get('name')}.mass",
+                raw,
+            ) from None
+        if not math.isfinite(mass) or mass < 0:
+            raise NonPhysicalParameterError(
+                f"{path or '<string>'}: link {link.get('name')!r}: mass {mass} kg must be >= 0 "
+                "(and finite); fix its <mass value=...>",
+                f"{link.get('name')}.mass",
+                mass,
+            )
     inertial_links = {
         link.get("name") for link in root.iter("link") if link.find("inertial") is not None
     }
@@ -474,8 +496,11 @@ def _fixed_link_inertia(model: pin.Model, link: str) -> pin.Inertia | None:
         return None
     # Pinocchio stores a merged link's inertia on the frame of its fixed joint (or the body's).
     total = frame.placement.act(frame.inertia)
-    if frame.previousFrame < len(model.frames):
-        prev = model.frames[frame.previousFrame]
+    parent = getattr(frame, "parentFrame", None)
+    if parent is None:  # pinocchio < 3.2
+        parent = frame.previousFrame
+    if parent < len(model.frames):
+        prev = model.frames[parent]
         if prev.type == pin.FrameType.FIXED_JOINT:
             total = total + prev.placement.act(prev.inertia)
     return total

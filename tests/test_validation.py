@@ -311,13 +311,6 @@ def test_massless_drum():
     assert info.value.name == "drum.mass"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="package bug: a fixed child link's negative mass is merged into its body and only "
-    "the body's total mass is checked (model.py _finish / _check_xml_structure), so a "
-    "regolith link of -1 kg loads with m_reg = -1",
-)
 def test_negative_regolith_mass_is_refused():
     u = uf.shipped()
     uf.set_inertial(u, "regolith", -1.0)

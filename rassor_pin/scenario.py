@@ -1,0 +1,460 @@
+"""A simulation scenario: robot, gains, initial conditions, trajectory, run, sensors, actuators.
+
+Read from TOML; every key is optional and falls back on the paper's Table 1 and §V set-up
+(:func:`default_scenario`). Unknown keys and bad values raise :class:`ScenarioError` naming
+the key. Sections and keys (SI units):
+
+.. code-block:: toml
+
+    [robot]       # urdf = "path.urdf" (relative to the scenario file), gravity [m/s²],
+                  # regolith_mass [kg] (replaces m_reg, keeps a2), q_offset [rad, rad]
+    [gains]       # k, alpha [1/s], gamma (scalar or 9 numbers), k_icl, window [s],
+                  # lambda_stop, policy ("cumulative" | "paper"), data_gain [1/s],
+                  # skip_reversals (bool)
+    [initial]     # q [rad, rad], dq [rad/s, rad/s], theta_hat (9 numbers)
+    [trajectory]  # q1 = {offset = 1.0, cos = [[0.1, 1.0, 0.0]]}; q2 likewise
+                  # (q_i(t) = offset + Σ A cos(ω t + φ); A rad, ω rad/s, φ rad)
+    [run]         # duration [s], rate [Hz], substeps
+    [sensors]     # q_noise_std [rad], dq_noise_std [rad/s], tau_noise_std [N·m],
+                  # tau_bias [N·m ×2], tau_drift [N·m/s ×2], encoder_counts_per_rev,
+                  # velocity_filter_hz [Hz], seed
+    [actuators]   # saturate (bool, URDF effort limits), effort_scale, tau_limit [N·m ×2]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .controller import Gains
+from .exceptions import NonPhysicalParameterError, RassorError, ScenarioError
+from .icl import POLICIES, StackPolicy
+from .model import LUNAR_GRAVITY, RobotModel, load_model
+from .simulation import ActuatorModel, SensorModel, SimulationResult, simulate
+from .trajectory import CosineTrajectory, JointCosines, paper_trajectory
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "RobotSettings",
+    "RunSettings",
+    "Scenario",
+    "default_scenario",
+    "load_scenario",
+    "parse_scenario",
+    "run_scenario",
+]
+
+PAPER_Q0 = (math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2)
+"""The paper's initial angles q(0) [rad] (§V)."""
+
+
+@dataclass(frozen=True)
+class RobotSettings:
+    """Which robot: URDF (``None``: shipped), gravity [m/s²], regolith mass [kg] or ``None``
+    (keep the URDF's), q_offset [rad]."""
+
+    urdf: str | None = None
+    gravity: float = LUNAR_GRAVITY
+    regolith_mass: float | None = None
+    q_offset: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class InitialSettings:
+    """Initial state: q(0) [rad], q̇(0) [rad/s], θ̂(0) (``None``: zeros)."""
+
+    q: tuple[float, float] = PAPER_Q0
+    dq: tuple[float, float] = (0.0, 0.0)
+    theta_hat: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Duration [s], control rate [Hz], RK4 steps per control period."""
+
+    duration: float = 20.0
+    rate: float = 1000.0
+    substeps: int = 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything a simulation needs (paper Table 1 and §V by default)."""
+
+    robot: RobotSettings = field(default_factory=RobotSettings)
+    gains: Gains = field(default_factory=Gains)
+    initial: InitialSettings = field(default_factory=InitialSettings)
+    trajectory: CosineTrajectory = field(default_factory=paper_trajectory)
+    run: RunSettings = field(default_factory=RunSettings)
+    sensors: SensorModel = field(default_factory=SensorModel)
+    actuators: ActuatorModel = field(default_factory=ActuatorModel)
+    source: Path | None = None
+
+    def load_robot(self, with_geometry: bool = False) -> RobotModel:
+        """The plant's model: the URDF under gravity, with the scenario's regolith mass."""
+        robot = load_model(
+            self.robot.urdf,
+            self.robot.gravity,
+            q_offset=self.robot.q_offset,
+            with_geometry=with_geometry,
+        )
+        if self.robot.regolith_mass is not None:
+            robot = robot.with_regolith_mass(self.robot.regolith_mass)
+        return robot
+
+    def to_dict(self) -> dict[str, Any]:
+        """The TOML-file form (every key)."""
+        g = self.gains
+        gamma: Any = g.gamma
+        if not isinstance(gamma, int | float):
+            gamma = np.asarray(gamma).tolist()
+        robot: dict[str, Any] = {
+            "gravity": self.robot.gravity,
+            "q_offset": list(self.robot.q_offset),
+        }
+        if self.robot.urdf is not None:
+            robot["urdf"] = self.robot.urdf
+        if self.robot.regolith_mass is not None:
+            robot["regolith_mass"] = self.robot.regolith_mass
+        initial: dict[str, Any] = {"q": list(self.initial.q), "dq": list(self.initial.dq)}
+        if self.initial.theta_hat is not None:
+            initial["theta_hat"] = list(self.initial.theta_hat)
+        sensors = {k: v for k, v in dataclasses.asdict(self.sensors).items() if v is not None}
+        sensors = {k: list(v) if isinstance(v, tuple) else v for k, v in sensors.items()}
+        actuators = {k: v for k, v in dataclasses.asdict(self.actuators).items() if v is not None}
+        actuators = {k: list(v) if isinstance(v, tuple) else v for k, v in actuators.items()}
+        gains: dict[str, Any] = {
+            "k": g.k,
+            "alpha": g.alpha,
+            "gamma": gamma,
+            "k_icl": g.k_icl,
+            "window": g.window,
+            "lambda_stop": g.policy.lambda_stop,
+            "policy": g.policy.name,
+            "data_gain": g.policy.data_gain,
+        }
+        if g.policy.skip_reversals is not None:
+            gains["skip_reversals"] = g.policy.skip_reversals
+        return {
+            "robot": robot,
+            "gains": gains,
+            "initial": initial,
+            "trajectory": {
+                "q1": self.trajectory.joints[0].to_dict(),
+                "q2": self.trajectory.joints[1].to_dict(),
+            },
+            "run": dataclasses.asdict(self.run),
+            "sensors": sensors,
+            "actuators": actuators,
+        }
+
+    def to_toml(self) -> str:
+        """The scenario as TOML text (round-trips through :func:`parse_scenario`)."""
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
+
+
+def default_scenario() -> Scenario:
+    """The paper's simulation (Table 1, §V): 3 kg regolith, lunar gravity, 20 s at 1 kHz."""
+    return Scenario()
+
+
+# --- parsing --------------------------------------------------------------------------------
+
+
+def _number(key: str, value: Any, path: Path | None, *, positive: bool = False,
+            nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ScenarioError(f"must be a finite number, got {value!r}", key, value, path)
+    if positive and value <= 0:
+        raise ScenarioError(f"must be > 0, got {value!r}", key, value, path)
+    if nonneg and value < 0:
+        raise ScenarioError(f"must be >= 0, got {value!r}", key, value, path)
+    return float(value)
+
+
+def _vector(key: str, value: Any, n: int, path: Path | None, *, nonneg: bool = False
+            ) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple) or len(value) != n:
+        raise ScenarioError(
+            f"must be a list of {n} numbers, got {value!r}", key, value, path
+        )
+    return tuple(_number(f"{key}[{i}]", v, path, nonneg=nonneg) for i, v in enumerate(value))
+
+
+def _check_keys(section: str, data: Mapping[str, Any], allowed: set[str], path: Path | None
+                ) -> None:
+    for key in data:
+        if key not in allowed:
+            raise ScenarioError(
+                f"unknown key; allowed keys of [{section}] are {sorted(allowed)}",
+                f"{section}.{key}" if section else key,
+                data[key],
+                path,
+            )
+
+
+def _joint(key: str, value: Any, path: Path | None) -> JointCosines:
+    if not isinstance(value, Mapping):
+        raise ScenarioError(
+            "must be a table {offset = ..., cos = [[A, ω, φ], ...]}", key, value, path
+        )
+    _check_keys(key, value, {"offset", "cos"}, path)
+    offset = _number(f"{key}.offset", value.get("offset", 0.0), path)
+    terms = value.get("cos", [])
+    if not isinstance(terms, list):
+        raise ScenarioError("must be a list of [amplitude, angular_frequency, phase]",
+                            f"{key}.cos", terms, path)
+    parsed = tuple(
+        _vector(f"{key}.cos[{i}]", t, 3, path) for i, t in enumerate(terms)
+    )
+    return JointCosines(offset, parsed)  # type: ignore[arg-type]
+
+
+def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
+                   base: Scenario | None = None) -> Scenario:
+    """A scenario from a parsed TOML mapping; missing keys come from ``base`` (default: the
+    paper's).
+
+    Raises:
+        ScenarioError: unknown key, wrong type or length, non-physical value.
+    """
+    base = base or default_scenario()
+    sections: dict[str, Callable[..., Any]] = {}
+    _check_keys("", data, {"robot", "gains", "initial", "trajectory", "run", "sensors",
+                           "actuators"}, path)
+    for name, section in data.items():
+        if not isinstance(section, Mapping):
+            raise ScenarioError("must be a table [section]", name, section, path)
+    del sections
+
+    # [robot]
+    r = data.get("robot", {})
+    _check_keys("robot", r, {"urdf", "gravity", "regolith_mass", "q_offset"}, path)
+    urdf = r.get("urdf", base.robot.urdf)
+    if urdf is not None:
+        if not isinstance(urdf, str):
+            raise ScenarioError("must be a path string", "robot.urdf", urdf, path)
+        if path is not None and "urdf" in r and not Path(urdf).is_absolute():
+            urdf = str((path.parent / urdf).resolve())
+    robot = RobotSettings(
+        urdf=urdf,
+        gravity=_number("robot.gravity", r.get("gravity", base.robot.gravity), path,
+                        positive=True),
+        regolith_mass=(
+            None if r.get("regolith_mass", base.robot.regolith_mass) is None
+            else _number("robot.regolith_mass", r.get("regolith_mass",
+                                                      base.robot.regolith_mass), path,
+                         nonneg=True)
+        ),
+        q_offset=_vector("robot.q_offset", r.get("q_offset", list(base.robot.q_offset)), 2,
+                         path),  # type: ignore[arg-type]
+    )
+
+    # [gains]
+    g = data.get("gains", {})
+    bg = base.gains
+    _check_keys("gains", g, {"k", "alpha", "gamma", "k_icl", "window", "lambda_stop", "policy",
+                             "data_gain", "skip_reversals"}, path)
+    policy_name = g.get("policy", bg.policy.name)
+    if policy_name not in POLICIES:
+        raise ScenarioError(f"must be one of {list(POLICIES)}", "gains.policy", policy_name,
+                            path)
+    skip = g.get("skip_reversals", bg.policy.skip_reversals)
+    if skip is not None and not isinstance(skip, bool):
+        raise ScenarioError("must be true or false", "gains.skip_reversals", skip, path)
+    policy = StackPolicy(
+        name=policy_name,
+        lambda_stop=_number("gains.lambda_stop", g.get("lambda_stop", bg.policy.lambda_stop),
+                            path, positive=True),
+        data_gain=_number("gains.data_gain", g.get("data_gain", bg.policy.data_gain), path,
+                          positive=True),
+        skip_reversals=skip,
+    )
+    gamma_raw = g.get("gamma", bg.gamma)
+    gamma: Any
+    if isinstance(gamma_raw, list):
+        if len(gamma_raw) == 9 and all(isinstance(x, list) for x in gamma_raw):
+            gamma = tuple(_vector(f"gains.gamma[{i}]", row, 9, path)
+                          for i, row in enumerate(gamma_raw))
+        else:
+            gamma = _vector("gains.gamma", gamma_raw, 9, path)
+            if any(x <= 0 for x in gamma):
+                raise ScenarioError("diagonal entries must be > 0", "gains.gamma", gamma_raw,
+                                    path)
+    elif isinstance(gamma_raw, tuple):
+        gamma = gamma_raw
+    else:
+        gamma = _number("gains.gamma", gamma_raw, path, positive=True)
+    try:
+        gains = Gains(
+            k=_number("gains.k", g.get("k", bg.k), path, positive=True),
+            alpha=_number("gains.alpha", g.get("alpha", bg.alpha), path, positive=True),
+            gamma=gamma,
+            k_icl=_number("gains.k_icl", g.get("k_icl", bg.k_icl), path, positive=True),
+            window=_number("gains.window", g.get("window", bg.window), path, positive=True),
+            policy=policy,
+        )
+    except ValueError as exc:
+        if isinstance(exc, RassorError):
+            raise
+        raise ScenarioError(str(exc), "gains", None, path) from exc
+
+    # [initial]
+    i = data.get("initial", {})
+    _check_keys("initial", i, {"q", "dq", "theta_hat"}, path)
+    th = i.get("theta_hat", base.initial.theta_hat)
+    initial = InitialSettings(
+        q=_vector("initial.q", i.get("q", list(base.initial.q)), 2, path),  # type: ignore[arg-type]
+        dq=_vector("initial.dq", i.get("dq", list(base.initial.dq)), 2, path),  # type: ignore[arg-type]
+        theta_hat=None if th is None else _vector("initial.theta_hat", list(th), 9, path),
+    )
+
+    # [trajectory]
+    tr = data.get("trajectory", {})
+    _check_keys("trajectory", tr, {"q1", "q2"}, path)
+    try:
+        trajectory = CosineTrajectory(
+            _joint("trajectory.q1", tr["q1"], path) if "q1" in tr else base.trajectory.joints[0],
+            _joint("trajectory.q2", tr["q2"], path) if "q2" in tr else base.trajectory.joints[1],
+        )
+    except ValueError as exc:
+        if isinstance(exc, RassorError):
+            raise
+        raise ScenarioError(str(exc), "trajectory", None, path) from exc
+
+    # [run]
+    rn = data.get("run", {})
+    _check_keys("run", rn, {"duration", "rate", "substeps"}, path)
+    substeps = rn.get("substeps", base.run.substeps)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise ScenarioError("must be an integer >= 1", "run.substeps", substeps, path)
+    run = RunSettings(
+        duration=_number("run.duration", rn.get("duration", base.run.duration), path,
+                         positive=True),
+        rate=_number("run.rate", rn.get("rate", base.run.rate), path, positive=True),
+        substeps=substeps,
+    )
+    if run.duration <= gains.window:
+        raise ScenarioError(
+            f"must exceed the ICL window Δt = {gains.window} s (no data before t = Δt)",
+            "run.duration", run.duration, path,
+        )
+    n = round(gains.window * run.rate)
+    if n < 1 or abs(n / run.rate - gains.window) > 1e-9 * gains.window:
+        raise ScenarioError(
+            f"the window Δt = {gains.window} s must be a whole number of control periods "
+            f"1/rate = {1 / run.rate:g} s",
+            "run.rate", run.rate, path,
+        )
+
+    # [sensors]
+    s = data.get("sensors", {})
+    bs = base.sensors
+    _check_keys("sensors", s, {f.name for f in dataclasses.fields(SensorModel)}, path)
+    counts = s.get("encoder_counts_per_rev", bs.encoder_counts_per_rev)
+    if counts is not None and (isinstance(counts, bool) or not isinstance(counts, int)
+                               or counts < 2):
+        raise ScenarioError("must be an integer >= 2", "sensors.encoder_counts_per_rev",
+                            counts, path)
+    seed = s.get("seed", bs.seed)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError("must be an integer >= 0", "sensors.seed", seed, path)
+    sensors = SensorModel(
+        q_noise_std=_number("sensors.q_noise_std", s.get("q_noise_std", bs.q_noise_std), path,
+                            nonneg=True),
+        dq_noise_std=_number("sensors.dq_noise_std", s.get("dq_noise_std", bs.dq_noise_std),
+                             path, nonneg=True),
+        tau_noise_std=_number("sensors.tau_noise_std",
+                              s.get("tau_noise_std", bs.tau_noise_std), path, nonneg=True),
+        tau_bias=_vector("sensors.tau_bias", s.get("tau_bias", list(bs.tau_bias)), 2,
+                         path),  # type: ignore[arg-type]
+        tau_drift=_vector("sensors.tau_drift", s.get("tau_drift", list(bs.tau_drift)), 2,
+                          path),  # type: ignore[arg-type]
+        encoder_counts_per_rev=counts,
+        velocity_filter_hz=_number("sensors.velocity_filter_hz",
+                                   s.get("velocity_filter_hz", bs.velocity_filter_hz), path,
+                                   positive=True),
+        seed=seed,
+    )
+
+    # [actuators]
+    a = data.get("actuators", {})
+    ba = base.actuators
+    _check_keys("actuators", a, {"saturate", "effort_scale", "tau_limit"}, path)
+    sat = a.get("saturate", ba.saturate)
+    if not isinstance(sat, bool):
+        raise ScenarioError("must be true or false", "actuators.saturate", sat, path)
+    lim = a.get("tau_limit", None if ba.tau_limit is None else list(ba.tau_limit))
+    actuators = ActuatorModel(
+        saturate=sat,
+        effort_scale=_number("actuators.effort_scale", a.get("effort_scale", ba.effort_scale),
+                             path, positive=True),
+        tau_limit=None if lim is None else _vector("actuators.tau_limit", lim, 2, path,
+                                                   nonneg=True),  # type: ignore[arg-type]
+    )
+    if actuators.tau_limit is not None and min(actuators.tau_limit) <= 0:
+        raise ScenarioError("limits must be > 0", "actuators.tau_limit", lim, path)
+    return Scenario(robot, gains, initial, trajectory, run, sensors, actuators, path)
+
+
+def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
+    """Read a scenario TOML file (keys it does not give come from ``base``/the paper's).
+
+    Raises:
+        ScenarioError: missing file, bad TOML, unknown key or bad value.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"cannot be read ({exc.strerror})", "file", str(p), p) from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"is not valid TOML ({exc})", "file", str(p), p) from exc
+    return parse_scenario(data, p, base)
+
+
+def run_scenario(
+    scenario: Scenario,
+    progress: Callable[[int], None] | None = None,
+    robot: RobotModel | None = None,
+) -> SimulationResult:
+    """Simulate a scenario (the plant is ``scenario.load_robot()`` unless ``robot`` is given).
+
+    Raises:
+        NonPhysicalParameterError, UrdfError: bad robot settings.
+        SimulationDivergedError: the run diverged.
+    """
+    robot = robot or scenario.load_robot()
+    theta0 = None if scenario.initial.theta_hat is None else np.asarray(scenario.initial.theta_hat)
+    if scenario.sensors.velocity_filter_hz <= 0:
+        raise NonPhysicalParameterError("velocity_filter_hz must be > 0", "velocity_filter_hz",
+                                        scenario.sensors.velocity_filter_hz)
+    return simulate(
+        robot,
+        scenario.trajectory,
+        scenario.gains,
+        duration=scenario.run.duration,
+        rate=scenario.run.rate,
+        q0=np.asarray(scenario.initial.q),
+        dq0=np.asarray(scenario.initial.dq),
+        theta_hat0=theta0,
+        sensors=scenario.sensors,
+        actuators=scenario.actuators,
+        substeps=scenario.run.substeps,
+        progress=progress,
+    )
