@@ -127,6 +127,8 @@ class SimulationResult:
         excitation_time: When λ_min first reached the threshold [s], or ``None``.
         stack_points: Points in the history stack at the end.
         S, b: Final Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
+        theta_cov: Least-squares covariance of the final θ̂ from the stack's residuals
+            (``None`` before enough data), see :meth:`HistoryStack.covariance`.
         robot: The plant's model.
         gains: The gains used.
         rate: Control rate [Hz].
@@ -156,6 +158,7 @@ class SimulationResult:
     gains: Gains
     rate: float
     wall_s: float
+    theta_cov: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -432,4 +435,5 @@ def simulate(
         gains=gains,
         rate=float(rate),
         wall_s=wall,
+        theta_cov=stack.covariance(theta_hist[-1]),
     )
