@@ -116,8 +116,7 @@ class Regressor:
         self.robot = robot
         self._model = robot.model
         self._data = robot.model.createData()
-        self._B_in = np.ascontiguousarray(robot.B[:, :3])
-        self._B_g = np.ascontiguousarray(robot.B[:, 3:])
+        self._B = np.ascontiguousarray(robot.B)
         self._offset = np.asarray(robot.q_offset, dtype=float)
         self._buf = np.empty((6, 2, 20))
 
@@ -140,10 +139,9 @@ class Regressor:
         buf[3] = f(m, d, qp, _E[0], _Z2)
         buf[4] = f(m, d, qp, _E[1], _Z2)
         buf[5] = f(m, d, qp, _E12, _Z2)
-        buf[1:] -= buf[0]
-        inertial = (buf[1:].reshape(10, 20) @ self._B_in).reshape(5, 6)
-        gravity = buf[0] @ self._B_g
-        return RegressorBasis(np.array(q, dtype=float), inertial, gravity)
+        R = (buf.reshape(12, 20) @ self._B).reshape(6, 2, 5)
+        inertial = (R[1:, :, :3] - R[0, :, :3]).reshape(5, 6)
+        return RegressorBasis(np.array(q, dtype=float), inertial, R[0, :, 3:])
 
     # Convenience wrappers (one basis per call).
     def Y1(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:

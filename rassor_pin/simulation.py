@@ -190,14 +190,20 @@ class _Plant:
         )
 
     def _rk4(self, q, v, tau, sgn, dt):  # type: ignore[no-untyped-def]
-        a1 = self.accel(q, v, tau, sgn)
-        v2 = v + 0.5 * dt * a1
-        a2 = self.accel(q + 0.5 * dt * v, v2, tau, sgn)
-        v3 = v + 0.5 * dt * a2
-        a3 = self.accel(q + 0.5 * dt * v2, v3, tau, sgn)
+        # q is in URDF angles inside; the Coulomb term is constant over the step.
+        m, d, fv, aba = self.model, self.data, self.fv, pin.aba
+        te = tau - self.fs * sgn
+        qp = q - self.offset
+        hdt = 0.5 * dt
+        a1 = aba(m, d, qp, v, te - fv * v)
+        v2 = v + hdt * a1
+        a2 = aba(m, d, qp + hdt * v, v2, te - fv * v2)
+        v3 = v + hdt * a2
+        a3 = aba(m, d, qp + hdt * v2, v3, te - fv * v3)
         v4 = v + dt * a3
-        a4 = self.accel(q + dt * v3, v4, tau, sgn)
-        return q + dt / 6.0 * (v + 2 * v2 + 2 * v3 + v4), v + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        a4 = aba(m, d, qp + dt * v3, v4, te - fv * v4)
+        s6 = dt / 6.0
+        return q + s6 * (v + v4 + 2.0 * (v2 + v3)), v + s6 * (a1 + a4 + 2.0 * (a2 + a3))
 
     def _start_sign(self, q, v, tau):  # type: ignore[no-untyped-def]
         sgn = np.sign(v)

@@ -1,0 +1,91 @@
+"""Speed and accuracy of the closed loop (issue 3's targets).
+
+Prints: µs per controller step (median), wall seconds of the default 20 s run and its
+real-time factor, and a table of the regolith-mass RMS error after 7 s [g] for the two
+history-stack policies at several control rates (paper Table 1 gains, §V initial state).
+
+    python benchmarks/bench_simulation.py [--rates 500 1000 2000 5000] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from rassor_pin.controller import Gains, ICLController
+from rassor_pin.icl import StackPolicy
+from rassor_pin.model import load_model
+from rassor_pin.regressor import Regressor
+from rassor_pin.simulation import simulate
+from rassor_pin.summary import summarize
+from rassor_pin.trajectory import paper_trajectory
+
+
+def step_time_us(repeats: int = 7, calls: int = 2000) -> float:
+    robot = load_model(with_geometry=False)
+    ctrl = ICLController(Regressor(robot), paper_trajectory())
+    q = np.array([1.0, -2.5])
+    dq = np.array([0.1, 0.2])
+    for k in range(400):  # fill the window so every step does all the ICL work
+        ctrl.step(k * 1e-3, q, dq + 1e-4 * k)
+    samples = []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        for k in range(calls):
+            ctrl.step(0.4 + (r * calls + k) * 1e-3, q, dq + 1e-6 * k)
+        samples.append((time.perf_counter() - t0) / calls * 1e6)
+    return float(np.median(samples))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0, 2000.0, 5000.0])
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    robot = load_model(with_geometry=False)
+    out: dict[str, object] = {"controller_step_us_median": step_time_us()}
+    res = simulate(robot, paper_trajectory(), Gains(), duration=20.0)
+    out["wall_20s_run_s"] = res.wall_s
+    out["real_time_factor"] = 20.0 / res.wall_s
+    table = []
+    for policy in ("paper", "cumulative"):
+        for rate in args.rates:
+            r = simulate(robot, paper_trajectory(), Gains(policy=StackPolicy(policy)),
+                         duration=args.duration, rate=rate)
+            s = summarize(r)
+            table.append({
+                "policy": policy,
+                "rate_Hz": rate,
+                "mass_rms_after_7s_g": s.mass_rms_after_7s_g,
+                "mass_abs_error_final_g": s.mass_abs_error_final_g,
+                "time_to_0p1pct_s": s.time_to_0p1pct_s,
+                "tracking_error_at_7s_rad": float(np.linalg.norm(r.e[int(7 * rate)])),
+                "wall_s": r.wall_s,
+            })
+    out["table"] = table
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return
+    print(f"controller step: {out['controller_step_us_median']:.1f} µs (median)")
+    print(f"default 20 s run: {out['wall_20s_run_s']:.2f} s wall, real-time factor "
+          f"{out['real_time_factor']:.1f}×")
+    print()
+    print("| policy | rate [Hz] | mass RMS after 7 s [g] | final error [g] | "
+          "error < 0.1 % from [s] | ‖e(7 s)‖ [rad] |")
+    print("|---|---|---|---|---|---|")
+
+    def f(x: float | None, fmt: str) -> str:
+        return "never" if x is None else format(x, fmt)
+
+    for row in table:
+        print(f"| {row['policy']} | {row['rate_Hz']:g} | {f(row['mass_rms_after_7s_g'], '.3g')} |"
+              f" {f(row['mass_abs_error_final_g'], '.3g')} | {f(row['time_to_0p1pct_s'], '.2f')} |"
+              f" {row['tracking_error_at_7s_rad']:.2e} |")
+
+
+if __name__ == "__main__":
+    main()
