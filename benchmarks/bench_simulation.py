@@ -16,11 +16,12 @@ import time
 import numpy as np
 
 from rassor_pin.controller import Gains, ICLController
+from rassor_pin.exceptions import SimulationDivergedError
 from rassor_pin.icl import StackPolicy
 from rassor_pin.model import load_model
 from rassor_pin.regressor import Regressor
 from rassor_pin.simulation import simulate
-from rassor_pin.summary import summarize
+from rassor_pin.summary import mass_history, summarize
 from rassor_pin.trajectory import paper_trajectory
 
 
@@ -42,7 +43,7 @@ def step_time_us(repeats: int = 7, calls: int = 2000) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0, 2000.0, 5000.0])
+    parser.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0, 2000.0, 5500.0])
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
@@ -54,37 +55,74 @@ def main() -> None:
     table = []
     for policy in ("paper", "cumulative"):
         for rate in args.rates:
-            r = simulate(robot, paper_trajectory(), Gains(policy=StackPolicy(policy)),
-                         duration=args.duration, rate=rate)
+            try:
+                r = simulate(
+                    robot,
+                    paper_trajectory(),
+                    Gains(policy=StackPolicy(policy)),
+                    duration=args.duration,
+                    rate=rate,
+                )
+            except SimulationDivergedError as exc:
+                table.append({"policy": policy, "rate_Hz": rate, "diverged_at_s": exc.t})
+                continue
             s = summarize(r)
-            table.append({
-                "policy": policy,
-                "rate_Hz": rate,
-                "mass_rms_after_7s_g": s.mass_rms_after_7s_g,
-                "mass_abs_error_final_g": s.mass_abs_error_final_g,
-                "time_to_0p1pct_s": s.time_to_0p1pct_s,
-                "tracking_error_at_7s_rad": float(np.linalg.norm(r.e[int(7 * rate)])),
-                "wall_s": r.wall_s,
-            })
+            m = mass_history(r)
+            after = r.t >= 7.0
+            table.append(
+                {
+                    "policy": policy,
+                    "rate_Hz": rate,
+                    "mass_rms_after_7s_g": s.mass_rms_after_7s_g,
+                    "mass_abs_error_final_g": s.mass_abs_error_final_g,
+                    "time_to_0p1pct_s": s.time_to_0p1pct_s,
+                    "tracking_error_at_7s_rad": float(np.linalg.norm(r.e[int(7 * rate)])),
+                    "not_identifiable_after_7s_fraction": float(np.isnan(m[after]).mean()),
+                    "wall_s": r.wall_s,
+                }
+            )
     out["table"] = table
     if args.json:
         print(json.dumps(out, indent=2))
         return
     print(f"controller step: {out['controller_step_us_median']:.1f} µs (median)")
-    print(f"default 20 s run: {out['wall_20s_run_s']:.2f} s wall, real-time factor "
-          f"{out['real_time_factor']:.1f}×")
+    print(
+        f"default 20 s run: {out['wall_20s_run_s']:.2f} s wall, real-time factor "
+        f"{out['real_time_factor']:.1f}×"
+    )
     print()
-    print("| policy | rate [Hz] | mass RMS after 7 s [g] | final error [g] | "
-          "error < 0.1 % from [s] | ‖e(7 s)‖ [rad] |")
+    print(
+        "| policy | rate [Hz] | mass RMS after 7 s [g] | final error [g] | "
+        "error < 0.1 % from [s] | ‖e(7 s)‖ [rad] |"
+    )
     print("|---|---|---|---|---|---|")
 
     def f(x: float | None, fmt: str) -> str:
         return "never" if x is None else format(x, fmt)
 
     for row in table:
-        print(f"| {row['policy']} | {row['rate_Hz']:g} | {f(row['mass_rms_after_7s_g'], '.3g')} |"
-              f" {f(row['mass_abs_error_final_g'], '.3g')} | {f(row['time_to_0p1pct_s'], '.2f')} |"
-              f" {row['tracking_error_at_7s_rad']:.2e} |")
+        if "diverged_at_s" in row:
+            print(
+                f"| {row['policy']} | {row['rate_Hz']:g} | closed loop diverged at "
+                f"t = {row['diverged_at_s']:.3f} s (k = 50 too stiff for this period) | | | |"
+            )
+            continue
+        if row["mass_rms_after_7s_g"] is None:
+            frac = row["not_identifiable_after_7s_fraction"]
+            rms = f"undefined (m̂ not identifiable {100 * frac:.0f} % of t ≥ 7 s)"
+            row = {**row, "mass_rms_after_7s_g": None}
+            print(
+                f"| {row['policy']} | {row['rate_Hz']:g} | {rms} |"
+                f" {f(row['mass_abs_error_final_g'], '.3g')} |"
+                f" {f(row['time_to_0p1pct_s'], '.2f')} |"
+                f" {row['tracking_error_at_7s_rad']:.2e} |"
+            )
+            continue
+        print(
+            f"| {row['policy']} | {row['rate_Hz']:g} | {f(row['mass_rms_after_7s_g'], '.3g')} |"
+            f" {f(row['mass_abs_error_final_g'], '.3g')} | {f(row['time_to_0p1pct_s'], '.2f')} |"
+            f" {row['tracking_error_at_7s_rad']:.2e} |"
+        )
 
 
 if __name__ == "__main__":

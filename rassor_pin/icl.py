@@ -320,9 +320,7 @@ class ICLEstimator:
         """
         data = self.window.push(momentum, Y4, dq, tau_interval)
         changed = False
-        if data is not None and not (
-            self._skip_reversals and self.window.reversals > 0
-        ):
+        if data is not None and not (self._skip_reversals and self.window.reversals > 0):
             changed = self.stack.add(data[0], data[1], t)
         stack = self.stack
         th = self.theta_hat
@@ -337,8 +335,10 @@ class ICLEstimator:
                 self._factor = c
             th_new, _ = _dpotrs(self._factor, rhs, lower=0)
         else:
-            th_new = th + h * (self.gamma @ gradient) + self._hkw * (
-                self.gamma @ (stack.b_raw - stack.S_raw @ th)
+            th_new = (
+                th
+                + h * (self.gamma @ gradient)
+                + self._hkw * (self.gamma @ (stack.b_raw - stack.S_raw @ th))
             )
         self.theta_hat = th_new
         return th_new

@@ -430,7 +430,7 @@ def _check_xml_structure(root: ET.Element, path: Path | None) -> None:
             raise JointStructureError(
                 f"joint {name!r} is `continuous` (Pinocchio gives it nq = 2, cos and sin); "
                 'make it type="revolute" with a <limit lower=... upper=... effort=... '
-                'velocity=...>',
+                "velocity=...>",
                 path,
                 (name,),
             )

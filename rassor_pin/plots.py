@@ -93,8 +93,11 @@ def plot_theta_error(result: SimulationResult) -> Figure:
     err = result.theta - result.theta_hat
     for k, name in enumerate(THETA_NAMES):
         a.plot(result.t, err[:, k], label=rf"$\tilde{{{_LATEX[name]}}}$")
-    a.set(xlabel="time [s]", ylabel=r"$\tilde\theta$ (SI units)",
-          title=r"Fig. 5: parameter error $\tilde\theta(t)$")
+    a.set(
+        xlabel="time [s]",
+        ylabel=r"$\tilde\theta$ (SI units)",
+        title=r"Fig. 5: parameter error $\tilde\theta(t)$",
+    )
     a.legend(ncol=3, fontsize=8)
     a.grid(alpha=0.3)
     return fig
@@ -106,9 +109,12 @@ def plot_lambda_min(result: SimulationResult) -> Figure:
     a = ax[0, 0]
     a.plot(result.t_lambda, result.lambda_min)
     a.axhline(result.gains.policy.lambda_stop, color="k", ls="--", lw=1, label="threshold")
-    a.set(xlabel="time [s]", ylabel=r"$\lambda_{min}$",
-          title=r"Fig. 6: $\lambda_{min}\{\sum \mathcal{Y}_i^T\mathcal{Y}_i\}$ "
-          f"(policy {result.gains.policy.name!r})")
+    a.set(
+        xlabel="time [s]",
+        ylabel=r"$\lambda_{min}$",
+        title=r"Fig. 6: $\lambda_{min}\{\sum \mathcal{Y}_i^T\mathcal{Y}_i\}$ "
+        f"(policy {result.gains.policy.name!r})",
+    )
     if np.any(result.lambda_min > 0):
         a.set_yscale("log")
     a.legend()

@@ -174,8 +174,9 @@ def default_scenario() -> Scenario:
 # --- parsing --------------------------------------------------------------------------------
 
 
-def _number(key: str, value: Any, path: Path | None, *, positive: bool = False,
-            nonneg: bool = False) -> float:
+def _number(
+    key: str, value: Any, path: Path | None, *, positive: bool = False, nonneg: bool = False
+) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise ScenarioError(f"must be a finite number, got {value!r}", key, value, path)
     if positive and value <= 0:
@@ -185,17 +186,17 @@ def _number(key: str, value: Any, path: Path | None, *, positive: bool = False,
     return float(value)
 
 
-def _vector(key: str, value: Any, n: int, path: Path | None, *, nonneg: bool = False
-            ) -> tuple[float, ...]:
+def _vector(
+    key: str, value: Any, n: int, path: Path | None, *, nonneg: bool = False
+) -> tuple[float, ...]:
     if not isinstance(value, list | tuple) or len(value) != n:
-        raise ScenarioError(
-            f"must be a list of {n} numbers, got {value!r}", key, value, path
-        )
+        raise ScenarioError(f"must be a list of {n} numbers, got {value!r}", key, value, path)
     return tuple(_number(f"{key}[{i}]", v, path, nonneg=nonneg) for i, v in enumerate(value))
 
 
-def _check_keys(section: str, data: Mapping[str, Any], allowed: set[str], path: Path | None
-                ) -> None:
+def _check_keys(
+    section: str, data: Mapping[str, Any], allowed: set[str], path: Path | None
+) -> None:
     for key in data:
         if key not in allowed:
             raise ScenarioError(
@@ -215,16 +216,16 @@ def _joint(key: str, value: Any, path: Path | None) -> JointCosines:
     offset = _number(f"{key}.offset", value.get("offset", 0.0), path)
     terms = value.get("cos", [])
     if not isinstance(terms, list):
-        raise ScenarioError("must be a list of [amplitude, angular_frequency, phase]",
-                            f"{key}.cos", terms, path)
-    parsed = tuple(
-        _vector(f"{key}.cos[{i}]", t, 3, path) for i, t in enumerate(terms)
-    )
+        raise ScenarioError(
+            "must be a list of [amplitude, angular_frequency, phase]", f"{key}.cos", terms, path
+        )
+    parsed = tuple(_vector(f"{key}.cos[{i}]", t, 3, path) for i, t in enumerate(terms))
     return JointCosines(offset, parsed)  # type: ignore[arg-type]
 
 
-def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
-                   base: Scenario | None = None) -> Scenario:
+def parse_scenario(
+    data: Mapping[str, Any], path: Path | None = None, base: Scenario | None = None
+) -> Scenario:
     """A scenario from a parsed TOML mapping; missing keys come from ``base`` (default: the
     paper's).
 
@@ -233,8 +234,9 @@ def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
     """
     base = base or default_scenario()
     sections: dict[str, Callable[..., Any]] = {}
-    _check_keys("", data, {"robot", "gains", "initial", "trajectory", "run", "sensors",
-                           "actuators"}, path)
+    _check_keys(
+        "", data, {"robot", "gains", "initial", "trajectory", "run", "sensors", "actuators"}, path
+    )
     for name, section in data.items():
         if not isinstance(section, Mapping):
             raise ScenarioError("must be a table [section]", name, section, path)
@@ -251,49 +253,66 @@ def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
             urdf = str((path.parent / urdf).resolve())
     robot = RobotSettings(
         urdf=urdf,
-        gravity=_number("robot.gravity", r.get("gravity", base.robot.gravity), path,
-                        positive=True),
+        gravity=_number("robot.gravity", r.get("gravity", base.robot.gravity), path, positive=True),
         regolith_mass=(
-            None if r.get("regolith_mass", base.robot.regolith_mass) is None
-            else _number("robot.regolith_mass", r.get("regolith_mass",
-                                                      base.robot.regolith_mass), path,
-                         nonneg=True)
+            None
+            if r.get("regolith_mass", base.robot.regolith_mass) is None
+            else _number(
+                "robot.regolith_mass",
+                r.get("regolith_mass", base.robot.regolith_mass),
+                path,
+                nonneg=True,
+            )
         ),
-        q_offset=_vector("robot.q_offset", r.get("q_offset", list(base.robot.q_offset)), 2,
-                         path),  # type: ignore[arg-type]
+        q_offset=_vector("robot.q_offset", r.get("q_offset", list(base.robot.q_offset)), 2, path),  # type: ignore[arg-type]
     )
 
     # [gains]
     g = data.get("gains", {})
     bg = base.gains
-    _check_keys("gains", g, {"k", "alpha", "gamma", "k_icl", "window", "lambda_stop", "policy",
-                             "data_gain", "skip_reversals"}, path)
+    _check_keys(
+        "gains",
+        g,
+        {
+            "k",
+            "alpha",
+            "gamma",
+            "k_icl",
+            "window",
+            "lambda_stop",
+            "policy",
+            "data_gain",
+            "skip_reversals",
+        },
+        path,
+    )
     policy_name = g.get("policy", bg.policy.name)
     if policy_name not in POLICIES:
-        raise ScenarioError(f"must be one of {list(POLICIES)}", "gains.policy", policy_name,
-                            path)
+        raise ScenarioError(f"must be one of {list(POLICIES)}", "gains.policy", policy_name, path)
     skip = g.get("skip_reversals", bg.policy.skip_reversals)
     if skip is not None and not isinstance(skip, bool):
         raise ScenarioError("must be true or false", "gains.skip_reversals", skip, path)
     policy = StackPolicy(
         name=policy_name,
-        lambda_stop=_number("gains.lambda_stop", g.get("lambda_stop", bg.policy.lambda_stop),
-                            path, positive=True),
-        data_gain=_number("gains.data_gain", g.get("data_gain", bg.policy.data_gain), path,
-                          positive=True),
+        lambda_stop=_number(
+            "gains.lambda_stop", g.get("lambda_stop", bg.policy.lambda_stop), path, positive=True
+        ),
+        data_gain=_number(
+            "gains.data_gain", g.get("data_gain", bg.policy.data_gain), path, positive=True
+        ),
         skip_reversals=skip,
     )
     gamma_raw = g.get("gamma", bg.gamma)
     gamma: Any
     if isinstance(gamma_raw, list):
         if len(gamma_raw) == 9 and all(isinstance(x, list) for x in gamma_raw):
-            gamma = tuple(_vector(f"gains.gamma[{i}]", row, 9, path)
-                          for i, row in enumerate(gamma_raw))
+            gamma = tuple(
+                _vector(f"gains.gamma[{i}]", row, 9, path) for i, row in enumerate(gamma_raw)
+            )
         else:
             gamma = _vector("gains.gamma", gamma_raw, 9, path)
             if any(x <= 0 for x in gamma):
-                raise ScenarioError("diagonal entries must be > 0", "gains.gamma", gamma_raw,
-                                    path)
+                raise ScenarioError("diagonal entries must be > 0", "gains.gamma", gamma_raw, path)
     elif isinstance(gamma_raw, tuple):
         gamma = gamma_raw
     else:
@@ -342,22 +361,27 @@ def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ScenarioError("must be an integer >= 1", "run.substeps", substeps, path)
     run = RunSettings(
-        duration=_number("run.duration", rn.get("duration", base.run.duration), path,
-                         positive=True),
+        duration=_number(
+            "run.duration", rn.get("duration", base.run.duration), path, positive=True
+        ),
         rate=_number("run.rate", rn.get("rate", base.run.rate), path, positive=True),
         substeps=substeps,
     )
     if run.duration <= gains.window:
         raise ScenarioError(
             f"must exceed the ICL window Δt = {gains.window} s (no data before t = Δt)",
-            "run.duration", run.duration, path,
+            "run.duration",
+            run.duration,
+            path,
         )
     n = round(gains.window * run.rate)
     if n < 1 or abs(n / run.rate - gains.window) > 1e-9 * gains.window:
         raise ScenarioError(
             f"the window Δt = {gains.window} s must be a whole number of control periods "
             f"1/rate = {1 / run.rate:g} s",
-            "run.rate", run.rate, path,
+            "run.rate",
+            run.rate,
+            path,
         )
 
     # [sensors]
@@ -365,28 +389,34 @@ def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
     bs = base.sensors
     _check_keys("sensors", s, {f.name for f in dataclasses.fields(SensorModel)}, path)
     counts = s.get("encoder_counts_per_rev", bs.encoder_counts_per_rev)
-    if counts is not None and (isinstance(counts, bool) or not isinstance(counts, int)
-                               or counts < 2):
-        raise ScenarioError("must be an integer >= 2", "sensors.encoder_counts_per_rev",
-                            counts, path)
+    if counts is not None and (
+        isinstance(counts, bool) or not isinstance(counts, int) or counts < 2
+    ):
+        raise ScenarioError(
+            "must be an integer >= 2", "sensors.encoder_counts_per_rev", counts, path
+        )
     seed = s.get("seed", bs.seed)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError("must be an integer >= 0", "sensors.seed", seed, path)
     sensors = SensorModel(
-        q_noise_std=_number("sensors.q_noise_std", s.get("q_noise_std", bs.q_noise_std), path,
-                            nonneg=True),
-        dq_noise_std=_number("sensors.dq_noise_std", s.get("dq_noise_std", bs.dq_noise_std),
-                             path, nonneg=True),
-        tau_noise_std=_number("sensors.tau_noise_std",
-                              s.get("tau_noise_std", bs.tau_noise_std), path, nonneg=True),
-        tau_bias=_vector("sensors.tau_bias", s.get("tau_bias", list(bs.tau_bias)), 2,
-                         path),  # type: ignore[arg-type]
-        tau_drift=_vector("sensors.tau_drift", s.get("tau_drift", list(bs.tau_drift)), 2,
-                          path),  # type: ignore[arg-type]
+        q_noise_std=_number(
+            "sensors.q_noise_std", s.get("q_noise_std", bs.q_noise_std), path, nonneg=True
+        ),
+        dq_noise_std=_number(
+            "sensors.dq_noise_std", s.get("dq_noise_std", bs.dq_noise_std), path, nonneg=True
+        ),
+        tau_noise_std=_number(
+            "sensors.tau_noise_std", s.get("tau_noise_std", bs.tau_noise_std), path, nonneg=True
+        ),
+        tau_bias=_vector("sensors.tau_bias", s.get("tau_bias", list(bs.tau_bias)), 2, path),  # type: ignore[arg-type]
+        tau_drift=_vector("sensors.tau_drift", s.get("tau_drift", list(bs.tau_drift)), 2, path),  # type: ignore[arg-type]
         encoder_counts_per_rev=counts,
-        velocity_filter_hz=_number("sensors.velocity_filter_hz",
-                                   s.get("velocity_filter_hz", bs.velocity_filter_hz), path,
-                                   positive=True),
+        velocity_filter_hz=_number(
+            "sensors.velocity_filter_hz",
+            s.get("velocity_filter_hz", bs.velocity_filter_hz),
+            path,
+            positive=True,
+        ),
         seed=seed,
     )
 
@@ -400,10 +430,12 @@ def parse_scenario(data: Mapping[str, Any], path: Path | None = None,
     lim = a.get("tau_limit", None if ba.tau_limit is None else list(ba.tau_limit))
     actuators = ActuatorModel(
         saturate=sat,
-        effort_scale=_number("actuators.effort_scale", a.get("effort_scale", ba.effort_scale),
-                             path, positive=True),
-        tau_limit=None if lim is None else _vector("actuators.tau_limit", lim, 2, path,
-                                                   nonneg=True),  # type: ignore[arg-type]
+        effort_scale=_number(
+            "actuators.effort_scale", a.get("effort_scale", ba.effort_scale), path, positive=True
+        ),
+        tau_limit=None
+        if lim is None
+        else _vector("actuators.tau_limit", lim, 2, path, nonneg=True),  # type: ignore[arg-type]
     )
     if actuators.tau_limit is not None and min(actuators.tau_limit) <= 0:
         raise ScenarioError("limits must be > 0", "actuators.tau_limit", lim, path)
@@ -442,8 +474,11 @@ def run_scenario(
     robot = robot or scenario.load_robot()
     theta0 = None if scenario.initial.theta_hat is None else np.asarray(scenario.initial.theta_hat)
     if scenario.sensors.velocity_filter_hz <= 0:
-        raise NonPhysicalParameterError("velocity_filter_hz must be > 0", "velocity_filter_hz",
-                                        scenario.sensors.velocity_filter_hz)
+        raise NonPhysicalParameterError(
+            "velocity_filter_hz must be > 0",
+            "velocity_filter_hz",
+            scenario.sensors.velocity_filter_hz,
+        )
     return simulate(
         robot,
         scenario.trajectory,

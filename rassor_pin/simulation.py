@@ -185,9 +185,7 @@ class _Plant:
         self.has_coulomb = bool(np.any(self.fs != 0))
 
     def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, sgn: np.ndarray) -> np.ndarray:
-        return pin.aba(
-            self.model, self.data, q - self.offset, v, tau - self.fv * v - self.fs * sgn
-        )
+        return pin.aba(self.model, self.data, q - self.offset, v, tau - self.fv * v - self.fs * sgn)
 
     def _rk4(self, q, v, tau, sgn, dt):  # type: ignore[no-untyped-def]
         # q is in URDF angles inside; the Coulomb term is constant over the step.
@@ -270,7 +268,9 @@ class _Sensors:
         self.bias = np.asarray(model.tau_bias, dtype=float)
         self.drift = np.asarray(model.tau_drift, dtype=float)
         self.count_rad = (
-            None if model.encoder_counts_per_rev is None else 2 * math.pi / model.encoder_counts_per_rev
+            None
+            if model.encoder_counts_per_rev is None
+            else 2 * math.pi / model.encoder_counts_per_rev
         )
         wc = 2 * math.pi * model.velocity_filter_hz
         self.beta = math.exp(-wc * dt)
@@ -357,7 +357,7 @@ def simulate(
     plant = _Plant(robot)
     sens = _Sensors(sensors, controller.dt)
     h = controller.dt
-    n = int(round(duration * rate)) + 1
+    n = round(duration * rate) + 1
     arrays = {
         name: np.empty((n, 2))
         for name in ("q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau_cmd", "tau", "tau_meas")
@@ -396,9 +396,12 @@ def simulate(
             lam_v.append(stack.lambda_min())
         q, dq = plant.step(q, dq, tau_applied, h, substeps)
         s = q[0] + q[1] + dq[0] + dq[1]
-        if not math.isfinite(s) or abs(dq[0]) > MAX_RATE or abs(dq[1]) > MAX_RATE or abs(
-            q[0]
-        ) + abs(q[1]) > MAX_ANGLE:
+        if (
+            not math.isfinite(s)
+            or abs(dq[0]) > MAX_RATE
+            or abs(dq[1]) > MAX_RATE
+            or abs(q[0]) + abs(q[1]) > MAX_ANGLE
+        ):
             raise SimulationDivergedError(
                 f"the closed loop diverged at t = {t + h:.4f} s (q = {q.tolist()} rad, "
                 f"q̇ = {dq.tolist()} rad/s); lower the gains (k, gamma, k_icl) or the "
@@ -414,7 +417,7 @@ def simulate(
         raise SimulationDivergedError(
             "θ̂ became non-finite; lower gamma or k_icl", float(t_arr[-1]), q, dq, theta_hist[-1]
         )
-    qd_all, dqd_all, _ = traj.evaluate(t_arr)
+    _, dqd_all, _ = traj.evaluate(t_arr)
     A_dqd[:] = dqd_all
     wall = time.perf_counter() - start
     return SimulationResult(

@@ -121,9 +121,8 @@ class RunSummary:
             )
         lines.append("θ̂ vs θ:")
         for name in THETA_NAMES:
-            lines.append(
-                f"  {name:4s} {self.theta_hat_final[name]:+.8f}  (true {self.theta_true[name]:+.8f})"
-            )
+            hat, true = self.theta_hat_final[name], self.theta_true[name]
+            lines.append(f"  {name:4s} {hat:+.8f}  (true {true:+.8f})")
         return "\n".join(lines)
 
 
@@ -196,8 +195,10 @@ def _estimate_all(theta_hat, constants, cov, stack):  # type: ignore[no-untyped-
 def write_timeseries(result: SimulationResult, path: str | Path) -> None:
     """Write every signal, one row per control period, units in the column names."""
     m_hat = mass_history(result)
-    lam = np.interp(result.t, result.t_lambda, result.lambda_min) if result.t_lambda.size else (
-        np.zeros_like(result.t)
+    lam = (
+        np.interp(result.t, result.t_lambda, result.lambda_min)
+        if result.t_lambda.size
+        else (np.zeros_like(result.t))
     )
     cols: list[tuple[str, np.ndarray]] = [("t_s", result.t)]
     for i in (1, 2):
@@ -214,8 +215,17 @@ def write_timeseries(result: SimulationResult, path: str | Path) -> None:
             (f"tau{i}_Nm", result.tau[:, j]),
             (f"tau{i}_meas_Nm", result.tau_meas[:, j]),
         ]
-    units = {"p1": "kg_m2", "p2": "kg_m2", "p3": "kg_m2", "G1": "Nm", "G2": "Nm",
-             "fv1": "Nm_s_rad", "fv2": "Nm_s_rad", "fs1": "Nm", "fs2": "Nm"}
+    units = {
+        "p1": "kg_m2",
+        "p2": "kg_m2",
+        "p3": "kg_m2",
+        "G1": "Nm",
+        "G2": "Nm",
+        "fv1": "Nm_s_rad",
+        "fv2": "Nm_s_rad",
+        "fs1": "Nm",
+        "fs2": "Nm",
+    }
     for k, name in enumerate(THETA_NAMES):
         cols.append((f"theta_hat_{name}_{units[name]}", result.theta_hat[:, k]))
     cols.append(("lambda_min", lam))

@@ -121,9 +121,13 @@ class CosineTrajectory:
         terms2: Sequence[Sequence[float]] = (),
     ) -> CosineTrajectory:
         """Build from offsets [rad] and per-joint lists of [A, ω, φ]."""
+
+        def terms(ts: Sequence[Sequence[float]]) -> tuple[tuple[float, float, float], ...]:
+            return tuple((float(t[0]), float(t[1]), float(t[2])) for t in ts)
+
         return cls(
-            JointCosines(float(offsets[0]), tuple(tuple(map(float, t)) for t in terms1)),  # type: ignore[arg-type]
-            JointCosines(float(offsets[1]), tuple(tuple(map(float, t)) for t in terms2)),  # type: ignore[arg-type]
+            JointCosines(float(offsets[0]), terms(terms1)),
+            JointCosines(float(offsets[1]), terms(terms2)),
         )
 
 

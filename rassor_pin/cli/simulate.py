@@ -30,10 +30,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", metavar="S", type=float, help="simulated time [s]")
     p.add_argument("--rate", metavar="HZ", type=float, help="control rate [Hz]")
     p.add_argument("--policy", choices=POLICIES, help="history-stack policy")
-    p.add_argument("--out", metavar="DIR", help="write summary.json, timeseries.csv, log.csv "
-                   "and figures (PNG) into DIR")
-    p.add_argument("--html", action="store_true",
-                   help="with --out: also write DIR/animation.html (meshcat, plays offline)")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write summary.json, timeseries.csv, log.csv and figures (PNG) into DIR",
+    )
+    p.add_argument(
+        "--html",
+        action="store_true",
+        help="with --out: also write DIR/animation.html (meshcat, plays offline)",
+    )
     p.add_argument("--no-figures", action="store_true", help="with --out: skip the PNG figures")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -56,15 +62,17 @@ def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     run = sc.run
     if args.duration is not None:
         if not args.duration > sc.gains.window:
-            raise ScenarioError(f"must exceed the window Δt = {sc.gains.window} s",
-                                "--duration", args.duration)
+            raise ScenarioError(
+                f"must exceed the window Δt = {sc.gains.window} s", "--duration", args.duration
+            )
         run = dataclasses.replace(run, duration=args.duration)
     if args.rate is not None:
         run = dataclasses.replace(run, rate=args.rate)
     gains = sc.gains
     if args.policy is not None:
-        gains = dataclasses.replace(gains, policy=dataclasses.replace(gains.policy,
-                                                                      name=args.policy))
+        gains = dataclasses.replace(
+            gains, policy=dataclasses.replace(gains.policy, name=args.policy)
+        )
     return dataclasses.replace(sc, robot=robot, run=run, gains=gains)
 
 
@@ -77,8 +85,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         from tqdm import tqdm
 
-        bar = tqdm(total=n, unit="step", desc="simulate", file=sys.stderr, leave=False,
-                   mininterval=0.5)
+        bar = tqdm(
+            total=n, unit="step", desc="simulate", file=sys.stderr, leave=False, mininterval=0.5
+        )
         done = [0]
 
         def progress(k: int) -> None:
@@ -111,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         if args.html:
             from ..visualization import export_html
 
-            export_html(result, out / "animation.html")
+            export_html(result, out / "animation.html")  # type: ignore[arg-type]
     if args.json:
         print_json(summary.to_dict())
     else:
