@@ -1,0 +1,103 @@
+"""The closed loop: the controller on the exact model tracks and identifies θ; eq. (17) is
+guarded; divergence is reported, not a page of NaN."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rassor_pin.controller import Gains, ICLController
+from rassor_pin.exceptions import SimulationDivergedError
+from rassor_pin.icl import StackPolicy
+from rassor_pin.payload import eq17, eq17_series
+from rassor_pin.regressor import Regressor
+from rassor_pin.simulation import simulate
+from rassor_pin.summary import settle_time, summarize
+from rassor_pin.trajectory import paper_trajectory
+
+RTOL_THETA = 1e-4
+"""θ̂ after 10 s of the paper's run with the default (cumulative) stack, relative."""
+ENVELOPE_FACTOR = 1.5
+"""Once r ≈ 0, ė = −α e (eq. 11): ‖e(t)‖ ≤ factor·‖e(0)‖·exp(−α t) from 3 s on."""
+ATOL_TRACKING_END = 1e-4
+"""Tracking error ‖e‖ [rad] at 10 s."""
+ATOL_MASS_G = 1.0
+"""Final regolith-mass error [g] after 10 s (issue 3 target ≤ 1 g RMS after 7 s)."""
+
+
+@pytest.fixture(scope="module")
+def paper_run(robot):
+    return simulate(robot, paper_trajectory(), Gains(), duration=10.0)
+
+
+def test_tracks_and_identifies_theta(paper_run):
+    r = paper_run
+    theta_hat = r.theta_hat[-1]
+    rel = np.abs(theta_hat - r.theta) / np.abs(r.theta)
+    assert rel.max() <= RTOL_THETA, f"{theta_hat - r.theta=}"
+    e = np.linalg.norm(r.e, axis=1)
+    late = r.t >= 3.0
+    envelope = ENVELOPE_FACTOR * e[0] * np.exp(-r.gains.alpha * r.t[late])
+    assert np.all(e[late] <= envelope), f"{(e[late] / envelope).max()=}"
+    assert e[-1] <= ATOL_TRACKING_END, f"{e[-1]=}"
+    assert np.all(np.isfinite(r.tau))
+
+
+def test_mass_estimate_converges(paper_run, robot):
+    s = summarize(paper_run)
+    assert s.m_reg_true_kg == pytest.approx(3.0)
+    assert s.mass_abs_error_final_g is not None and s.mass_abs_error_final_g <= ATOL_MASS_G
+    assert s.mass_rms_after_7s_g is not None and s.mass_rms_after_7s_g <= ATOL_MASS_G
+    assert s.time_to_1pct_s is not None and s.time_to_1pct_s < 7.0
+    m = eq17_series(paper_run.theta_hat, robot.constants)
+    # before the window has any data θ̂ = 0: eq. (17) is flagged, never ±1e6 kg
+    assert np.isnan(m[0])
+    assert np.nanmax(np.abs(m)) < 1e3
+
+
+def test_controller_sees_only_measurements(robot):
+    """step(t, q, q̇) returns the feedback τ = Y2 θ̂ + e + k r; with θ̂ = θ and the robot on
+    its trajectory the feed-forward equals the inverse dynamics."""
+    reg = Regressor(robot)
+    traj = paper_trajectory()
+    ctrl = ICLController(reg, traj, Gains(), theta_hat0=robot.theta)
+    qd, dqd, ddqd = traj(0.5)
+    tau = ctrl.step(0.5, qd, dqd)
+    expected = reg.rnea(qd, dqd, ddqd) + reg.friction(dqd)
+    np.testing.assert_allclose(tau, expected, atol=1e-12)
+
+
+def test_eq17_guard(robot):
+    c = robot.constants
+    assert eq17(robot.theta, c).kg == pytest.approx(3.0, abs=1e-12)
+    for p2 in (0.0, -0.01, 1e-12):
+        th = robot.theta.copy()
+        th[1] = p2
+        est = eq17(th, c)
+        assert not est.identifiable and math.isnan(est.kg), f"{p2=}"
+        assert "converged" in est.reason
+
+
+def test_settle_time():
+    t = np.arange(5.0)
+    assert settle_time(t, np.array([5, 0.1, 5, 0.1, 0.1]), 1.0) == 3.0
+    assert settle_time(t, np.array([0.1, 0.1, 0.1, 0.1, 5]), 1.0) is None
+    assert settle_time(t, np.array([np.nan, 0.1, 0.1, 0.1, 0.1]), 1.0) == 1.0
+
+
+def test_divergence_is_reported(robot):
+    """At 500 Hz the paper's k = 50 is too stiff for the drum (M22 = 0.068 kg·m²): the run
+    must stop with SimulationDivergedError carrying the state, not return NaN."""
+    with pytest.raises(SimulationDivergedError, match="diverged") as info:
+        simulate(robot, paper_trajectory(), Gains(), duration=2.0, rate=500.0)
+    assert info.value.t < 2.0
+    assert info.value.theta_hat.shape == (9,)
+
+
+def test_paper_policy_runs_and_keeps_every_sample(robot):
+    r = simulate(robot, paper_trajectory(), Gains(policy=StackPolicy("paper")), duration=3.0)
+    # a point every sample after the first window (t > Δt): no reversal filter
+    assert r.stack_points == len(r.t) - 200 - 1 + 1 or r.stack_points >= len(r.t) - 202
+    assert np.all(np.isfinite(r.theta_hat))
