@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import kernels as _k
 from .icl import ICLEstimator, StackPolicy
 from .regressor import Regressor
 from .theta import N_THETA
@@ -118,6 +119,15 @@ class ICLController:
         self.r = np.zeros(2)
         self.qd = np.zeros(2)
         self._last_applied = np.zeros(2)
+        self._Y2 = np.empty((2, N_THETA))  # scratch: the regressors of the current step
+        self._mom = np.empty((2, N_THETA))
+        self._Y4 = np.empty((2, N_THETA))
+        self._grad = np.empty(N_THETA)
+
+    @property
+    def Y2(self) -> np.ndarray:
+        """Y2 of the last step (eq. 14), shape (2, 9)."""
+        return self._Y2.copy()
 
     @property
     def stack(self):  # type: ignore[no-untyped-def]
@@ -147,16 +157,28 @@ class ICLController:
         dq = np.asarray(dq, dtype=float)
         basis = self.regressor.basis(q)
         qd, dqd, ddqd = self.trajectory(t)
-        e = qd - q
-        de = dqd - dq
-        r = de + self._alpha * e
-        Y2 = basis.Y2(dq, qd, dqd, ddqd, self._alpha)
-        theta_hat = self.theta_hat
-        tau = Y2 @ theta_hat + e + self._k * r
-        applied_prev = self._last_applied if tau_measured is None else tau_measured
-        self.theta_hat = self.estimator.update(
-            t, basis.momentum(dq), basis.Y4(dq), dq, applied_prev, Y2.T @ r
+        tau, e, r = np.empty(2), np.empty(2), np.empty(2)
+        _k.control_terms(
+            basis.inertial,
+            basis.gravity,
+            q,
+            dq,
+            qd,
+            dqd,
+            ddqd,
+            self._alpha,
+            self._k,
+            self.theta_hat,
+            self._Y2,
+            self._mom,
+            self._Y4,
+            tau,
+            e,
+            r,
+            self._grad,
         )
+        applied_prev = self._last_applied if tau_measured is None else tau_measured
+        self.theta_hat = self.estimator.update(t, self._mom, self._Y4, dq, applied_prev, self._grad)
         self.tau, self.e, self.r, self.qd = tau, e, r, qd
         if self.tau_limit is not None:
             self._last_applied = np.clip(tau, -self.tau_limit, self.tau_limit)

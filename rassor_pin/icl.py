@@ -22,12 +22,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 
+from . import kernels as _k
 from .theta import N_THETA
 
-_dpotrf = lapack.dpotrf
-_dpotrs = lapack.dpotrs
 
 __all__ = [
     "POLICIES",
@@ -50,6 +48,9 @@ def lambda_min(S: np.ndarray) -> float:
 class IntegralWindow:
     """The moving integral window of length Δt over fixed-rate samples (eqs 19–25).
 
+    O(1) work per sample: rings of the last n + 1 momentum regressors and of the last n
+    per-period integrals of Y4 and τ, with running sums refreshed once per window.
+
     Args:
         window: Δt [s].
         dt: Sample period h [s]; Δt must be a whole number of periods (to 1e-9 relative).
@@ -71,20 +72,57 @@ class IntegralWindow:
         self.dt = float(dt)
         self.n = n
         self._P = np.zeros((n + 1, 2, N_THETA))  # momentum regressors, ring of n + 1
-        self._dY = np.zeros((n, 2, N_THETA))  # ∫Y4 over each interval, ring of n
-        self._dT = np.zeros((n, 2))  # ∫τ over each interval
+        self._dY = np.zeros((n, 2, N_THETA))  # ∫Y4 over each period, ring of n
+        self._dT = np.zeros((n, 2))  # ∫τ over each period
+        self._cross = np.zeros(n, dtype=np.bool_)  # a q̇ sign change inside each period
         self._sumY = np.zeros((2, N_THETA))
         self._sumT = np.zeros(2)
-        self._cross = np.zeros(n, dtype=bool)  # a q̇ sign change inside each interval
-        self.reversals = 0  # intervals in the window with a sign change
-        self._prev_Y4: np.ndarray | None = None
-        self._prev_dq: np.ndarray | None = None
-        self.count = 0  # samples pushed
+        self._prev_Y4 = np.zeros((2, N_THETA))
+        self._prev_dq = np.zeros(2)
+        self._ints = np.zeros(3, dtype=np.int64)  # count, reversals, has_prev
+        self.calY = np.zeros((2, N_THETA))  # the last full window's 𝒴
+        self.calT = np.zeros(2)  # ... and 𝒯
+
+    @property
+    def count(self) -> int:
+        """Samples pushed."""
+        return int(self._ints[0])
+
+    @property
+    def reversals(self) -> int:
+        """Periods inside the current window in which a joint's q̇ changed sign."""
+        return int(self._ints[1])
 
     @property
     def full(self) -> bool:
         """Whether Δt of data is in the window (t > Δt in eq. 19)."""
         return self.count > self.n
+
+    def push_inplace(
+        self, momentum: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau_interval: np.ndarray
+    ) -> bool:
+        """Like :meth:`push`, leaving (𝒴, 𝒯) in :attr:`calY`, :attr:`calT`; returns
+        whether they hold a full window."""
+        return bool(
+            _k.window_push(
+                self._P,
+                self._dY,
+                self._dT,
+                self._cross,
+                self._sumY,
+                self._sumT,
+                self._prev_Y4,
+                self._prev_dq,
+                self._ints,
+                self.dt,
+                momentum,
+                Y4,
+                np.asarray(dq, dtype=float),
+                np.asarray(tau_interval, dtype=float),
+                self.calY,
+                self.calT,
+            )
+        )
 
     def push(
         self, momentum: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau_interval: np.ndarray
@@ -97,40 +135,9 @@ class IntegralWindow:
             dq: q̇_k [rad/s] (for locating friction sign changes).
             tau_interval: Torque applied over [t_{k−1}, t_k] [N·m] (ignored for k = 0).
         """
-        k = self.count
-        self._P[k % (self.n + 1)] = momentum
-        if self._prev_Y4 is not None and self._prev_dq is not None:
-            h = self.dt
-            inc = 0.5 * h * (self._prev_Y4 + Y4)
-            crossed = False
-            for i in (0, 1):
-                v0, v1 = float(self._prev_dq[i]), float(dq[i])
-                if (v0 < 0.0 < v1) or (v1 < 0.0 < v0) or ((v0 == 0.0) != (v1 == 0.0)):
-                    # sign change (or start/stop) inside the period: exact for linear q̇
-                    f = abs(v0) / (abs(v0) + abs(v1))
-                    inc[i, 7 + i] = h * (
-                        f * math.copysign(1.0, v0) * (v0 != 0.0)
-                        + (1.0 - f) * math.copysign(1.0, v1) * (v1 != 0.0)
-                    )
-                    crossed = True
-            j = (k - 1) % self.n
-            self.reversals += int(crossed) - int(self._cross[j])
-            self._cross[j] = crossed
-            self._sumY += inc - self._dY[j]
-            self._dY[j] = inc
-            dT = h * np.asarray(tau_interval, dtype=float)
-            self._sumT += dT - self._dT[j]
-            self._dT[j] = dT
-            if j == self.n - 1:  # refresh the running sums once per window (no drift)
-                self._sumY = self._dY.sum(axis=0)
-                self._sumT = self._dT.sum(axis=0)
-        self._prev_Y4 = Y4
-        self._prev_dq = np.array(dq, dtype=float)
-        self.count = k + 1
-        if k < self.n:
-            return None
-        calY = momentum - self._P[(k - self.n) % (self.n + 1)] + self._sumY
-        return calY, self._sumT.copy()
+        if self.push_inplace(momentum, Y4, dq, tau_interval):
+            return self.calY.copy(), self.calT.copy()
+        return None
 
 
 @dataclass(frozen=True)
@@ -192,12 +199,16 @@ class HistoryStack:
         self.weight = 1.0 if policy.name == "paper" else policy.data_gain * dt
         self.S_raw = np.zeros((N_THETA, N_THETA))
         self.b_raw = np.zeros(N_THETA)
-        self.c_raw = 0.0  # Σ 𝒯ᵢᵀ𝒯ᵢ (for residuals)
+        self._c_raw = np.zeros(1)  # Σ 𝒯ᵢᵀ𝒯ᵢ (for residuals)
         self.points = 0
         self.frozen = False
         self.excitation_time: float | None = None
         self._stop_raw = policy.lambda_stop / self.weight
-        self._shift = np.eye(N_THETA) * self._stop_raw
+
+    @property
+    def c_raw(self) -> float:
+        """Σ 𝒯ᵢᵀ𝒯ᵢ (unweighted)."""
+        return float(self._c_raw[0])
 
     @property
     def S(self) -> np.ndarray:
@@ -210,26 +221,20 @@ class HistoryStack:
         return self.weight * self.b_raw
 
     def add(self, calY: np.ndarray, calT: np.ndarray, t: float) -> bool:
-        """Offer the point (𝒴, 𝒯) taken at time t [s]; returns whether it was added."""
+        """Offer the point (𝒴, 𝒯) taken at time t [s]; returns whether it was added.
+
+        The excitation time is the first t at which λ_min(S) >= lambda_stop (tested by a
+        Cholesky factorization of S − λ_stop I); the paper policy freezes there.
+        """
         if self.frozen:
             return False
-        self.S_raw += calY.T @ calY
-        self.b_raw += calT @ calY
-        self.c_raw += float(calT @ calT)
+        _k.stack_add(self.S_raw, self.b_raw, self._c_raw, calY, calT)
         self.points += 1
-        if self.excitation_time is None and self._reached():
+        if self.excitation_time is None and _k.is_above(self.S_raw, self._stop_raw):
             self.excitation_time = t
             if self.policy.name == "paper":
                 self.frozen = True
         return True
-
-    def _reached(self) -> bool:
-        """λ_min(S) >= lambda_stop, by a Cholesky factorization of S − λ_stop I (after the
-        necessary condition trace(S) >= 9 λ_stop)."""
-        if self.S_raw.trace() < N_THETA * self._stop_raw:
-            return False
-        _, info = _dpotrf(self.S_raw - self._shift, lower=0, clean=0)
-        return info == 0
 
     def lambda_min(self) -> float:
         """λ_min{Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ}."""
@@ -294,10 +299,9 @@ class ICLEstimator:
         # (Γ⁻¹ + h k_icl S) θ̂⁺ = Γ⁻¹ θ̂ + h (Y2ᵀ r + k_icl b).
         self._Ginv = np.linalg.inv(self.gamma)
         self._Ginv = 0.5 * (self._Ginv + self._Ginv.T)
-        self._scalar_gamma = bool(np.allclose(self.gamma, self.gamma[0, 0] * np.eye(N_THETA)))
-        self._g0 = float(self.gamma[0, 0])
         self._hkw = self.dt * self.k_icl * self.stack.weight
-        self._factor: np.ndarray | None = None  # Cholesky factor while S is unchanged
+        self._L = np.zeros((N_THETA, N_THETA))  # Cholesky factor while S is unchanged
+        self._factored = False
 
     def update(
         self,
@@ -318,22 +322,32 @@ class ICLEstimator:
             tau_interval: Torque applied over the previous period [N·m].
             gradient: Y2ᵀ r at t, shape (9,) (the tracking-error term of eq. 26).
         """
-        data = self.window.push(momentum, Y4, dq, tau_interval)
+        win = self.window
         changed = False
-        if data is not None and not (self._skip_reversals and self.window.reversals > 0):
-            changed = self.stack.add(data[0], data[1], t)
+        if win.push_inplace(momentum, Y4, dq, tau_interval) and not (
+            self._skip_reversals and win.reversals > 0
+        ):
+            changed = self.stack.add(win.calY, win.calT, t)
         stack = self.stack
         th = self.theta_hat
         h = self.dt
         if self.implicit:
-            Ginv_th = th / self._g0 if self._scalar_gamma else self._Ginv @ th
-            rhs = Ginv_th + h * gradient + self._hkw * stack.b_raw
-            if changed or self._factor is None:
-                c, info = _dpotrf(self._Ginv + self._hkw * stack.S_raw, lower=0, clean=0)
-                if info != 0:
-                    raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")
-                self._factor = c
-            th_new, _ = _dpotrs(self._factor, rhs, lower=0)
+            th_new = np.empty(N_THETA)
+            refactor = changed or not self._factored
+            if not _k.implicit_step(
+                self._Ginv,
+                stack.S_raw,
+                stack.b_raw,
+                th,
+                gradient,
+                h,
+                self._hkw,
+                refactor,
+                self._L,
+                th_new,
+            ):
+                raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")
+            self._factored = True
         else:
             th_new = (
                 th

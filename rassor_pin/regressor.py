@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from . import kernels as _k
 from .model import RobotModel
 from .theta import N_THETA, coulomb_sign
 
@@ -55,51 +56,40 @@ class RegressorBasis:
         self.inertial = inertial
         self.gravity = gravity
 
-    def _assemble(self, weights: np.ndarray, dq: np.ndarray | None) -> np.ndarray:
-        Y = np.zeros((2, N_THETA))
-        Y[:, :3] = (weights @ self.inertial).reshape(2, 3)
-        if dq is not None:
-            Y[:, 3:5] = self.gravity
-            sg = coulomb_sign(dq)
-            Y[0, 5], Y[1, 6], Y[0, 7], Y[1, 8] = dq[0], dq[1], sg[0], sg[1]
+    def _assemble(self, weights: np.ndarray, dq: np.ndarray, full: bool) -> np.ndarray:
+        Y = np.empty((2, N_THETA))
+        _k.assemble(weights, self.inertial, self.gravity, dq, full, Y)
         return Y
-
-    @staticmethod
-    def _weights(a: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Weights of the five blocks for M a + V_m(q, x) y."""
-        x1, x2, y1, y2 = float(x[0]), float(x[1]), float(y[0]), float(y[1])
-        s = 0.5 * (x1 * y2 + x2 * y1)
-        return np.array([a[0], a[1], x1 * y1 - s, x2 * y2 - s, s])
 
     def Y1(self, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """Y1(q, q̇, q̈) of eq. (7), shape (2, 9)."""
-        return self._assemble(self._weights(ddq, dq, dq), dq)
+        w = np.empty(5)
+        _k.bilinear_weights(ddq[0], ddq[1], dq[0], dq[1], dq[0], dq[1], w)
+        return self._assemble(w, dq, True)
 
     def Y2(
         self, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray, alpha: float
     ) -> np.ndarray:
         """Y2 of eq. (14) with e = q_d − q, ė = q̇_d − q̇; shape (2, 9)."""
-        e = qd - self.q
-        de = dqd - dq
-        return self._assemble(self._weights(ddqd + alpha * de, dq, dqd + alpha * e), dq)
+        a = ddqd + alpha * (dqd - dq)
+        y = dqd + alpha * (qd - self.q)
+        w = np.empty(5)
+        _k.bilinear_weights(a[0], a[1], dq[0], dq[1], y[0], y[1], w)
+        return self._assemble(w, dq, True)
 
     def momentum(self, dq: np.ndarray) -> np.ndarray:
         """Regressor of M(q) q̇ (the two halves of Y3, eq. 23), shape (2, 9)."""
-        return self._assemble(np.array([dq[0], dq[1], 0.0, 0.0, 0.0]), None)
+        w = np.empty(5)
+        _k.momentum_weights(dq, w)
+        return self._assemble(w, dq, False)
 
     def Y4(self, dq: np.ndarray) -> np.ndarray:
-        """Y4(q, q̇) of eq. (24): −V_m(q, q̇)ᵀ q̇ + G + F_v q̇ + F_s, shape (2, 9)."""
-        v1, v2 = float(dq[0]), float(dq[1])
-        # (V_mᵀ v)_i = vᵀ V_m(q, e_i) v: weights of V_m(q, e_i) v, rows contracted with v.
-        w = np.array(
-            [
-                [0.0, 0.0, v1 - 0.5 * v2, -0.5 * v2, 0.5 * v2],
-                [0.0, 0.0, -0.5 * v1, v2 - 0.5 * v1, 0.5 * v1],
-            ]
-        )
-        blocks = w @ self.inertial  # (2, 6): V_m(q, e_i) v for i = 1, 2
-        Y = self._assemble(np.zeros(5), dq)
-        Y[:, :3] = -(v1 * blocks[:, :3] + v2 * blocks[:, 3:])
+        """Y4(q, q̇) of eq. (24): −V_m(q, q̇)ᵀ q̇ + G + F_v q̇ + F_s, shape (2, 9).
+
+        (V_mᵀ v)_i = vᵀ V_m(q, e_i) v: the weights of V_m(q, e_i) v, rows contracted with v.
+        """
+        Y = np.empty((2, N_THETA))
+        _k.y4_rows(self.inertial, self.gravity, np.asarray(dq, dtype=float), Y)
         return Y
 
 
@@ -139,9 +129,10 @@ class Regressor:
         buf[3] = f(m, d, qp, _E[0], _Z2)
         buf[4] = f(m, d, qp, _E[1], _Z2)
         buf[5] = f(m, d, qp, _E12, _Z2)
-        R = (buf.reshape(12, 20) @ self._B).reshape(6, 2, 5)
-        inertial = (R[1:, :, :3] - R[0, :, :3]).reshape(5, 6)
-        return RegressorBasis(np.array(q, dtype=float), inertial, R[0, :, 3:])
+        inertial = np.empty((5, 6))
+        gravity = np.empty((2, 2))
+        _k.combine_basis(buf, self._B, inertial, gravity)
+        return RegressorBasis(np.array(q, dtype=float), inertial, gravity)
 
     # Convenience wrappers (one basis per call).
     def Y1(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from . import kernels as _k
 from .controller import Gains, ICLController
 from .exceptions import SimulationDivergedError
 from .model import RobotModel
@@ -183,29 +184,31 @@ class _Plant:
         self.fv = np.asarray(robot.model.damping, dtype=float).copy()
         self.fs = np.asarray(robot.model.friction, dtype=float).copy()
         self.has_coulomb = bool(np.any(self.fs != 0))
+        self._scratch = tuple(np.zeros(2) for _ in range(5))
 
     def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, sgn: np.ndarray) -> np.ndarray:
         return pin.aba(self.model, self.data, q - self.offset, v, tau - self.fv * v - self.fs * sgn)
 
     def _rk4(self, q, v, tau, sgn, dt):  # type: ignore[no-untyped-def]
-        # q is in URDF angles inside; the Coulomb term is constant over the step.
-        m, d, fv, aba = self.model, self.data, self.fv, pin.aba
+        # The Coulomb term is constant over the step; ABA takes URDF angles.
+        m, d, aba, stage = self.model, self.data, pin.aba, _k.rk4_stage
         te = tau - self.fs * sgn
         qp = q - self.offset
-        hdt = 0.5 * dt
-        a1 = aba(m, d, qp, v, te - fv * v)
-        v2 = v + hdt * a1
-        a2 = aba(m, d, qp + hdt * v, v2, te - fv * v2)
-        v3 = v + hdt * a2
-        a3 = aba(m, d, qp + hdt * v2, v3, te - fv * v3)
-        v4 = v + dt * a3
-        a4 = aba(m, d, qp + dt * v3, v4, te - fv * v4)
-        s6 = dt / 6.0
-        return q + s6 * (v + v4 + 2.0 * (v2 + v3)), v + s6 * (a1 + a4 + 2.0 * (a2 + a3))
+        qa, va, qn, vn, tn = self._scratch
+        a = aba(m, d, qp, v, te - self.fv * v)
+        stage(1, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
+        a = aba(m, d, qn, vn, tn)
+        stage(2, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
+        a = aba(m, d, qn, vn, tn)
+        stage(3, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
+        a = aba(m, d, qn, vn, tn)
+        stage(4, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
+        return qn + self.offset, vn.copy()
 
     def _start_sign(self, q, v, tau):  # type: ignore[no-untyped-def]
-        sgn = np.sign(v)
-        if self.has_coulomb and (v[0] == 0.0 or v[1] == 0.0):
+        v0, v1 = float(v[0]), float(v[1])
+        sgn = np.array([(v0 > 0) - (v0 < 0), (v1 > 0) - (v1 < 0)], dtype=float)
+        if self.has_coulomb and (v0 == 0.0 or v1 == 0.0):
             a = self.accel(q, v, tau, sgn)
             sgn = np.where(v == 0.0, np.sign(a), sgn)
         return sgn
@@ -223,9 +226,10 @@ class _Plant:
             qn, vn = self._rk4(q, v, tau, sgn, remaining)
             if not self.has_coulomb:
                 return qn, vn
-            crossed = (sgn != 0) & (vn * sgn < 0)
-            if not crossed.any():
+            s0, s1 = sgn[0], sgn[1]
+            if not ((s0 != 0 and vn[0] * s0 < 0) or (s1 != 0 and vn[1] * s1 < 0)):
                 return qn, vn
+            crossed = (sgn != 0) & (vn * sgn < 0)
             # Earliest crossing: regula falsi (Illinois) on the fraction f of the step.
             f_best = 1.0
             j_best = 0
@@ -276,9 +280,12 @@ class _Sensors:
         self.beta = math.exp(-wc * dt)
         self._prev_q: np.ndarray | None = None
         self._dq_f = np.zeros(2)
+        self.perfect = model.perfect
 
     def read(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = self.m
+        if self.perfect:
+            return q, dq
         qm = q + self.rng.normal(0.0, m.q_noise_std, 2) if m.q_noise_std > 0 else q.copy()
         if self.count_rad is not None:
             qm = np.round(qm / self.count_rad) * self.count_rad
@@ -294,6 +301,8 @@ class _Sensors:
 
     def torque(self, t: float, tau: np.ndarray) -> np.ndarray:
         m = self.m
+        if self.perfect:
+            return tau
         out = tau + self.bias + self.drift * t
         if m.tau_noise_std > 0:
             out = out + self.rng.normal(0.0, m.tau_noise_std, 2)
