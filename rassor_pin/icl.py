@@ -26,7 +26,6 @@ import numpy as np
 from . import kernels as _k
 from .theta import N_THETA
 
-
 __all__ = [
     "POLICIES",
     "HistoryStack",

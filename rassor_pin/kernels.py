@@ -20,9 +20,9 @@ from numba import njit
 __all__ = [
     "assemble",
     "cholesky_solve",
-    "implicit_step",
     "combine_basis",
     "control_terms",
+    "implicit_step",
     "is_above",
     "momentum_weights",
     "rk4_stage",
@@ -31,10 +31,10 @@ __all__ = [
     "y4_rows",
 ]
 
-_OPTS = {"cache": True, "nogil": True}
+_jit = njit(cache=True, nogil=True)
 
 
-@njit(**_OPTS)
+@_jit
 def combine_basis(buf, B, inertial, gravity):  # type: ignore[no-untyped-def]
     """Six Pinocchio regressors (6, 2, 20) → inertial (5, 6) and gravity (2, 2) blocks.
 
@@ -57,7 +57,7 @@ def combine_basis(buf, B, inertial, gravity):  # type: ignore[no-untyped-def]
             gravity[i, c] = R[0, i, 3 + c]
 
 
-@njit(**_OPTS)
+@_jit
 def assemble(w, inertial, gravity, dq, full, out):  # type: ignore[no-untyped-def]
     """out (2, 9) = Σ_k w_k block_k in the p columns; with ``full`` also G and friction."""
     for i in range(2):
@@ -84,7 +84,7 @@ def assemble(w, inertial, gravity, dq, full, out):  # type: ignore[no-untyped-de
                 out[i, c] = 0.0
 
 
-@njit(**_OPTS)
+@_jit
 def bilinear_weights(a0, a1, x0, x1, y0, y1, w):  # type: ignore[no-untyped-def]
     """Weights of the five blocks for M a + V_m(q, x) y (polarization, see regressor)."""
     s = 0.5 * (x0 * y1 + x1 * y0)
@@ -95,7 +95,7 @@ def bilinear_weights(a0, a1, x0, x1, y0, y1, w):  # type: ignore[no-untyped-def]
     w[4] = s
 
 
-@njit(**_OPTS)
+@_jit
 def momentum_weights(dq, w):  # type: ignore[no-untyped-def]
     """Weights for M(q) q̇."""
     w[0] = dq[0]
@@ -105,7 +105,7 @@ def momentum_weights(dq, w):  # type: ignore[no-untyped-def]
     w[4] = 0.0
 
 
-@njit(**_OPTS)
+@_jit
 def y4_rows(inertial, gravity, dq, out):  # type: ignore[no-untyped-def]
     """Y4(q, q̇) (2, 9) of eq. (24): −V_m(q, q̇)ᵀ q̇ + G + F_v q̇ + F_s."""
     v1 = dq[0]
@@ -126,7 +126,7 @@ def y4_rows(inertial, gravity, dq, out):  # type: ignore[no-untyped-def]
         out[1, c] = -s2
 
 
-@njit(**_OPTS)
+@_jit
 def control_terms(  # type: ignore[no-untyped-def]
     inertial, gravity, q, dq, qd, dqd, ddqd, alpha, k, theta, Y2, mom, Y4, tau, e, r, grad
 ):
@@ -151,7 +151,7 @@ def control_terms(  # type: ignore[no-untyped-def]
     y4_rows(inertial, gravity, dq, Y4)
 
 
-@njit(**_OPTS)
+@_jit
 def window_push(  # type: ignore[no-untyped-def]
     P, dY, dT, cross, sumY, sumT, prev_Y4, prev_dq, ints, h, momentum, Y4, dq, tau, calY, calT
 ):
@@ -220,7 +220,7 @@ def window_push(  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(**_OPTS)
+@_jit
 def stack_add(S, b, c2, calY, calT):  # type: ignore[no-untyped-def]
     """S += 𝒴ᵀ𝒴, b += 𝒴ᵀ𝒯, c2[0] += 𝒯ᵀ𝒯 (unweighted sums)."""
     for a in range(9):
@@ -235,7 +235,7 @@ def stack_add(S, b, c2, calY, calT):  # type: ignore[no-untyped-def]
     c2[0] += calT[0] * calT[0] + calT[1] * calT[1]
 
 
-@njit(**_OPTS)
+@_jit
 def _cholesky(A, L):  # type: ignore[no-untyped-def]
     """Lower Cholesky factor of A into L; False if A is not positive definite."""
     n = A.shape[0]
@@ -257,7 +257,7 @@ def _cholesky(A, L):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(**_OPTS)
+@_jit
 def is_above(S, lam):  # type: ignore[no-untyped-def]
     """λ_min(S) >= lam, by a Cholesky factorization of S − lam I."""
     n = S.shape[0]
@@ -273,7 +273,7 @@ def is_above(S, lam):  # type: ignore[no-untyped-def]
     return _cholesky(A, L)
 
 
-@njit(**_OPTS)
+@_jit
 def implicit_step(Ginv, S, b, theta, grad, h, hkw, refactor, L, out):  # type: ignore[no-untyped-def]
     """Backward-Euler ICL step: solve (Γ⁻¹ + hkw S) θ⁺ = Γ⁻¹ θ + h ∇ + hkw b (eq. 26)."""
     n = S.shape[0]
@@ -286,7 +286,7 @@ def implicit_step(Ginv, S, b, theta, grad, h, hkw, refactor, L, out):  # type: i
     return cholesky_solve(Ginv, S, hkw, refactor, L, rhs, out)
 
 
-@njit(**_OPTS)
+@_jit
 def cholesky_solve(Ginv, S, hkw, refactor, L, rhs, out):  # type: ignore[no-untyped-def]
     """Solve (Γ⁻¹ + hkw S) x = rhs; refactor L when asked. False if not positive definite."""
     n = S.shape[0]
@@ -311,7 +311,7 @@ def cholesky_solve(Ginv, S, hkw, refactor, L, rhs, out):  # type: ignore[no-unty
     return True
 
 
-@njit(**_OPTS)
+@_jit
 def rk4_stage(stage, q, v, a, dt, te, fv, q_acc, v_acc, q_next, v_next, tau_next):  # type: ignore[no-untyped-def]
     """Accumulate RK4 stage ``stage`` (1..4) with acceleration ``a`` and prepare the next
     stage's state and torque (te − F_v v), or the final state after stage 4."""
