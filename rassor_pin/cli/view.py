@@ -1,0 +1,88 @@
+"""``rassor-pin view DIR``: replay a saved run in a live meshcat viewer."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+from pathlib import Path
+from types import FrameType
+
+from ..visualization import DEFAULT_FPS, Viewer, load_replay
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "view",
+        help="replay a run saved by `simulate --out DIR` in a live meshcat viewer",
+        description="Start a meshcat server on 127.0.0.1, load the run saved in DIR "
+        "(summary.json + timeseries.csv, as written by `rassor-pin simulate --out DIR`) and "
+        "hand it to the viewer as an animation: the robot at q, the desired pose q_d as a "
+        "green ghost, the true (yellow) and estimated (magenta) centres of mass of drum + "
+        "regolith, and a sphere whose volume follows the eq. (17) estimate m̂_reg. Prints the "
+        "URL to open in a browser (the animation plays when the page opens; meshcat's "
+        "'Open Controls' → Animations has play/pause/reset and a time scrubber), then waits "
+        "for Ctrl-C and stops the server.",
+    )
+    p.add_argument("directory", metavar="DIR", type=Path, help="folder of a saved run")
+    p.add_argument(
+        "--speed",
+        metavar="X",
+        type=float,
+        default=1.0,
+        help="playback speed: 1 = real time (default), 2 = twice as fast, 0.5 = half speed",
+    )
+    p.add_argument(
+        "--fps",
+        metavar="F",
+        type=float,
+        default=DEFAULT_FPS,
+        help=f"frames per second of simulated time (default {DEFAULT_FPS:g})",
+    )
+    p.add_argument(
+        "--no-wait",
+        action="store_true",
+        help="print the URL and exit at once (stops the server), e.g. for scripts and tests",
+    )
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (args.speed > 0):
+        print(f"rassor-pin view: error: --speed {args.speed} must be > 0", file=sys.stderr)
+        return 2
+    if not (args.fps > 0):
+        print(f"rassor-pin view: error: --fps {args.fps} must be > 0", file=sys.stderr)
+        return 2
+    try:
+        replay = load_replay(args.directory)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"rassor-pin view: error: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+
+    def on_term(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        with Viewer(replay.robot) as viewer:
+            viewer.load_animation(replay, speed=args.speed, fps=args.fps)
+            print(viewer.url, flush=True)
+            if args.no_wait:
+                return 0
+            print(
+                f"replaying {args.directory} ({replay.duration:g} s at {args.speed:g}x); "
+                "open the URL above in a browser. Press Ctrl-C to stop.",
+                file=sys.stderr,
+                flush=True,
+            )
+            try:
+                while not stop.wait(0.5):
+                    pass
+            except KeyboardInterrupt:
+                pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0
