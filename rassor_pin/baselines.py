@@ -1,0 +1,217 @@
+"""Baselines that the ICL mass estimate is compared with, on the same robot and sensors.
+
+* :func:`static_weighing` — the conventional method the paper argues against (§I): hold a
+  pose, average the motor torques over a second with the empty drum (calibration) and again,
+  later, with the regolith; the difference of the gravity torques gives the mass. At rest
+  τ = G(q) with G1 = g (m1_lc1 + m2 a1) cos q1 + g h2 cos(q1 + q2), G2 = g h2 cos(q1 + q2).
+  ``method="arm"`` (the conventional one: the arm motor lifts the drum) holds the drum's
+  centre of mass straight below its axis, cos(q1 + q2) = 0, so Δτ1 = g m_reg a1 cos q1;
+  ``method="both"`` uses Δτ1 − Δτ2 = g m_reg a1 cos q1 at any pose. Either needs g and a1
+  only, for any drum; a constant torque bias cancels in the difference, white noise averages
+  down as 1/√n, but a drift d between the two readings (``gap_s`` apart) does not cancel: it
+  adds d1·gap / (g a1 cos q1) (arm) or (d1 − d2)·gap / (g a1 cos q1) (both). The pose is read
+  through the same encoders (noise, quantization) as the dynamic runs.
+* :func:`gradient_only` — the adaptive law (26) without its ICL term (k_icl → 1e-12): the
+  classical gradient adaptive controller, whose θ̂ need not converge without persistent
+  excitation; its mass is read from θ̂ alone (no history stack).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import payload
+from .controller import Gains
+from .model import RobotModel
+from .simulation import SensorModel, SimulationResult, simulate
+from .trajectory import CosineTrajectory
+
+__all__ = [
+    "GRADIENT_ONLY_K_ICL",
+    "STATIC_POSE",
+    "GradientOnlyResult",
+    "StaticWeighing",
+    "gradient_only",
+    "gravity_torque",
+    "static_weighing",
+]
+
+STATIC_POSE = (1.0, -math.pi / 2 - 1.0)
+"""Default weighing pose [rad]: the paper trajectory's centre (arm at 57°, drum's centre of
+mass straight below its axis)."""
+GRADIENT_ONLY_K_ICL = 1e-12
+"""k_icl of the gradient-only baseline: the ICL term is numerically absent."""
+
+
+def gravity_torque(robot: RobotModel, q: np.ndarray | tuple[float, float]) -> np.ndarray:
+    """G(q) [N·m] from Pinocchio (paper angles [rad]): the motor torque that holds q at rest."""
+    data = robot.model.createData()
+    return np.array(
+        pin.computeGeneralizedGravity(robot.model, data, robot.to_pinocchio(np.asarray(q, float)))
+    )
+
+
+@dataclass(frozen=True)
+class StaticWeighing:
+    """Result of :func:`static_weighing`.
+
+    Attributes:
+        estimate: The mass estimate (name ``"static"``).
+        tau_empty, tau_loaded: Mean measured torques [N·m], shape (2,).
+        q_measured: The pose as the encoders read it [rad], shape (2,).
+        gap_s: Time between the two readings [s].
+    """
+
+    estimate: payload.MassEstimate
+    tau_empty: np.ndarray
+    tau_loaded: np.ndarray
+    q_measured: np.ndarray
+    gap_s: float
+
+
+def _read_q(sensors: SensorModel, q: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
+    """Mean of n encoder readings of a pose held at q [rad] (noise, then quantization)."""
+    reads = np.repeat(q[None, :], n, axis=0)
+    if sensors.q_noise_std > 0:
+        reads = reads + rng.normal(0.0, sensors.q_noise_std, reads.shape)
+    if sensors.encoder_counts_per_rev is not None:
+        count = 2 * math.pi / sensors.encoder_counts_per_rev
+        reads = np.round(reads / count) * count
+    return reads.mean(axis=0)
+
+
+def _read_tau(
+    sensors: SensorModel, tau: np.ndarray, t: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Mean of torque readings at times t [s] of a constant torque τ [N·m] (the sensor model
+    of :mod:`rassor_pin.simulation`: τ + bias + drift·t + white noise)."""
+    bias = np.asarray(sensors.tau_bias, dtype=float)
+    drift = np.asarray(sensors.tau_drift, dtype=float)
+    reads = tau[None, :] + bias[None, :] + drift[None, :] * t[:, None]
+    if sensors.tau_noise_std > 0:
+        reads = reads + rng.normal(0.0, sensors.tau_noise_std, reads.shape)
+    return reads.mean(axis=0)
+
+
+def static_weighing(
+    robot: RobotModel,
+    sensors: SensorModel | None = None,
+    *,
+    pose: tuple[float, float] | np.ndarray = STATIC_POSE,
+    average_s: float = 1.0,
+    rate: float = 1000.0,
+    gap_s: float = 30.0,
+    m_empty: float = 0.0,
+    method: str = "arm",
+) -> StaticWeighing:
+    """Weigh the regolith by the motor torques at rest, empty (calibration) and loaded.
+
+    The calibration reads τ over [0, average_s) with the regolith mass set to ``m_empty``,
+    the weighing over [gap_s, gap_s + average_s) with the robot's own regolith; both
+    through ``sensors`` (white noise, bias, drift; the pose through the encoders).
+    m̂_reg = m_empty + Δτ1 / (g a1 cos q̂1) (``"arm"``) or m_empty + (Δτ1 − Δτ2) / (g a1 cos q̂1)
+    (``"both"``), with Δτ = τ_loaded − τ_empty.
+
+    Args:
+        robot: The loaded robot (its ``m_reg`` is the truth).
+        sensors: Sensor model (perfect by default); its ``seed`` seeds the noise.
+        pose: Held pose q [rad] (cos q1 must not be ~0).
+        average_s: Averaging time of each reading [s].
+        rate: Sample rate of the torque sensor [Hz].
+        gap_s: Time from the calibration to the weighing [s] (drift accumulates).
+        m_empty: Regolith mass during the calibration [kg] (0: empty drum).
+        method: ``"arm"`` (arm motor only; needs cos(q1 + q2) = 0) or ``"both"``.
+
+    Raises:
+        ValueError: cos q1 ≈ 0 (the arm vertical: no lever arm), ``"arm"`` at a pose where
+            the drum's centre of mass is not below its axis, or an unknown method.
+    """
+    sensors = sensors or SensorModel()
+    q = np.asarray(pose, dtype=float)
+    c = robot.constants
+    if abs(math.cos(q[0])) < 1e-3:
+        raise ValueError(f"pose q1 = {q[0]!r} rad holds the arm vertical: no gravity lever arm")
+    if method not in ("arm", "both"):
+        raise ValueError(f"method = {method!r} must be 'arm' or 'both'")
+    if method == "arm" and abs(math.cos(q[0] + q[1])) > 1e-9:
+        raise ValueError(
+            f"method 'arm' needs the drum's centre of mass straight below its axis, "
+            f"q1 + q2 = -π/2 (got {q[0] + q[1]!r} rad); use method='both' at other poses"
+        )
+    rng = np.random.default_rng(sensors.seed)
+    n = max(1, round(average_s * rate))
+    t0 = np.arange(n) / rate
+    empty = robot.with_regolith_mass(m_empty) if robot.regolith_link is not None else robot
+    tau_e = _read_tau(sensors, gravity_torque(empty, q), t0, rng)
+    tau_l = _read_tau(sensors, gravity_torque(robot, q), gap_s + t0, rng)
+    q_hat = _read_q(sensors, q, rng, n)
+    d = tau_l - tau_e
+    denom = c.g * c.a1 * math.cos(float(q_hat[0]))
+    num = float(d[0]) if method == "arm" else float(d[0] - d[1])
+    kg = m_empty + num / denom
+    std = math.nan
+    if sensors.tau_noise_std > 0:
+        # two (arm) or four (both) means of n readings each enter the numerator
+        k = 2.0 if method == "arm" else 4.0
+        std = math.sqrt(k / n) * sensors.tau_noise_std / abs(denom)
+    elif sensors.perfect:
+        std = 0.0
+    est = payload.MassEstimate(
+        "static",
+        kg,
+        std,
+        True,
+        details={
+            "dtau1_Nm": float(d[0]),
+            "dtau2_Nm": float(d[1]),
+            "q1_rad": float(q_hat[0]),
+            "gap_s": float(gap_s),
+            "method_both": float(method == "both"),
+        },
+    )
+    return StaticWeighing(est, tau_e, tau_l, q_hat, float(gap_s))
+
+
+@dataclass(frozen=True, eq=False)
+class GradientOnlyResult:
+    """Result of :func:`gradient_only`.
+
+    Attributes:
+        result: The closed-loop run (k_icl = :data:`GRADIENT_ONLY_K_ICL`).
+        estimates: Every estimator of :data:`rassor_pin.payload.ESTIMATORS` on the final θ̂
+            alone (no history stack: the gradient law has none).
+    """
+
+    result: SimulationResult
+    estimates: dict[str, payload.MassEstimate]
+
+    @property
+    def estimate(self) -> payload.MassEstimate:
+        """The default estimator's value."""
+        return self.estimates[payload.DEFAULT_ESTIMATOR]
+
+
+def gradient_only(
+    robot: RobotModel,
+    trajectory: CosineTrajectory,
+    gains: Gains | None = None,
+    **simulate_kwargs: Any,
+) -> GradientOnlyResult:
+    """The same closed loop with the ICL term switched off (k_icl = 1e-12): gradient-only
+    adaptation, θ̂̇ = Γ Y2ᵀ r.
+
+    Args:
+        robot, trajectory: As for :func:`rassor_pin.simulation.simulate`.
+        gains: Gains (paper Table 1 by default); only ``k_icl`` is replaced.
+        **simulate_kwargs: Passed on to :func:`~rassor_pin.simulation.simulate`.
+    """
+    g = dataclasses.replace(gains or Gains(), k_icl=GRADIENT_ONLY_K_ICL)
+    res = simulate(robot, trajectory, g, **simulate_kwargs)
+    est = payload.estimate_all(res.theta_hat[-1], robot.constants)
+    return GradientOnlyResult(res, est)

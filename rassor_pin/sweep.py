@@ -1,0 +1,479 @@
+"""Monte Carlo sweeps: many closed-loop runs over seeds and scenario fields, in parallel.
+
+One run is a pure function of (scenario, seed) → one row (:func:`run_one`), picklable, so a
+sweep runs the same on the machine's cores (:class:`concurrent.futures.ProcessPoolExecutor`)
+or on a Dask cluster (optional extra ``dask``: ``pip install 'rassor-pin[dask]'``).
+
+A row holds the swept fields (units in the column names), the seed, the true regolith mass
+and, for every estimator of :data:`rassor_pin.payload.ESTIMATORS` and every baseline,
+``<name>_kg``, ``<name>_std_kg``, ``<name>_identifiable`` and ``<name>_error_g``. The
+estimators see the run's history stack rebuilt with torque-offset and drift columns
+(:func:`rassor_pin.restack.rebuild_stack`); ``physical_nooffset`` is the constrained least
+squares on the controller's own stack. Baselines: ``static`` (torque weighing at rest,
+:func:`rassor_pin.baselines.static_weighing`) always, ``gradient`` (no ICL term, the default
+estimator on its θ̂) with ``gradient=True`` (a second simulation per run).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import itertools
+import json
+import math
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import payload
+from .baselines import gradient_only, static_weighing
+from .exceptions import RassorError, ScenarioError
+from .model import urdf_path
+from .restack import rebuild_stack
+from .scenario import Scenario, default_scenario, parse_scenario, run_scenario
+
+__all__ = [
+    "BASELINES",
+    "FIELD_UNITS",
+    "SweepTask",
+    "apply_overrides",
+    "column_name",
+    "columns",
+    "error_names",
+    "expand_grid",
+    "make_tasks",
+    "parse_set",
+    "plot_errors",
+    "run_one",
+    "run_sweep",
+    "run_task",
+    "write_csv",
+]
+
+FIELD_UNITS: dict[str, str] = {
+    "robot.gravity": "m_s2",
+    "robot.regolith_mass": "kg",
+    "robot.q_offset": "rad",
+    "gains.window": "s",
+    "gains.alpha": "1_s",
+    "gains.data_gain": "1_s",
+    "initial.q": "rad",
+    "initial.dq": "rad_s",
+    "run.duration": "s",
+    "run.rate": "Hz",
+    "sensors.q_noise_std": "rad",
+    "sensors.dq_noise_std": "rad_s",
+    "sensors.tau_noise_std": "Nm",
+    "sensors.tau_bias": "Nm",
+    "sensors.tau_drift": "Nm_s",
+    "sensors.encoder_counts_per_rev": "counts",
+    "sensors.velocity_filter_hz": "Hz",
+    "actuators.tau_limit": "Nm",
+}
+"""Units appended to the column name of a swept field (``sensors.tau_noise_std_Nm``)."""
+
+BASELINES = ("static", "gradient")
+"""Names of the baseline columns."""
+
+_PAIRS = {
+    "robot.q_offset",
+    "initial.q",
+    "initial.dq",
+    "sensors.tau_bias",
+    "sensors.tau_drift",
+    "actuators.tau_limit",
+}
+"""Fields that hold one number per joint: a single value is given to both joints."""
+
+
+def column_name(key: str) -> str:
+    """The CSV column of a swept field: the dotted key with its unit (``robot.gravity_m_s2``)."""
+    unit = FIELD_UNITS.get(key)
+    return f"{key}_{unit}" if unit else key
+
+
+# --- overrides -------------------------------------------------------------------------------
+
+
+def _split_values(text: str) -> list[str]:
+    """Split ``a,b,[c,d]`` at the commas outside brackets."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        if ch in "[(":
+            depth += 1
+        elif ch in "])":
+            depth -= 1
+        if ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur)
+    return [v.strip() for v in out if v.strip()]
+
+
+def _parse_value(text: str) -> Any:
+    """A value of ``--set``: JSON (numbers, true/false, lists) or a bare string."""
+    low = text.lower()
+    if low in ("none", "null"):
+        return None
+    try:
+        return json.loads(low if low in ("true", "false") else text)
+    except json.JSONDecodeError:
+        return text
+
+
+def parse_set(text: str) -> tuple[str, list[Any]]:
+    """``"sensors.tau_noise_std=0,0.01"`` → ``("sensors.tau_noise_std", [0, 0.01])``.
+
+    Values are separated by commas outside brackets (``sensors.tau_bias=[0.05,0],0.05``).
+
+    Raises:
+        ScenarioError: not of the form SECTION.KEY=V1[,V2...].
+    """
+    if "=" not in text:
+        raise ScenarioError("must be SECTION.KEY=VALUE[,VALUE...]", "--set", text)
+    key, _, vals = text.partition("=")
+    key = key.strip()
+    if key.count(".") != 1 or not all(key.split(".")):
+        raise ScenarioError(
+            "the key must be SECTION.KEY, e.g. sensors.tau_noise_std", "--set", text
+        )
+    values = [_parse_value(v) for v in _split_values(vals)]
+    if not values:
+        raise ScenarioError("needs at least one value", "--set", text)
+    return key, values
+
+
+def expand_grid(sets: Sequence[tuple[str, Sequence[Any]]]) -> list[dict[str, Any]]:
+    """The Cartesian product of the swept values: one dict {key: value} per grid point."""
+    if not sets:
+        return [{}]
+    keys = [k for k, _ in sets]
+    return [
+        dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in sets))
+    ]
+
+
+def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
+    """The scenario with dotted-key overrides, validated like a scenario file.
+
+    A single number for a per-joint field (``sensors.tau_bias``) goes to both joints; a
+    ``robot.urdf`` that is not a file is looked up among the shipped URDFs
+    (``rassor_drum.urdf``).
+
+    Raises:
+        ScenarioError: unknown key or bad value.
+    """
+    data: dict[str, dict[str, Any]] = {}
+    for key, value in overrides.items():
+        section, _, name = key.partition(".")
+        v = value
+        if key in _PAIRS and isinstance(v, int | float) and not isinstance(v, bool):
+            v = [v, v]
+        if key == "robot.urdf" and isinstance(v, str) and not Path(v).is_file():
+            shipped = urdf_path(v)
+            if shipped.is_file():
+                v = str(shipped)
+        if key == "robot.urdf" and isinstance(v, str):
+            v = str(Path(v).resolve())
+        data.setdefault(section, {})[name] = v
+    if not data:
+        return scenario
+    return parse_scenario(data, None, base=scenario)
+
+
+# --- one run ---------------------------------------------------------------------------------
+
+
+def _est_columns(row: dict[str, Any], name: str, est: payload.MassEstimate, m_true: float) -> None:
+    ok = est.identifiable and math.isfinite(est.kg)
+    row[f"{name}_kg"] = est.kg if ok else math.nan
+    row[f"{name}_std_kg"] = est.std_kg
+    row[f"{name}_identifiable"] = bool(est.identifiable)
+    row[f"{name}_error_g"] = (est.kg - m_true) * 1000.0 if ok else math.nan
+
+
+def run_one(
+    scenario: Scenario,
+    seed: int,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    gradient: bool = False,
+    static: bool = True,
+) -> dict[str, Any]:
+    """One Monte Carlo run → one row (plain str/float/int/bool values).
+
+    Args:
+        scenario: The base scenario.
+        seed: Sensor-noise seed (replaces ``sensors.seed``).
+        overrides: Dotted-key overrides (see :func:`apply_overrides`), recorded in the row.
+        gradient: Also run the gradient-only baseline (a second simulation).
+        static: Also compute the static-weighing baseline (cheap).
+
+    A run that fails (diverges, bad value) gives a row with ``status`` = the error message
+    and NaN estimates instead of raising, so one bad grid point does not stop a sweep.
+    """
+    overrides = dict(overrides or {})
+    row: dict[str, Any] = {column_name(k): _cell(v) for k, v in overrides.items()}
+    row["seed"] = int(seed)
+    start = time.perf_counter()
+    try:
+        sc = apply_overrides(scenario, overrides)
+        sc = dataclasses.replace(sc, sensors=dataclasses.replace(sc.sensors, seed=int(seed)))
+        robot = sc.load_robot()
+        m_true = float(robot.m_reg)
+        row["m_reg_true_kg"] = m_true
+        res = run_scenario(sc, robot=robot)
+        stack = rebuild_stack(res, offsets=True, drift=True)
+        theta_hat = res.theta_hat[-1]
+        for name, est in payload.estimate_all(theta_hat, robot.constants, stack=stack).items():
+            _est_columns(row, name, est, m_true)
+            if name == payload.DEFAULT_ESTIMATOR:
+                for k in ("tau_offset1_Nm", "tau_offset2_Nm"):
+                    if k in est.details:
+                        row[f"{name}_{k}"] = float(est.details[k])
+        if static:
+            w = static_weighing(robot, sc.sensors, gap_s=sc.run.duration)
+            _est_columns(row, "static", w.estimate, m_true)
+        if gradient:
+            _gradient_columns(row, sc, robot, m_true)
+        row["stack_points"] = int(res.stack_points)
+        peak = np.abs(res.tau_cmd).max(axis=0)
+        row["tau_peak1_Nm"], row["tau_peak2_Nm"] = float(peak[0]), float(peak[1])
+        row["status"] = "ok"
+    except (RassorError, ValueError, np.linalg.LinAlgError) as exc:
+        row["status"] = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def _gradient_columns(row: dict[str, Any], sc: Scenario, robot: Any, m_true: float) -> None:
+    """The gradient-only baseline's columns; its own failure (it may diverge where the ICL
+    loop does not) goes to ``gradient_status`` and leaves the run's ``status`` alone."""
+    try:
+        gr = gradient_only(
+            robot,
+            sc.trajectory,
+            sc.gains,
+            duration=sc.run.duration,
+            rate=sc.run.rate,
+            q0=np.asarray(sc.initial.q),
+            dq0=np.asarray(sc.initial.dq),
+            theta_hat0=None if sc.initial.theta_hat is None else np.asarray(sc.initial.theta_hat),
+            sensors=sc.sensors,
+            actuators=sc.actuators,
+            substeps=sc.run.substeps,
+        )
+        _est_columns(row, "gradient", gr.estimate, m_true)
+        row["gradient_status"] = "ok"
+    except (RassorError, ValueError, np.linalg.LinAlgError) as exc:
+        _est_columns(
+            row, "gradient", payload.MassEstimate("gradient", math.nan, math.nan, False), m_true
+        )
+        row["gradient_status"] = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, list | tuple):
+        return json.dumps(list(v))
+    return v
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """One grid point × seed, picklable (for process pools and Dask)."""
+
+    scenario: Scenario
+    seed: int
+    overrides: dict[str, Any] = field(default_factory=dict)
+    gradient: bool = False
+
+
+def run_task(task: SweepTask) -> dict[str, Any]:
+    """:func:`run_one` on a :class:`SweepTask` (the function the workers call)."""
+    try:
+        return run_one(task.scenario, task.seed, task.overrides, gradient=task.gradient)
+    except Exception as exc:  # a worker must always hand back a row
+        row = {column_name(k): _cell(v) for k, v in task.overrides.items()}
+        row["seed"] = task.seed
+        row["status"] = f"{type(exc).__name__}: {exc} | {traceback.format_exc(limit=2)}"
+        return row
+
+
+def make_tasks(
+    scenario: Scenario | None,
+    sets: Sequence[tuple[str, Sequence[Any]]],
+    seeds: Iterable[int],
+    *,
+    gradient: bool = False,
+) -> list[SweepTask]:
+    """Every (grid point, seed) of a sweep, the grid checked up front."""
+    base = scenario or default_scenario()
+    grid = expand_grid(sets)
+    for point in grid:
+        apply_overrides(base, point)  # raises ScenarioError now rather than in a worker
+    return [SweepTask(base, int(s), dict(p), gradient) for p in grid for s in seeds]
+
+
+def run_sweep(
+    tasks: Sequence[SweepTask],
+    *,
+    jobs: int | None = None,
+    dask: str | None = None,
+    progress: bool = True,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every task in parallel; rows come back in task order.
+
+    Args:
+        tasks: From :func:`make_tasks`.
+        jobs: Worker processes (default: the machine's cores). ``1`` runs in this process.
+        dask: ``None`` (process pool), ``"local"`` (a Dask LocalCluster of ``jobs`` worker
+            processes) or a scheduler address ``tcp://host:8786``.
+        progress: Show a tqdm progress bar (on stderr).
+        on_row: Called with each row as it arrives.
+
+    Raises:
+        ImportError: ``dask`` given but dask.distributed is not installed.
+    """
+    from tqdm.auto import tqdm
+
+    jobs = jobs or os.cpu_count() or 1
+    rows: list[dict[str, Any] | None] = [None] * len(tasks)
+    bar = tqdm(total=len(tasks), desc="sweep", unit="run", disable=not progress)
+
+    def done(i: int, row: dict[str, Any]) -> None:
+        rows[i] = row
+        bar.update(1)
+        if on_row is not None:
+            on_row(row)
+
+    try:
+        if dask is not None:
+            _run_dask(tasks, dask, jobs, done)
+        elif jobs <= 1:
+            for i, t in enumerate(tasks):
+                done(i, run_task(t))
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as ex:
+                futures = {ex.submit(run_task, t): i for i, t in enumerate(tasks)}
+                for fut in as_completed(futures):
+                    done(futures[fut], fut.result())
+    finally:
+        bar.close()
+    return [r for r in rows if r is not None]
+
+
+def _run_dask(
+    tasks: Sequence[SweepTask], address: str, jobs: int, done: Callable[[int, dict[str, Any]], None]
+) -> None:
+    try:
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
+    except ImportError as exc:  # pragma: no cover - exercised without the extra
+        raise ImportError("--dask needs dask.distributed: pip install 'rassor-pin[dask]'") from exc
+    cluster = None
+    if address == "local":
+        cluster = LocalCluster(
+            n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        futures = client.map(run_task, list(tasks), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in dask_completed(futures):
+            done(index[fut.key], fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# --- output ----------------------------------------------------------------------------------
+
+
+def columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """All columns of the rows, in first-seen order."""
+    seen: dict[str, None] = {}
+    for r in rows:
+        for k in r:
+            seen.setdefault(k, None)
+    return list(seen)
+
+
+def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
+    """Write the rows (one per run) to a CSV file; NaN → empty cell."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    cols = columns(rows)
+    with p.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        for r in rows:
+            w.writerow(
+                {
+                    k: ("" if isinstance(v, float) and not math.isfinite(v) else v)
+                    for k, v in ((c, r.get(c, "")) for c in cols)
+                }
+            )
+    return p
+
+
+def error_names(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Estimator and baseline names that have an ``_error_g`` column."""
+    return [c[: -len("_error_g")] for c in columns(rows) if c.endswith("_error_g")]
+
+
+def plot_errors(
+    rows: Sequence[Mapping[str, Any]], path: str | Path, *, title: str | None = None
+) -> Path:
+    """Box + strip plot of the final mass error [g] per estimator (symlog axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = error_names(rows)
+    data = []
+    for n in names:
+        vals = np.array([float(r.get(f"{n}_error_g", math.nan)) for r in rows], dtype=float)
+        data.append(vals[np.isfinite(vals)])
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(names) + 2), 4.5), constrained_layout=True)
+    pos = np.arange(1, len(names) + 1)
+    nonempty = [i for i, d in enumerate(data) if d.size]
+    if nonempty:
+        ax.boxplot(
+            [data[i] for i in nonempty],
+            positions=pos[nonempty],
+            widths=0.6,
+            showfliers=False,
+        )
+    rng = np.random.default_rng(0)
+    for i, d in enumerate(data):
+        if d.size:
+            ax.plot(pos[i] + rng.uniform(-0.15, 0.15, d.size), d, "o", ms=3, alpha=0.6)
+        else:
+            ax.text(pos[i], 0, "n/a", ha="center", va="center", color="grey")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xticks(pos)
+    ax.set_xticklabels(names, rotation=30, ha="right")
+    ax.set_ylabel("final mass error m̂_reg − m_reg [g]")
+    n_ok = sum(1 for r in rows if r.get("status") == "ok")
+    ax.set_title(title or f"regolith-mass error per estimator ({n_ok} runs)")
+    ax.grid(True, axis="y", alpha=0.3)
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    return p

@@ -1,0 +1,144 @@
+"""The Monte Carlo sweep: grid parsing, one run, the parallel sweep, the CLI, Dask."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import pickle
+from pathlib import Path
+
+import pytest
+
+from rassor_pin import payload
+from rassor_pin.cli import main
+from rassor_pin.exceptions import ScenarioError
+from rassor_pin.scenario import Scenario, default_scenario
+from rassor_pin.sweep import (
+    SweepTask,
+    apply_overrides,
+    column_name,
+    expand_grid,
+    make_tasks,
+    parse_set,
+    run_one,
+    run_sweep,
+    write_csv,
+)
+
+RUN_S = 2.0
+"""Duration of each test run [s] (short: the sweep's plumbing is under test)."""
+
+
+@pytest.fixture(scope="module")
+def short() -> Scenario:
+    sc = default_scenario()
+    return dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=RUN_S))
+
+
+def estimator_columns() -> set[str]:
+    cols = set()
+    for name in (*payload.ESTIMATORS, "static"):
+        cols |= {f"{name}_kg", f"{name}_std_kg", f"{name}_identifiable", f"{name}_error_g"}
+    return cols
+
+
+def test_parse_set_and_grid() -> None:
+    assert parse_set("sensors.tau_noise_std=0,0.01") == ("sensors.tau_noise_std", [0, 0.01])
+    assert parse_set("sensors.tau_bias=[0.05,0],0.05") == (
+        "sensors.tau_bias",
+        [[0.05, 0], 0.05],
+    )
+    assert parse_set("robot.urdf=rassor_drum.urdf")[1] == ["rassor_drum.urdf"]
+    assert parse_set("actuators.saturate=true")[1] == [True]
+    for bad in ("sensors.tau_noise_std", "tau=1", "sensors.x=", "a.b.c=1"):
+        with pytest.raises(ScenarioError):
+            parse_set(bad)
+    grid = expand_grid([("a.x", [1, 2]), ("b.y", [3, 4, 5])])
+    assert len(grid) == 6 and grid[0] == {"a.x": 1, "b.y": 3}
+    assert expand_grid([]) == [{}]
+    assert column_name("sensors.tau_noise_std") == "sensors.tau_noise_std_Nm"
+    assert column_name("robot.regolith_mass") == "robot.regolith_mass_kg"
+
+
+def test_apply_overrides(short: Scenario) -> None:
+    sc = apply_overrides(
+        short,
+        {"sensors.tau_bias": 0.05, "robot.regolith_mass": 1.0, "robot.urdf": "rassor_drum.urdf"},
+    )
+    assert sc.sensors.tau_bias == (0.05, 0.05)
+    assert sc.robot.regolith_mass == 1.0
+    assert sc.robot.urdf is not None and sc.robot.urdf.endswith("rassor_drum.urdf")
+    assert sc.run.duration == RUN_S  # the rest is kept
+    with pytest.raises(ScenarioError):
+        apply_overrides(short, {"sensors.nope": 1})
+    with pytest.raises(ScenarioError):
+        apply_overrides(short, {"sensors.tau_noise_std": -1})
+
+
+def test_run_one_row(short: Scenario) -> None:
+    row = run_one(short, 4, {"sensors.tau_noise_std": 0.01, "robot.regolith_mass": 1.0})
+    assert row["status"] == "ok"
+    assert row["seed"] == 4
+    assert row["sensors.tau_noise_std_Nm"] == 0.01
+    assert row["m_reg_true_kg"] == 1.0
+    assert estimator_columns() <= set(row)
+    d = row[f"{payload.DEFAULT_ESTIMATOR}_error_g"]
+    assert math.isnan(d) or d == pytest.approx(
+        (row[f"{payload.DEFAULT_ESTIMATOR}_kg"] - 1.0) * 1000
+    )
+    pickle.dumps(row)
+
+
+def test_run_one_failure_is_a_row(short: Scenario) -> None:
+    bad = dataclasses.replace(short, run=dataclasses.replace(short.run, duration=0.1))
+    row = run_one(bad, 0)
+    assert row["status"] != "ok"
+
+
+def test_sweep_writes_csv(short: Scenario, tmp_path: Path) -> None:
+    tasks = make_tasks(short, [("sensors.tau_noise_std", [0.0, 0.01])], [1])
+    assert len(tasks) == 2
+    pickle.dumps(tasks)
+    rows = run_sweep(tasks, jobs=2, progress=False)
+    assert [r["sensors.tau_noise_std_Nm"] for r in rows] == [0.0, 0.01]
+    path = write_csv(rows, tmp_path / "runs.csv")
+    with path.open() as fh:
+        reader = csv.DictReader(fh)
+        got = list(reader)
+        header = set(reader.fieldnames or ())
+    assert len(got) == 2
+    assert {"seed", "sensors.tau_noise_std_Nm", "status", "m_reg_true_kg"} <= header
+    assert estimator_columns() <= header
+    assert all(r["status"] == "ok" for r in got)
+
+
+def test_cli_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "sw"
+    status = main(
+        [
+            "sweep", "--seeds", "1", "--set", "sensors.tau_noise_std=0,0.01",
+            "--duration", str(RUN_S), "--jobs", "2", "--out", str(out), "--json", "--quiet",
+        ]
+    )  # fmt: skip
+    assert status == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["runs"] == 2 and summary["failed"] == 0
+    assert payload.DEFAULT_ESTIMATOR in summary["estimators"]
+    assert (out / "runs.csv").is_file()
+    assert (out / "errors.png").stat().st_size > 1000
+
+
+def test_cli_sweep_bad_set(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    status = main(["sweep", "--set", "sensors.bogus=1", "--out", str(tmp_path), "--quiet"])
+    assert status == 2
+    assert "sensors.bogus" in capsys.readouterr().err
+
+
+def test_dask_local_cluster(short: Scenario) -> None:
+    pytest.importorskip("dask.distributed")
+    tasks = [SweepTask(short, s) for s in (1, 2)]
+    rows = run_sweep(tasks, jobs=2, dask="local", progress=False)
+    assert [r["seed"] for r in rows] == [1, 2]
+    assert all(r["status"] == "ok" for r in rows)
