@@ -9,7 +9,8 @@ baselines (static torque weighing, gradient-only adaptation), under:
 * noise: white σ_q = 1e-4 rad, σ_q̇ = 1e-3 rad/s, σ_τ = 0.01 N·m;
 * noise + 0.05 N·m torque-sensor bias (both joints);
 * noise + bias + 0.002 N·m/s torque drift (both joints);
-* 12-bit encoder (4096 counts/rev, q̇ differentiated and filtered at 50 Hz) + the q and τ noise;
+* 12-bit encoder (4096 counts/rev, q̇ differentiated and filtered at 50 Hz, the sensor model's
+  default) + the q and τ noise; the same with the velocity filter at 10 Hz;
 * noise + torque saturation at 80 % of the noise-free run's peak |τ| per joint;
 * urdf/rassor_drum.urdf (real drum shell, a lump of regolith, a real arm): no noise; noise.
 
@@ -49,6 +50,7 @@ NOISE = {
 BIAS = {**NOISE, "sensors.tau_bias": 0.05}
 DRIFT = {**BIAS, "sensors.tau_drift": 0.002}
 ENCODER = {**NOISE, "sensors.encoder_counts_per_rev": 4096}
+ENCODER_10HZ = {**ENCODER, "sensors.velocity_filter_hz": 10.0}
 DRUM = {"robot.urdf": "rassor_drum.urdf"}
 
 COLUMNS = (
@@ -72,6 +74,7 @@ def conditions(peak: np.ndarray) -> list[tuple[str, dict[str, Any], bool]]:
         ("noise + 0.05 N·m bias", BIAS, True),
         ("noise + bias + 0.002 N·m/s drift", DRIFT, True),
         ("12-bit encoder + noise", ENCODER, True),
+        ("12-bit encoder + noise, 10 Hz velocity filter", ENCODER_10HZ, True),
         ("noise + saturation at 80 % peak", sat, True),
         ("drum URDF, no noise", DRUM, False),
         ("drum URDF, noise", {**DRUM, **NOISE}, True),

@@ -35,8 +35,10 @@ from the known constants (:func:`physical_map`). The estimators of :data:`ESTIMA
     S-metric projection of the unconstrained solution S⁻¹ b onto the physically consistent θ.
     It imposes p3 = a1 G2 / g and the m2 coupling of p1 and G1, so p̂2 no longer decides the
     mass. When the stack carries nuisance columns (torque-sensor offset, drift: see
-    :func:`rassor_pin.restack.rebuild_stack`), they are estimated along with φ. Without a
-    stack it projects θ̂ in the metric θ_cov⁻¹ (or the identity in SI units).
+    :func:`rassor_pin.restack.rebuild_stack`), they are estimated along with φ; when the data
+    cannot separate them (a run of a few seconds), the drift columns, then all of them, are
+    dropped (``details["nuisance_columns"]`` says how many were used). Without a stack it
+    projects θ̂ in the metric θ_cov⁻¹ (or the identity in SI units).
 ``physical_nooffset``
     ``physical`` on the stack's θ block only (ignores nuisance columns): the plain constrained
     LS on the controller's own S, b.
@@ -49,16 +51,27 @@ windows, and widens the bar when a systematic error (errors in variables, a sens
 breaks the physical structure; with two degrees of freedom it is itself uncertain by ~70 %.
 θ̂-only estimators propagate ``theta_cov`` (or s² S⁻¹ from the stack) to first order.
 
-Default. ``physical`` (:data:`DEFAULT_ESTIMATOR`), chosen on this evidence (30 s runs, paper
-trajectory and gains, ``python benchmarks/bench_robustness.py``, table in docs/robustness.md):
+Default. ``physical`` (:data:`DEFAULT_ESTIMATOR`), chosen on this evidence: final error after
+30 s of the paper's trajectory and gains, 3 kg regolith, 5 seeds, mean / worst [g]
+(``python benchmarks/bench_robustness.py``; full table and discussion in docs/robustness.md).
+``physical`` is given the stack rebuilt with offset and drift columns:
 
-* white noise σ_q = 1e-4 rad, σ_q̇ = 1e-3 rad/s, σ_τ = 0.01 N·m (5 seeds): eq17 is tens of
-  grams high, always too high (EIV bias on p̂2); ``physical`` and ``g1`` are within a gram;
-* urdf/rassor_drum.urdf (real drum shell, lump of regolith): eq17, eq17_p3 return negative or
-  absurd masses, point_regolith is ~10 % low; ``physical``, ``g1`` and ``inertia`` recover it;
-* a 0.05 N·m torque-sensor bias: every θ̂-based estimator is off by hundreds of grams (``g1``
-  ≈ bias / (cos q1 g a1)); ``physical`` on the offset-augmented stack estimates the offset
-  and stays within tens of grams (see the table for the measured values).
+=============================  ============  ==========  ============  ================
+condition                      eq17          g1          physical      physical_nooffset
+=============================  ============  ==========  ============  ================
+no noise                       −0.09 / 0.09  0.00 / 0.00  0.00 / 0.00  0.00 / 0.00
+white noise (σ_q 1e-4 rad,     +286 / 406    +0.43 / 0.8  −0.30 / 1.3  +0.29 / 0.7
+σ_q̇ 1e-3 rad/s, σ_τ 0.01 N·m)
+noise + 0.05 N·m bias          n/i           +183 / 184  −0.36 / 1.5   +182 / 182
++ 0.002 N·m/s drift            n/i           +302 / 302  −0.33 / 1.6   +298 / 298
+drum URDF, no noise            −7380         0.00 / 0.00  0.00 / 0.00  0.00 / 0.00
+drum URDF, noise               −7360         +0.37 / 0.7  +0.58 / 1.5  +0.31 / 0.7
+=============================  ============  ==========  ============  ================
+
+eq17 is high under noise (EIV bias on p̂2) and meaningless on a real drum; ``g1`` and
+``physical_nooffset`` are as good as ``physical`` under white noise but take a torque offset at
+face value; only ``physical`` on the augmented stack stays within 2 g in every row. With a
+12-bit encoder and a 50 Hz differentiated velocity no estimator works (see docs).
 """
 
 from __future__ import annotations
@@ -327,6 +340,18 @@ def fit_physical(stack: StackData, constants: KnownConstants) -> PhysicalFit | N
     )
 
 
+def _sub_stack(stack: StackData, extra_cols: Sequence[int]) -> StackData:
+    """The stack with only the given nuisance columns (indices into ``stack.extra``)."""
+    idx = list(range(N_THETA)) + [N_THETA + i for i in extra_cols]
+    return StackData(
+        stack.S[np.ix_(idx, idx)].copy(),
+        stack.b[idx].copy(),
+        stack.points,
+        tuple(stack.extra[i] for i in extra_cols),
+        stack.tss,
+    )
+
+
 def theta_covariance(stack: Any, constants: KnownConstants) -> np.ndarray | None:
     """Cov(θ̂) ≈ s² S⁻¹ (θ block, nuisance columns marginalized) with s² from the constraint
     violation of the stack's unconstrained solution (see the module docstring).
@@ -537,6 +562,14 @@ def _physical(
         if not use_extra:
             st = st.theta_block()
         fit = fit_physical(st, constants)
+        if fit is None and st.extra:
+            # Too little data to separate the nuisance columns (a short run: drift ≈ offset):
+            # drop the drift columns, then every nuisance column.
+            keep = [i for i, n in enumerate(st.extra) if "drift" not in n]
+            for cols in (keep, []) if len(keep) < len(st.extra) else ([],):
+                fit = fit_physical(_sub_stack(st, cols), constants)
+                if fit is not None:
+                    break
         if fit is None:
             return _fail(
                 name,
@@ -554,6 +587,7 @@ def _physical(
         }
         for i, n in enumerate(fit.extra):
             details[n] = float(fit.nuisance[i])
+        details["nuisance_columns"] = float(len(fit.extra))
         bad = _m2_guard(name, m2, constants)
         if bad is not None:
             return bad

@@ -279,3 +279,15 @@ def test_series_physical_in_stack_metric(rng: np.random.Generator) -> None:
         payload.series("nope", hist, POINT)
     with pytest.raises(ValueError):
         payload.series("eq17", np.zeros((3, 8)), POINT)
+
+
+def test_physical_drops_nuisance_columns_it_cannot_separate(rng: np.random.Generator) -> None:
+    """Offset and drift columns that the data cannot tell apart (here: all zero) are dropped
+    instead of making the default estimator not identifiable."""
+    Y = synthetic_rows(rng, N_WINDOWS)
+    extra = ("tau_offset1_Nm", "tau_offset2_Nm", "tau_drift1_Nm_per_s", "tau_drift2_Nm_per_s")
+    stack = make_stack(Y, Y @ real_theta(), extra, np.zeros((N_WINDOWS, 2, 4)))
+    est = payload.physical(None, REAL, stack=stack)
+    assert est.identifiable
+    assert est.kg == pytest.approx(3.0, abs=TOL_PHYSICAL_KG)
+    assert est.details["nuisance_columns"] == 0
