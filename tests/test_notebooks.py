@@ -1,0 +1,55 @@
+"""Every notebook in notebooks/ runs top to bottom, headless, within its time budget."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+from replay_files import meshcat_servers
+
+nbformat = pytest.importorskip("nbformat")
+nbclient = pytest.importorskip("nbclient")
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
+BUDGET_S = 120.0
+"""Longest a notebook may take [s] (they run in ~10–20 s here)."""
+
+
+def test_there_are_notebooks() -> None:
+    names = {p.name for p in NOTEBOOKS}
+    assert {"01_reproduce_paper.ipynb", "02_custom_urdf.ipynb", "03_meshcat.ipynb"} <= names
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_outputs_are_stripped(path: Path) -> None:
+    book = nbformat.read(path, as_version=4)
+    for cell in book.cells:
+        if cell.cell_type == "code":
+            assert not cell.outputs, f"{path.name}: commit notebooks without outputs"
+            assert cell.execution_count is None
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_runs_headless(path: Path, tmp_path: Path) -> None:
+    book = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(
+        book,
+        timeout=BUDGET_S,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(tmp_path)}},
+    )
+    before = meshcat_servers()
+    start = time.perf_counter()
+    client.execute()  # raises CellExecutionError on the first failing cell
+    elapsed = time.perf_counter() - start
+    assert elapsed < BUDGET_S, f"{path.name} took {elapsed:.0f} s"
+    errors = [
+        o for c in book.cells if c.cell_type == "code" for o in c.outputs
+        if o.output_type == "error"
+    ]  # fmt: skip
+    assert not errors
+    deadline = time.monotonic() + 5.0
+    while meshcat_servers() - before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert meshcat_servers() - before == set(), f"{path.name} left a meshcat server running"
