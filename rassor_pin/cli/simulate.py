@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         if args.html:
             from ..visualization import export_html
 
-            export_html(result, out / "animation.html")  # type: ignore[arg-type]
+            export_html(result, out / "animation.html")
     if args.json:
         print_json(summary.to_dict())
     else:
