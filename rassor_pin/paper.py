@@ -172,3 +172,66 @@ def Y4(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     Y[1, 4] = c12
     _friction_columns(Y, dq)
     return Y
+
+
+# --- vectorized batches (appended for rassor_pin.excitation) --------------------------------
+#
+# The same closed forms as :func:`momentum_regressor`, :func:`Y4` and :func:`Y1`, evaluated on
+# n samples at once: q, q̇, q̈ of shape (n, 2) in, regressors of shape (n, 2, 9) out. They
+# depend on the robot only through the paper's structure (eqs 2–6), never on θ.
+
+__all__ += ["batch_Y1", "batch_Y4", "batch_momentum_regressor"]
+
+
+def _batch_friction_columns(Y: np.ndarray, dq: np.ndarray) -> None:
+    sg = coulomb_sign(dq)
+    Y[:, 0, 5], Y[:, 1, 6] = dq[:, 0], dq[:, 1]
+    Y[:, 0, 7], Y[:, 1, 8] = sg[:, 0], sg[:, 1]
+
+
+def batch_momentum_regressor(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """:func:`momentum_regressor` on n samples: q [rad], q̇ [rad/s] (n, 2) → (n, 2, 9)."""
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    dq = np.asarray(dq, dtype=float).reshape(-1, 2)
+    c2 = np.cos(q[:, 1])
+    Y = np.zeros((q.shape[0], 2, 9))
+    Y[:, 0, 0] = dq[:, 0]
+    Y[:, 0, 1] = dq[:, 1]
+    Y[:, 0, 2] = c2 * (2 * dq[:, 0] + dq[:, 1])
+    Y[:, 1, 1] = dq[:, 0] + dq[:, 1]
+    Y[:, 1, 2] = c2 * dq[:, 0]
+    return Y
+
+
+def batch_Y4(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """:func:`Y4` (eq. 24) on n samples: q [rad], q̇ [rad/s] (n, 2) → (n, 2, 9)."""
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    dq = np.asarray(dq, dtype=float).reshape(-1, 2)
+    c12 = np.cos(q[:, 0] + q[:, 1])
+    Y = np.zeros((q.shape[0], 2, 9))
+    Y[:, 0, 3] = np.cos(q[:, 0])
+    Y[:, 0, 4] = c12
+    Y[:, 1, 2] = np.sin(q[:, 1]) * dq[:, 0] * (dq[:, 0] + dq[:, 1])
+    Y[:, 1, 4] = c12
+    _batch_friction_columns(Y, dq)
+    return Y
+
+
+def batch_Y1(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    """:func:`Y1` (eq. 7) on n samples: q, q̇, q̈ (n, 2) → (n, 2, 9); Y1 θ is τ [N·m]."""
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    dq = np.asarray(dq, dtype=float).reshape(-1, 2)
+    ddq = np.asarray(ddq, dtype=float).reshape(-1, 2)
+    c2, s2 = np.cos(q[:, 1]), np.sin(q[:, 1])
+    c12 = np.cos(q[:, 0] + q[:, 1])
+    Y = np.zeros((q.shape[0], 2, 9))
+    Y[:, 0, 0] = ddq[:, 0]
+    Y[:, 0, 1] = ddq[:, 1]
+    Y[:, 0, 2] = c2 * (2 * ddq[:, 0] + ddq[:, 1]) - s2 * (2 * dq[:, 0] * dq[:, 1] + dq[:, 1] ** 2)
+    Y[:, 0, 3] = np.cos(q[:, 0])
+    Y[:, 0, 4] = c12
+    Y[:, 1, 1] = ddq[:, 0] + ddq[:, 1]
+    Y[:, 1, 2] = c2 * ddq[:, 0] + s2 * dq[:, 0] ** 2
+    Y[:, 1, 4] = c12
+    _batch_friction_columns(Y, dq)
+    return Y
