@@ -1,0 +1,165 @@
+"""``rassor-pin estimate``: the regolith mass from a logged run (CSV)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import warnings
+
+from ..controller import Gains
+from ..datalog import LogWarning, read_log
+from ..estimation import estimate_log, write_outputs
+from ..exceptions import ScenarioError
+from ..icl import POLICIES, StackPolicy
+from ..model import LUNAR_GRAVITY, load_model
+from .common import add_robot_options, print_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "estimate",
+        help="estimate the regolith mass from a logged run (CSV of t, q, τ)",
+        description="Read a log (CSV with columns t_s, q1_rad, q2_rad, tau1_Nm, tau2_Nm and "
+        "optionally dq1_rad_s, dq2_rad_s; τ of row k is applied from t_k to t_k+1), replay "
+        "the ICL estimator over it (without the tracking term: a log has no desired "
+        "trajectory) and solve the batch least squares on the same integral data; report θ̂, "
+        "the regolith mass of every estimator with its uncertainty, λ_min and the "
+        "conditioning. Exit status 0 also when the log does not identify the mass (see "
+        "'identifiable' and 'advice').",
+    )
+    p.add_argument("log", metavar="LOG.csv", help="the log (only read)")
+    add_robot_options(p)
+    p.add_argument(
+        "--window",
+        metavar="S",
+        type=float,
+        default=0.2,
+        help="integral window Δt [s] (default 0.2, the paper's); also the largest gap bridged",
+    )
+    p.add_argument("--out", metavar="DIR", help="write estimate.json, mass.png, residuals.png")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
+    p.add_argument(
+        "--velocity",
+        choices=("auto", "log", "savgol"),
+        default="auto",
+        help="q̇ from the log's dq columns (log), from q by Savitzky–Golay (savgol), or the "
+        "columns if present (auto, default)",
+    )
+    p.add_argument(
+        "--savgol-window",
+        metavar="S",
+        type=float,
+        default=0.051,
+        help="Savitzky–Golay window for q̇ [s] (default 0.051; longer for noisier angles)",
+    )
+    p.add_argument(
+        "--angles",
+        choices=("rad", "deg"),
+        default="rad",
+        help="unit of the log's angle and rate columns (default rad; deg converts)",
+    )
+    p.add_argument(
+        "--max-gap",
+        metavar="S",
+        type=float,
+        default=None,
+        help="split the log at time gaps longer than this [s] (default: the window)",
+    )
+    p.add_argument(
+        "--nonfinite",
+        choices=("error", "split"),
+        default="error",
+        help="NaN/inf cells: refuse the log (error, default) or cut those rows out (split)",
+    )
+    p.add_argument(
+        "--policy", choices=POLICIES, default=None, help="ICL stack policy (default cumulative)"
+    )
+    p.add_argument("--no-icl", action="store_true", help="skip the (slower) ICL replay")
+    p.add_argument(
+        "--no-offsets",
+        action="store_true",
+        help="do not fit a constant torque offset per joint in the stack-based estimators",
+    )
+    p.add_argument("--no-figures", action="store_true", help="with --out: no PNG figures")
+    p.add_argument("--strict", action="store_true", help="treat the log's warnings as errors")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    for flag, value in (
+        ("--window", args.window),
+        ("--savgol-window", args.savgol_window),
+        ("--max-gap", args.max_gap),
+    ):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ScenarioError("must be a time > 0 [s]", flag, value)
+    gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
+    robot = load_model(
+        args.urdf, gravity, q_offset=args.q_offset or (0.0, 0.0), with_geometry=False
+    )
+    gains = Gains()
+    if args.policy is not None:
+        gains = Gains(policy=StackPolicy(args.policy))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LogWarning)  # reported in the result's warnings
+        log = read_log(
+            args.log,
+            velocity=args.velocity,
+            angles=args.angles,
+            max_gap_s=args.window if args.max_gap is None else args.max_gap,
+            nonfinite=args.nonfinite,
+            savgol_window_s=args.savgol_window,
+            strict=args.strict,
+        )
+    bar = None
+    progress = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=log.n_samples,
+            unit="sample",
+            desc="estimate",
+            file=sys.stderr,
+            leave=False,
+            mininterval=0.5,
+            disable=None,  # off when stderr is not a terminal
+        )
+        done = [0]
+
+        def progress(k: int) -> None:
+            bar.update(k - done[0])
+            done[0] = k
+
+    try:
+        result = estimate_log(
+            log,
+            robot,
+            window=args.window,
+            gains=gains,
+            run_icl=not args.no_icl,
+            tau_offsets=not args.no_offsets,
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.gravity is None:
+        extra = (
+            f"gravity g = {LUNAR_GRAVITY} m/s² (lunar, the default) was assumed: pass "
+            "--gravity 9.81 for a log recorded on Earth",
+        )
+        result = dataclasses.replace(result, notes=result.notes + extra)
+    written = write_outputs(result, args.out, figures=not args.no_figures) if args.out else []
+    for w in result.warnings:
+        print(f"rassor-pin estimate: warning: {w}", file=sys.stderr)
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(result.text())
+        if written:
+            print(f"files written to {args.out}/: {', '.join(p.name for p in written)}")
+    return 0

@@ -1,0 +1,941 @@
+"""Logged robot data: the CSV log format, and reading it safely.
+
+The format
+----------
+A UTF-8 CSV file with one header line and one row per sample::
+
+    t_s,q1_rad,q2_rad,dq1_rad_s,dq2_rad_s,tau1_Nm,tau2_Nm
+    0,2.2214414690791831,-3.7922377958740794,0,0,6.2571950245402451,0.94051298225338346
+    0.001,...
+
+=============  ========  ===========================================================
+column         unit      meaning
+=============  ========  ===========================================================
+``t_s``        s         sample time t_k, strictly increasing
+``q1_rad``     rad       arm angle q1 (paper convention: 0 = arm horizontal, + lifts)
+``q2_rad``     rad       drum angle q2 relative to the arm (0 = drum's centre of mass on
+                         the arm's line, pointing away from the pivot)
+``dq1_rad_s``  rad/s     optional: q̇1 at t_k
+``dq2_rad_s``  rad/s     optional: q̇2 at t_k (give both rates or neither)
+``tau1_Nm``    N·m       torque of the arm joint applied from t_k to t_{k+1}
+``tau2_Nm``    N·m       torque of the drum joint applied from t_k to t_{k+1}
+=============  ========  ===========================================================
+
+The torque convention is a zero-order hold: the torque in row k is the one applied over
+[t_k, t_{k+1}) (what a controller commands after reading the sample at t_k), so the torque
+of the last row is not used. Columns may come in any order; other columns are ignored (and
+reported); lines starting with ``#`` and blank lines are skipped. Without the rate columns
+q̇ is estimated from q by a Savitzky–Golay filter (``scipy.signal.savgol_filter`` with
+``deriv=1``), and the choice is reported.
+
+What :func:`read_log` does with imperfect logs (every action is reported in
+:attr:`RobotLog.notes` or :attr:`RobotLog.warnings`, nothing is done silently):
+
+* a missing or misnamed column, a non-numeric or empty cell, a row with the wrong number of
+  fields, a NaN or infinite value, time going backwards, or two rows with the same time stamp
+  but different values: :class:`~rassor_pin.exceptions.LogError` naming the file, column,
+  1-based data row (and file line), the value, and what to do. NaN/inf rows can instead be cut
+  out with ``nonfinite="split"`` (the log is split around them);
+* rows repeated exactly (same time stamp, same values): the copies are dropped (a note);
+* gaps longer than ``max_gap_s`` (default 0.2 s, the paper's window): the log is split there
+  into segments; an integral window never spans a gap (segments shorter than needed are
+  dropped, with a note);
+* irregular sampling (period jitter above 1e-6 relative): each segment is resampled onto a
+  uniform grid at the median period: q and q̇ by linear interpolation, and τ by averaging the
+  zero-order-hold torque exactly over each new period (so ∫τ dt is conserved exactly);
+* angles that look like degrees (|q| above 1.5 turns, or rates above 100 rad/s), logged rates
+  that are not the derivative of the angles (a unit factor such as 57.3 or a flipped sign),
+  or a period longer than 50 ms (milliseconds in ``t_s``?): a warning with the factor
+  (``angles="deg"`` converts a log in degrees; ``strict=True`` turns warnings into errors).
+  A Python :class:`LogWarning` is also issued for each warning.
+
+Whether a log excites the robot enough to identify the mass is decided by the estimator
+(:mod:`rassor_pin.estimation`), which reports "not identifiable" with advice instead of a
+number.
+
+:func:`write_log` writes the measured signals of a simulation in this format. The input file
+of :func:`read_log` is only ever opened for reading.
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .exceptions import LogError
+
+__all__ = [
+    "ANGLE_LIMIT_RAD",
+    "COLUMNS",
+    "OPTIONAL_COLUMNS",
+    "RATE_LIMIT_RAD_S",
+    "REQUIRED_COLUMNS",
+    "LogWarning",
+    "RobotLog",
+    "read_log",
+    "write_log",
+    "write_log_arrays",
+]
+
+REQUIRED_COLUMNS: tuple[str, ...] = ("t_s", "q1_rad", "q2_rad", "tau1_Nm", "tau2_Nm")
+"""Columns every log must have."""
+OPTIONAL_COLUMNS: tuple[str, ...] = ("dq1_rad_s", "dq2_rad_s")
+"""Joint rates: both or neither."""
+COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "q1_rad",
+    "q2_rad",
+    "dq1_rad_s",
+    "dq2_rad_s",
+    "tau1_Nm",
+    "tau2_Nm",
+)
+"""The columns in the order :func:`write_log` writes them."""
+_UNITS = {
+    "t_s": "s",
+    "q1_rad": "rad",
+    "q2_rad": "rad",
+    "dq1_rad_s": "rad/s",
+    "dq2_rad_s": "rad/s",
+    "tau1_Nm": "N·m",
+    "tau2_Nm": "N·m",
+}
+
+ANGLE_LIMIT_RAD = 1.5 * 2 * math.pi
+"""|q| beyond which a log's angles are suspected to be in degrees [rad] (1.5 turns)."""
+RATE_LIMIT_RAD_S = 100.0
+"""|q̇| beyond which a log's rates are suspected to be in degrees (or counts) per second."""
+UNIFORM_RTOL = 1e-6
+"""Largest |Δt_k − h| / h of a log treated as uniformly sampled (no resampling)."""
+MAX_PERIOD_S = 0.05
+"""A median sampling period above this [s] is warned about (milliseconds in t_s?)."""
+INTERPOLATION_WARN_PERIODS = 5
+"""Gaps of more than this many periods (but within max_gap_s) are interpolated with a warning."""
+RATE_RATIO_TOL = 0.2
+"""Logged rates whose least-squares ratio to the derivative of q differs from 1 by more than
+this are warned about."""
+MIN_ROWS = 3
+"""Fewest data rows a log may have."""
+DEG = math.pi / 180.0
+
+
+class LogWarning(UserWarning):
+    """A log that was read, but looks wrong (see :attr:`RobotLog.warnings`)."""
+
+
+@dataclass(frozen=True, eq=False)
+class RobotLog:
+    """A log read by :func:`read_log`: uniformly sampled segments in SI units.
+
+    Attributes:
+        path: The file read (``None`` if built from arrays).
+        t: Sample times t_k [s], shape (n,); uniform with period ``dt`` inside each segment.
+        q: Joint angles [rad], shape (n, 2).
+        dq: Joint rates [rad/s], shape (n, 2) (logged, or estimated: ``velocity_source``).
+        tau: Joint torques applied over [t_k, t_{k+1}) [N·m], shape (n, 2).
+        dt: Sampling period h [s].
+        segments: [start, stop) row ranges of the contiguous pieces (split at gaps).
+        velocity_source: ``"log"`` (the rate columns) or ``"savgol"`` (estimated from q).
+        resampled: Whether any segment was resampled onto a uniform grid.
+        rows_read: Data rows in the file.
+        notes: What was done (informational).
+        warnings: What looks wrong (also issued as :class:`LogWarning`).
+    """
+
+    path: Path | None
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    tau: np.ndarray
+    dt: float
+    segments: tuple[tuple[int, int], ...]
+    velocity_source: str
+    resampled: bool
+    rows_read: int
+    notes: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def n_samples(self) -> int:
+        """Samples in all segments."""
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """Time covered by the segments (gaps excluded) [s]."""
+        return float(sum((b - a - 1) * self.dt for a, b in self.segments))
+
+    @property
+    def rate(self) -> float:
+        """Sampling rate 1/h [Hz]."""
+        return 1.0 / self.dt
+
+
+# --- writing -------------------------------------------------------------------------------
+
+
+def write_log_arrays(
+    path: str | Path,
+    t: np.ndarray,
+    q: np.ndarray,
+    tau: np.ndarray,
+    dq: np.ndarray | None = None,
+    *,
+    digits: int = 17,
+) -> Path:
+    """Write arrays as a log (see the module docstring for the format).
+
+    Args:
+        path: The CSV file to write (replaced if it exists; its folder is created).
+        t: Sample times [s], shape (n,).
+        q: Joint angles [rad], shape (n, 2).
+        tau: Torques applied over [t_k, t_{k+1}) [N·m], shape (n, 2).
+        dq: Joint rates [rad/s], shape (n, 2), or ``None`` to leave the rate columns out.
+        digits: Significant digits (17 round-trips doubles exactly).
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    t = np.asarray(t, dtype=float).reshape(-1)
+    parts = [t[:, None], np.asarray(q, dtype=float).reshape(-1, 2)]
+    names = ["t_s", "q1_rad", "q2_rad"]
+    if dq is not None:
+        parts.append(np.asarray(dq, dtype=float).reshape(-1, 2))
+        names += ["dq1_rad_s", "dq2_rad_s"]
+    parts.append(np.asarray(tau, dtype=float).reshape(-1, 2))
+    names += ["tau1_Nm", "tau2_Nm"]
+    if len({p.shape[0] for p in parts}) != 1:
+        raise ValueError(
+            f"t, q, dq and tau need the same number of rows, got {[len(p) for p in parts]}"
+        )
+    data = np.hstack(parts)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        np.savetxt(f, data, fmt=f"%.{digits}g", delimiter=",", header=",".join(names), comments="")
+    return path
+
+
+def write_log(result: Any, path: str | Path, *, velocity: bool = True, digits: int = 17) -> Path:
+    """Write the measured signals of a simulation as a log.
+
+    Row k holds t_k, the measured q(t_k) and q̇(t_k), and the torque measured over
+    [t_k, t_{k+1}), which is ``result.tau_meas[k + 1]`` (``SimulationResult.tau_meas[k]`` is the
+    torque measured over the *previous* period). The simulation's last sample has no
+    measured torque after it, so the log has one row fewer than the result; replaying the
+    log gives exactly the integral data (𝒴ᵢ, 𝒯ᵢ) that the simulated controller's ICL saw at
+    samples 0 … n − 2.
+
+    Args:
+        result: A :class:`~rassor_pin.simulation.SimulationResult`.
+        path: The CSV file to write (replaced if it exists).
+        velocity: Also write the measured rates (otherwise a reader estimates them from q).
+        digits: Significant digits.
+    """
+    n = len(result.t)
+    if n < 2:
+        raise ValueError("the simulation has fewer than two samples")
+    return write_log_arrays(
+        path,
+        result.t[: n - 1],
+        result.q_meas[: n - 1],
+        result.tau_meas[1:n],
+        result.dq_meas[: n - 1] if velocity else None,
+        digits=digits,
+    )
+
+
+# --- reading -------------------------------------------------------------------------------
+
+
+def _error(
+    message: str,
+    path: Path | None,
+    column: str | None = None,
+    row: int | None = None,
+    value: Any = None,
+) -> LogError:
+    exc = LogError(message, path, column, row)
+    exc.value = value  # type: ignore[attr-defined]
+    return exc
+
+
+def _suggest(name: str, header: Sequence[str]) -> str | None:
+    lower = {h.lower(): h for h in header}
+    match = difflib.get_close_matches(name.lower(), list(lower), n=1, cutoff=0.5)
+    return lower[match[0]] if match else None
+
+
+def _unit_hint(name: str | None) -> str:
+    if not name:
+        return ""
+    low = name.lower()
+    if "deg" in low:
+        return (
+            " (the log's angles must be in radians: multiply degrees by π/180, or rename the "
+            "column and read with angles='deg' / --angles deg)"
+        )
+    if low.endswith("ms") or "_ms" in low or "msec" in low:
+        return " (times must be in seconds: divide milliseconds by 1000)"
+    if "rpm" in low:
+        return " (rates must be in rad/s: multiply rpm by 2π/60)"
+    if "nmm" in low or "mnm" in low:
+        return " (torques must be in N·m)"
+    return ""
+
+
+def _parse_header(line: str, path: Path) -> list[str]:
+    names = [c.strip().strip('"').strip("'") for c in line.rstrip("\r\n").split(",")]
+    if len(names) == 1:
+        for sep, label in ((";", "semicolons"), ("\t", "tabs")):
+            if sep in line:
+                raise _error(
+                    f"the header is separated by {label}, not commas; save the log as "
+                    f"comma-separated values with the header {','.join(COLUMNS)}",
+                    path,
+                    row=0,
+                    value=line.strip(),
+                )
+    return names
+
+
+def _locate_bad_cell(
+    path: Path, header_line: int, cols: dict[str, int], n_fields: int
+) -> LogError | None:
+    """The error of the first row with a wrong field count or a bad cell in a used column;
+    ``None`` if there is none (the bad cells are all in ignored columns)."""
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        for _ in range(header_line):
+            f.readline()
+        row = 0
+        for lineno, line in enumerate(f, start=header_line + 1):
+            stripped = line.strip()
+            if not stripped or stripped.startswith("#"):
+                continue
+            row += 1
+            fields = next(csv.reader([line]))
+            if len(fields) != n_fields:
+                hint = (
+                    " (a decimal comma? use '.' as the decimal separator)"
+                    if len(fields) > n_fields
+                    else ""
+                )
+                return _error(
+                    f"data row {row} (line {lineno}) has {len(fields)} fields, the header has "
+                    f"{n_fields}{hint}; fix or delete that row",
+                    path,
+                    row=row,
+                    value=stripped,
+                )
+            for name, j in cols.items():
+                cell = fields[j].strip()
+                try:
+                    float(cell)
+                except ValueError:
+                    what = "is empty" if cell == "" else f"is {cell!r}, not a number"
+                    return _error(
+                        f"column {name!r}, data row {row} (line {lineno}) {what}; every cell of "
+                        f"{name!r} must be a number in {_UNITS[name]} (fill the cell or delete "
+                        "the row; missing samples are not guessed)",
+                        path,
+                        column=name,
+                        row=row,
+                        value=cell,
+                    )
+    return None
+
+
+def _data_line_numbers(path: Path, header_line: int, rows: Sequence[int]) -> dict[int, int]:
+    """File line numbers of some 0-based data rows (for messages)."""
+    wanted = set(rows)
+    out: dict[int, int] = {}
+    with open(path, encoding="utf-8-sig", newline="") as f:
+        for _ in range(header_line):
+            f.readline()
+        row = -1
+        for lineno, line in enumerate(f, start=header_line + 1):
+            s = line.strip()
+            if not s or s.startswith("#"):
+                continue
+            row += 1
+            if row in wanted:
+                out[row] = lineno
+                if len(out) == len(wanted):
+                    break
+    return out
+
+
+def _odd_at_most(n: int) -> int:
+    return n if n % 2 == 1 else n - 1
+
+
+def read_log(
+    path: str | Path,
+    *,
+    velocity: Literal["auto", "log", "savgol"] = "auto",
+    angles: Literal["rad", "deg"] = "rad",
+    max_gap_s: float = 0.2,
+    nonfinite: Literal["error", "split"] = "error",
+    savgol_window_s: float = 0.051,
+    savgol_polyorder: int = 3,
+    cut_unreliable_rates: bool = True,
+    strict: bool = False,
+) -> RobotLog:
+    """Read and check a log (format and handling: see the module docstring).
+
+    Args:
+        path: The CSV file (only read).
+        velocity: ``"auto"``: the rate columns if present, else a Savitzky–Golay derivative
+            of q; ``"log"``: require the rate columns; ``"savgol"``: always estimate.
+        angles: Unit of the angle (and rate) columns: ``"deg"`` converts degrees to radians.
+        max_gap_s: Gaps longer than this [s] split the log into segments (use the estimator's
+            window Δt).
+        nonfinite: ``"error"``: NaN/inf cells raise; ``"split"``: their rows are removed and the
+            log is split there (no window spans them).
+        savgol_window_s: Length of the Savitzky–Golay window [s] (rounded to an odd number of
+            samples, at least ``savgol_polyorder + 2``).
+        savgol_polyorder: Polynomial order of the Savitzky–Golay filter.
+        cut_unreliable_rates: Cut out (splitting the log) the samples where the estimated q̇
+            fails a consistency check against a filter of half the window (fast transients,
+            segment edges); see the module docstring.
+        strict: Raise :class:`LogError` for any warning.
+
+    Returns:
+        The log, in SI units and the paper's conventions.
+
+    Raises:
+        LogError: an unreadable file or a bad log (see the module docstring).
+    """
+    path = Path(path)
+    if velocity not in ("auto", "log", "savgol"):
+        raise ValueError(f"velocity = {velocity!r} must be 'auto', 'log' or 'savgol'")
+    if angles not in ("rad", "deg"):
+        raise ValueError(f"angles = {angles!r} must be 'rad' or 'deg'")
+    if not (max_gap_s > 0 and math.isfinite(max_gap_s)):
+        raise ValueError(f"max_gap_s = {max_gap_s!r} s must be > 0")
+    if nonfinite not in ("error", "split"):
+        raise ValueError(f"nonfinite = {nonfinite!r} must be 'error' or 'split'")
+    notes: list[str] = []
+    warns: list[str] = []
+
+    if not path.is_file():
+        raise _error("no such file; give the path of a CSV log (see docs/hardware.md)", path)
+    # --- header ---
+    try:
+        f = open(path, encoding="utf-8-sig", newline="")
+    except OSError as exc:
+        raise _error(f"cannot be opened ({exc})", path) from exc
+    with f:
+        header_line = 0
+        header: list[str] | None = None
+        try:
+            while True:
+                line = f.readline()
+                if not line:
+                    break
+                header_line += 1
+                s = line.strip()
+                if not s or s.startswith("#"):
+                    continue
+                header = _parse_header(line, path)
+                break
+        except UnicodeDecodeError as exc:
+            raise _error(
+                f"is not UTF-8 text ({exc}); save the log as a UTF-8 CSV file", path
+            ) from exc
+        if header is None:
+            raise _error(
+                f"is empty: no header line; the first line must be {','.join(COLUMNS)}", path
+            )
+        _check_header(header, path)
+        has_rates = all(c in header for c in OPTIONAL_COLUMNS)
+        if velocity == "log" and not has_rates:
+            raise _error(
+                "has no rate columns but velocity='log' was asked for; add "
+                f"{', '.join(OPTIONAL_COLUMNS)} [rad/s] or let q̇ be estimated (velocity='auto')",
+                path,
+                column=OPTIONAL_COLUMNS[0],
+            )
+        wanted = list(REQUIRED_COLUMNS) + (list(OPTIONAL_COLUMNS) if has_rates else [])
+        cols = {name: header.index(name) for name in wanted}
+        unknown = [h for h in header if h not in COLUMNS]
+        for col in unknown:
+            near = _suggest(col, COLUMNS)
+            if near is not None and near not in header:
+                warns.append(
+                    f"column {col!r} is not a log column and is ignored; did you mean {near!r}?"
+                    + _unit_hint(col)
+                )
+        if unknown:
+            notes.append(f"ignored columns: {', '.join(repr(c) for c in unknown)}")
+        # --- data ---
+        # All columns at once (numpy checks that every row has the header's field count);
+        # if some cell does not parse, find it: an error if it is in a column we use,
+        # otherwise (text in an ignored column) read only the used columns.
+        usecols = [cols[c] for c in wanted]
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", "loadtxt: input contained no data")
+                data = np.loadtxt(f, delimiter=",", comments="#", ndmin=2, quotechar='"')
+            if data.shape[0] and data.shape[1] != len(header):
+                raise _error(
+                    f"the data rows have {data.shape[1]} fields, the header has {len(header)}",
+                    path,
+                )
+            data = data[:, usecols] if data.size else np.zeros((0, len(usecols)))
+        except UnicodeDecodeError as exc:
+            raise _error(f"is not UTF-8 text ({exc})", path) from exc
+        except (ValueError, IndexError):
+            problem = _locate_bad_cell(path, header_line, cols, len(header))
+            if problem is not None:
+                raise problem from None
+            notes.append("text cells in ignored columns were skipped")
+            f.seek(0)
+            for _ in range(header_line):
+                f.readline()
+            data = np.loadtxt(
+                f, delimiter=",", comments="#", ndmin=2, usecols=usecols, quotechar='"'
+            )
+    rows_read = int(data.shape[0])
+    if rows_read < MIN_ROWS:
+        raise _error(
+            f"has {rows_read} data row(s); a log needs at least {MIN_ROWS} (and, to identify "
+            "anything, many windows Δt of motion)",
+            path,
+            row=rows_read,
+        )
+    idx = {name: j for j, name in enumerate(wanted)}
+
+    # --- non-finite cells ---
+    bad = ~np.isfinite(data)
+    keep_rows = np.ones(rows_read, dtype=bool)
+    if bad.any():
+        rows_bad = np.flatnonzero(bad.any(axis=1))
+        r0 = int(rows_bad[0])
+        c0 = wanted[int(np.flatnonzero(bad[r0])[0])]
+        lines = _data_line_numbers(path, header_line, [r0])
+        where = f"column {c0!r}, data row {r0 + 1} (line {lines.get(r0, '?')})"
+        more = f" ({int(bad.sum())} non-finite cells in {rows_bad.size} rows)"
+        if nonfinite == "error":
+            raise _error(
+                f"{where} is {data[r0, idx[c0]]!r}{more}; missing samples are not guessed: "
+                "remove or fill those rows, or read with nonfinite='split' (--nonfinite split) "
+                "to cut the log there",
+                path,
+                column=c0,
+                row=r0 + 1,
+                value=float(data[r0, idx[c0]]),
+            )
+        keep_rows[rows_bad] = False
+        warns.append(
+            f"{where} is {data[r0, idx[c0]]!r}{more}: those rows were removed and the log is "
+            "split there (no window spans them)"
+        )
+
+    t = data[:, idx["t_s"]]
+    # --- time order and duplicates ---
+    t_valid = t[keep_rows]
+    order_rows = np.flatnonzero(keep_rows)
+    dts = np.diff(t_valid)
+    if np.any(dts < 0):
+        k = int(np.flatnonzero(dts < 0)[0])
+        r_a, r_b = int(order_rows[k]), int(order_rows[k + 1])
+        lines = _data_line_numbers(path, header_line, [r_a, r_b])
+        raise _error(
+            f"column 't_s' goes backwards at data row {r_b + 1} (line {lines.get(r_b, '?')}): "
+            f"t = {t[r_a]!r} s, then {t[r_b]!r} s; time must be strictly increasing: sort the "
+            "rows by time, or fix the logger's clock (a wrap-around or a restart?)",
+            path,
+            column="t_s",
+            row=r_b + 1,
+            value=float(t[r_b]),
+        )
+    dup = np.flatnonzero(dts == 0)
+    if dup.size:
+        a_rows, b_rows = order_rows[dup], order_rows[dup + 1]
+        same = np.all(data[a_rows] == data[b_rows], axis=1)
+        if not np.all(same):
+            k = int(np.flatnonzero(~same)[0])
+            r_a, r_b = int(a_rows[k]), int(b_rows[k])
+            lines = _data_line_numbers(path, header_line, [r_a, r_b])
+            raise _error(
+                f"column 't_s': data rows {r_a + 1} and {r_b + 1} (lines {lines.get(r_a, '?')}"
+                f", {lines.get(r_b, '?')}) have the same time stamp t = {t[r_a]!r} s but "
+                "different values; a time stamp must be unique: remove the wrong row, or fix "
+                "the time resolution of the logger",
+                path,
+                column="t_s",
+                row=r_b + 1,
+                value=float(t[r_b]),
+            )
+        keep_rows[b_rows] = False
+        notes.append(
+            f"{dup.size} row(s) repeated exactly (same time stamp and values, first at data row "
+            f"{int(b_rows[0]) + 1}) were dropped"
+        )
+    data = data[keep_rows]
+    rows_kept = np.flatnonzero(keep_rows)
+    # A removed non-finite row splits the log even without a time gap.
+    forced_breaks: set[int] = set()
+    if not keep_rows.all():
+        removed_nonfinite = bad.any(axis=1) & ~keep_rows
+        if removed_nonfinite.any():
+            for jump in np.flatnonzero(np.diff(rows_kept) > 1).tolist():
+                if removed_nonfinite[rows_kept[jump] + 1 : rows_kept[jump + 1]].any():
+                    forced_breaks.add(jump)
+    if data.shape[0] < MIN_ROWS:
+        raise _error(f"has fewer than {MIN_ROWS} usable rows", path)
+
+    t = data[:, idx["t_s"]]
+    q = data[:, [idx["q1_rad"], idx["q2_rad"]]]
+    tau = data[:, [idx["tau1_Nm"], idx["tau2_Nm"]]]
+    dq_log = data[:, [idx["dq1_rad_s"], idx["dq2_rad_s"]]] if has_rates else None
+    if angles == "deg":
+        q = q * DEG
+        if dq_log is not None:
+            dq_log = dq_log * DEG
+        notes.append("angles and rates converted from degrees to radians (× π/180)")
+
+    # --- sampling period, gaps, segments ---
+    dts = np.diff(t)
+    h = float(np.median(dts))
+    if h > max_gap_s:
+        raise _error(
+            f"column 't_s': the median sampling period is {h:g} s, longer than the largest "
+            f"allowed gap {max_gap_s:g} s (the window Δt): is t_s in milliseconds (divide by "
+            "1000)? The integral windows need many samples each",
+            path,
+            column="t_s",
+            value=h,
+        )
+    if h > MAX_PERIOD_S:
+        warns.append(
+            f"column 't_s': the median sampling period is {h:g} s ({1 / h:.3g} Hz), slow for "
+            "integral windows of 0.2 s; if t_s is in milliseconds, divide it by 1000"
+        )
+    breaks = sorted(set(np.flatnonzero(dts > max_gap_s).tolist()) | forced_breaks)
+    bounds = [0, *[b + 1 for b in breaks], t.size]
+    raw_segments = [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
+    gaps = [b for b in breaks if b not in forced_breaks]
+    if gaps:
+        largest = float(dts[gaps].max())
+        notes.append(
+            f"{len(gaps)} gap(s) longer than {max_gap_s:g} s (largest {largest:g} s, first at "
+            f"t = {t[gaps[0]]:g} s): the log is split into segments there"
+        )
+    inside = np.ones(dts.size, dtype=bool)
+    inside[breaks] = False
+    long_inside = inside & (dts > INTERPOLATION_WARN_PERIODS * h)
+    if long_inside.any():
+        warns.append(
+            f"{int(long_inside.sum())} gap(s) of more than {INTERPOLATION_WARN_PERIODS} periods "
+            f"(largest {float(dts[long_inside].max()):g} s, first at t = "
+            f"{t[np.flatnonzero(long_inside)[0]]:g} s) are bridged by linear interpolation; read "
+            f"with a smaller max_gap_s to split there instead"
+        )
+
+    # --- uniform grid ---
+    jitter = float(np.max(np.abs(dts[inside] - h)) / h) if inside.any() else 0.0
+    resampled = jitter > UNIFORM_RTOL
+    min_rows = MIN_ROWS if has_rates and velocity != "savgol" else savgol_polyorder + 2
+    seg_t: list[np.ndarray] = []
+    seg_q: list[np.ndarray] = []
+    seg_dq: list[np.ndarray | None] = []
+    seg_tau: list[np.ndarray] = []
+    dropped: list[str] = []
+    if not resampled:
+        lengths = [(b - a, a, b) for a, b in raw_segments]
+        _, a_l, b_l = max(lengths)
+        if b_l - a_l > 1:
+            h = float((t[b_l - 1] - t[a_l]) / (b_l - a_l - 1))
+    for a, b in raw_segments:
+        ts, qs, taus = t[a:b], q[a:b], tau[a:b]
+        dqs = None if dq_log is None else dq_log[a:b]
+        if resampled:
+            ts, qs, dqs, taus = _resample(ts, qs, dqs, taus, h)
+        if ts.size < min_rows:
+            dropped.append(f"{ts.size} row(s) at t = {ts[0]:g} s")
+            continue
+        seg_t.append(ts)
+        seg_q.append(qs)
+        seg_dq.append(dqs)
+        seg_tau.append(taus)
+    if resampled:
+        notes.append(
+            f"irregular sampling (period jitter up to {100 * jitter:.3g} % of the median "
+            f"{h:g} s): resampled onto a uniform grid of {h:g} s, q"
+            + (" and q̇" if has_rates else "")
+            + " by linear interpolation, τ by averaging the zero-order hold exactly over each "
+            "new period"
+        )
+    if dropped:
+        notes.append(
+            f"{len(dropped)} segment(s) too short to use were dropped: {'; '.join(dropped)}"
+        )
+    if not seg_t:
+        raise _error(
+            "has no segment long enough to use (the gaps split it into pieces shorter than "
+            f"{min_rows} samples); log longer stretches without gaps",
+            path,
+        )
+
+    # --- rates ---
+    use_log_rates = has_rates and velocity != "savgol"
+    seg_dqe: list[np.ndarray] = []
+    window_len = 0
+    L_want = int(round(savgol_window_s / h))
+    L_want = max(L_want + (1 - L_want % 2), savgol_polyorder + 2 + (savgol_polyorder + 1) % 2)
+    for qs in seg_q:
+        L = min(L_want, _odd_at_most(qs.shape[0]))
+        if L <= savgol_polyorder:  # a very short segment: central differences
+            seg_dqe.append(np.gradient(qs, h, axis=0))
+            continue
+        window_len = max(window_len, L)
+        seg_dqe.append(savgol_filter(qs, L, savgol_polyorder, deriv=1, delta=h, axis=0))
+    if not use_log_rates and cut_unreliable_rates:
+        seg_t, seg_q, seg_tau, seg_dqe, cut = _cut_unreliable(
+            seg_t, seg_q, seg_tau, seg_dqe, h, L_want, savgol_polyorder, min_rows
+        )
+        if cut:
+            notes.append(
+                f"{cut[0]} sample(s) in {cut[1]} stretch(es) (first at t = {cut[2]:g} s) cut "
+                "out, the log split there: the Savitzky–Golay q̇ is unreliable there (it "
+                f"disagrees with a {cut[3]}-sample filter by more than 10 σ: q̈ changes too "
+                "fast for the window, e.g. a start-up transient, or the segment's edges)"
+            )
+        if not seg_t:
+            raise _error(
+                "has no stretch where q̇ can be estimated reliably from q; log the joint "
+                "rates (dq1_rad_s, dq2_rad_s)",
+                path,
+            )
+    if use_log_rates:
+        dq_final = [d for d in seg_dq if d is not None]
+        notes.append("q̇ from the log's columns dq1_rad_s, dq2_rad_s")
+        ok = [
+            ~_unreliable(qs, d, h, L_want, savgol_polyorder)
+            for qs, d in zip(seg_q, seg_dqe, strict=True)
+        ]
+        _check_rates(
+            [d[m] for d, m in zip(dq_final, ok, strict=True)],
+            [d[m] for d, m in zip(seg_dqe, ok, strict=True)],
+            warns,
+        )
+        velocity_source = "log"
+    else:
+        dq_final = seg_dqe
+        why = "forced by velocity='savgol'" if has_rates else "the log has no rate columns"
+        notes.append(
+            f"q̇ estimated from q ({why}) by a Savitzky–Golay filter: polynomial order "
+            f"{savgol_polyorder}, {window_len} samples ({window_len * h * 1e3:.3g} ms), deriv=1"
+        )
+        velocity_source = "savgol"
+
+    t_all = np.concatenate(seg_t)
+    q_all = np.concatenate(seg_q)
+    dq_all = np.concatenate(dq_final)
+    tau_all = np.concatenate(seg_tau)
+    starts = np.cumsum([0] + [s.size for s in seg_t])
+    segments = tuple((int(starts[i]), int(starts[i + 1])) for i in range(len(seg_t)))
+
+    # --- units ---
+    for j in (0, 1):
+        qmax = float(np.max(np.abs(q_all[:, j])))
+        if qmax > ANGLE_LIMIT_RAD:
+            warns.append(
+                f"column 'q{j + 1}_rad' reaches |q{j + 1}| = {qmax:.4g}, more than 1.5 turns "
+                f"({ANGLE_LIMIT_RAD:.4g} rad): is it in degrees? Multiply by π/180 = 0.0174533 "
+                f"(→ {qmax * DEG:.4g} rad), or read with angles='deg' (--angles deg)"
+            )
+        rmax = float(np.max(np.abs(dq_all[:, j])))
+        if rmax > RATE_LIMIT_RAD_S:
+            src = f"column 'dq{j + 1}_rad_s'" if use_log_rates else f"the derivative of q{j + 1}"
+            warns.append(
+                f"{src} reaches {rmax:.4g} rad/s (> {RATE_LIMIT_RAD_S:g} rad/s): degrees/s? "
+                f"× π/180 gives {rmax * DEG:.4g} rad/s; or a time column in ms (× 1000)?"
+            )
+    if strict and warns:
+        raise _error(warns[0] + " (strict=True: read without strict to go on)", path)
+    for w in warns:
+        warnings.warn(f"{path}: {w}", LogWarning, stacklevel=2)
+    for arr in (t_all, q_all, dq_all, tau_all):
+        arr.setflags(write=False)
+    return RobotLog(
+        path=path,
+        t=t_all,
+        q=q_all,
+        dq=dq_all,
+        tau=tau_all,
+        dt=h,
+        segments=segments,
+        velocity_source=velocity_source,
+        resampled=resampled,
+        rows_read=rows_read,
+        notes=tuple(notes),
+        warnings=tuple(warns),
+    )
+
+
+RATE_CHECK_SIGMAS = 10.0
+"""A Savitzky–Golay q̇ is cut out where it differs from a half-length filter's by more than
+this many robust standard deviations of that difference ..."""
+RATE_CHECK_FLOOR = 1e-3
+"""... and by more than this fraction of the segment's rms q̇ ..."""
+RATE_CHECK_ABS = 1e-6
+"""... and by more than this [rad/s] (rounding errors of a robot at rest)."""
+
+
+def _unreliable(qs: np.ndarray, dqs: np.ndarray, h: float, L: int, polyorder: int) -> np.ndarray:
+    """Samples where the Savitzky–Golay q̇ ``dqs`` (window L) disagrees with a filter of about
+    half the window by more than RATE_CHECK_SIGMAS robust σ (and RATE_CHECK_FLOOR × rms q̇),
+    widened by half a window; all False for segments shorter than L."""
+    S = max(polyorder + 2 + (polyorder + 1) % 2, (L // 2) | 1)
+    if S >= L or qs.shape[0] < L:
+        return np.zeros(qs.shape[0], dtype=bool)
+    d = np.abs(dqs - savgol_filter(qs, S, polyorder, deriv=1, delta=h, axis=0))
+    med = np.median(d, axis=0)
+    sigma = 1.4826 * np.median(np.abs(d - med), axis=0)
+    rms = np.sqrt(np.mean(dqs * dqs, axis=0))
+    limit = np.maximum(RATE_CHECK_SIGMAS * sigma, RATE_CHECK_FLOOR * rms)
+    bad = np.any(d > np.maximum(limit, RATE_CHECK_ABS), axis=1)
+    if bad.any():  # the filter's support around a bad sample is suspect too
+        bad = np.convolve(bad.astype(float), np.ones(L // 2 * 2 + 1), mode="same") > 0
+    return bad
+
+
+def _cut_unreliable(
+    seg_t: list[np.ndarray],
+    seg_q: list[np.ndarray],
+    seg_tau: list[np.ndarray],
+    seg_dq: list[np.ndarray],
+    h: float,
+    L: int,
+    polyorder: int,
+    min_rows: int,
+) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], list[np.ndarray], tuple[Any, ...]]:
+    """Remove samples where the Savitzky–Golay q̇ of window L disagrees with one of about
+    half the window (a consistency check that needs no noise model); returns the pieces and
+    (samples cut, stretches, first time, short window) or ()."""
+    S = max(polyorder + 2 + (polyorder + 1) % 2, (L // 2) | 1)
+    if S >= L:
+        return seg_t, seg_q, seg_tau, seg_dq, ()
+    out: tuple[list[np.ndarray], ...] = ([], [], [], [])
+    n_cut = n_runs = 0
+    first = math.nan
+    for ts, qs, taus, dqs in zip(seg_t, seg_q, seg_tau, seg_dq, strict=True):
+        bad = _unreliable(qs, dqs, h, L, polyorder)
+        if not bad.any():
+            for lst, arr in zip(out, (ts, qs, taus, dqs), strict=True):
+                lst.append(arr)
+            continue
+        n_cut += int(bad.sum())
+        first = ts[np.flatnonzero(bad)[0]] if math.isnan(first) else first
+        n_runs += int(np.sum(np.diff(np.concatenate([[0], bad.astype(int)])) == 1))
+        step = np.diff(np.concatenate([[0], (~bad).astype(int), [0]]))
+        for a, b in zip(np.flatnonzero(step == 1), np.flatnonzero(step == -1), strict=True):
+            if b - a >= min_rows:
+                for lst, arr in zip(out, (ts, qs, taus, dqs), strict=True):
+                    lst.append(arr[a:b])
+    if n_cut == 0:
+        return seg_t, seg_q, seg_tau, seg_dq, ()
+    return out[0], out[1], out[2], out[3], (n_cut, n_runs, float(first), S)
+
+
+def _check_header(header: list[str], path: Path) -> None:
+    seen: set[str] = set()
+    for h in header:
+        if h in seen:
+            raise _error(
+                f"the header names column {h!r} twice; rename or remove one", path, column=h
+            )
+        seen.add(h)
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        c = missing[0]
+        near = _suggest(c, [h for h in header if h not in COLUMNS])
+        hint = f"; did you mean {near!r}? Rename it to {c!r}" if near else ""
+        raise _error(
+            f"column {c!r} [{_UNITS[c]}] is missing (missing: {', '.join(missing)}; the header "
+            f"has {', '.join(repr(h) for h in header)}){hint}{_unit_hint(near)}. A log needs "
+            f"the columns {', '.join(REQUIRED_COLUMNS)} (and optionally "
+            f"{', '.join(OPTIONAL_COLUMNS)})",
+            path,
+            column=c,
+            row=0,
+            value=near,
+        )
+    present = [c for c in OPTIONAL_COLUMNS if c in header]
+    if len(present) == 1:
+        other = next(c for c in OPTIONAL_COLUMNS if c not in header)
+        near = _suggest(other, [h for h in header if h not in COLUMNS])
+        hint = f" (did you mean {near!r}?)" if near else ""
+        raise _error(
+            f"column {present[0]!r} is there but {other!r} is missing{hint}; give both joint "
+            "rates or neither (then q̇ is estimated from q)",
+            path,
+            column=other,
+            row=0,
+        )
+
+
+def _resample(
+    t: np.ndarray, q: np.ndarray, dq: np.ndarray | None, tau: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+    """One segment onto t0 + k h: q, q̇ linear; τ (zero-order hold) averaged exactly."""
+    m = int(math.floor((t[-1] - t[0]) / h * (1 + 1e-12))) + 1
+    s = t[0] + h * np.arange(m)
+    qn = np.column_stack([np.interp(s, t, q[:, j]) for j in (0, 1)])
+    dqn = None if dq is None else np.column_stack([np.interp(s, t, dq[:, j]) for j in (0, 1)])
+    # C(t) = ∫ τ from t0: piecewise linear for a zero-order hold, extended past the last row
+    # with the last row's torque (the convention: it applies after t_last).
+    t_ext = np.append(t, t[-1] + h)
+    dt = np.diff(t_ext)
+    C = np.vstack([np.zeros((1, 2)), np.cumsum(tau * dt[:, None], axis=0)])
+    s_ext = np.append(s, s[-1] + h)
+    Cs = np.column_stack([np.interp(s_ext, t_ext, C[:, j]) for j in (0, 1)])
+    taun = np.diff(Cs, axis=0) / h
+    return s, qn, dqn, taun
+
+
+def _check_rates(dq_log: list[np.ndarray], dq_est: list[np.ndarray], warns: list[str]) -> None:
+    """Warn when the logged rates are not the derivative of the logged angles."""
+    a = np.concatenate(dq_log)
+    b = np.concatenate(dq_est)
+    if a.shape[0] < 10:
+        return
+    for j in (0, 1):
+        x, y = b[:, j], a[:, j]
+        sx = float(np.sqrt(np.mean(x * x)))
+        if sx < 1e-3:  # too little motion to compare
+            continue
+        ratio = float((x @ y) / (x @ x))
+        sy = float(np.sqrt(np.mean(y * y)))
+        corr = float(np.mean((x - x.mean()) * (y - y.mean())) / (x.std() * y.std() + 1e-300))
+        if corr < 0.5 and ratio > -0.5:
+            warns.append(
+                f"column 'dq{j + 1}_rad_s' does not follow the derivative of q{j + 1}_rad "
+                f"(correlation {corr:.2f}, rms {sy:.3g} vs {sx:.3g} rad/s): a wrong column? "
+                "Read with velocity='savgol' (--velocity savgol) to estimate q̇ from q"
+            )
+        elif abs(ratio - 1.0) > RATE_RATIO_TOL:
+            known = (
+                ("degrees/s (× π/180)", 1 / DEG),
+                ("rpm (× 2π/60)", 60 / (2 * math.pi)),
+                ("a flipped sign (× −1)", -1.0),
+            )
+            likely = next(
+                (f"; {name}?" for name, k in known if abs(ratio / k - 1.0) < RATE_RATIO_TOL), "."
+            )
+            warns.append(
+                f"column 'dq{j + 1}_rad_s' is {ratio:.4g} × the derivative of q{j + 1}_rad"
+                f"{likely} Fix its unit, or read with velocity='savgol' (--velocity savgol)"
+            )

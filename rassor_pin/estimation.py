@@ -1,0 +1,963 @@
+"""Regolith mass from a logged run: the ICL replay and the batch least squares.
+
+:func:`estimate_log` makes one pass over a :class:`~rassor_pin.datalog.RobotLog` and forms,
+at every sample t_k after the first window of each segment, the paper's integral data
+(eqs 18–25) with the log's torque as the applied torque (zero-order hold)::
+
+    𝒴_k = Y3(q_k, q̇_k, q_{k−n}, q̇_{k−n}) + ∫ Y4 dσ,    𝒯_k = ∫ τ dσ    over [t_k − Δt, t_k].
+
+With these it computes two estimates of θ:
+
+* **ICL replay** (``theta_icl``): the update law (26) run through
+  :class:`~rassor_pin.icl.ICLEstimator` (its :class:`~rassor_pin.icl.IntegralWindow` and
+  :class:`~rassor_pin.icl.HistoryStack`), sample by sample, from θ̂(0) = 0 with the gains and
+  stack policy given (paper Table 1 by default). Its gradient term Γ Y2ᵀ r needs the desired
+  trajectory q_d(t) of the controller, which a log does not record: the replay uses the ICL
+  term alone (gradient = 0). θ̂_ICL(t) is what the online estimator would have learnt from the
+  data alone; it converges to the batch solution as the stack grows.
+* **batch least squares** (``theta_ls``): θ_LS = argmin Σᵢ ‖𝒯ᵢ − 𝒴ᵢ θ‖² over the same windows
+  (those the stack policy takes: windows containing a velocity reversal are left out by the
+  default policy; the paper policy's freezing is not applied), i.e. θ_LS = S⁻¹ b with
+  S = Σ 𝒴ᵢᵀ𝒴ᵢ, b = Σ 𝒴ᵢᵀ𝒯ᵢ, computed by a streaming QR factorization of the stacked
+  [𝒴 | 𝒯] (numerically safer than forming S⁻¹, and exact residual sums).
+
+Uncertainty, honestly. The textbook covariance σ² S⁻¹ with σ² = Σ‖𝒯ᵢ − 𝒴ᵢθ_LS‖² / (2N − 9)
+(``theta_cov_naive``) treats the N windows as independent. They are not: consecutive windows
+overlap by n − 1 of their n = Δt/h periods, so a noise sample enters n windows and the naive
+covariance is too small by a factor of about n (≈ 200 at 1 kHz and Δt = 0.2 s) in variance.
+``theta_cov`` (the one reported and passed to the θ̂-based mass estimators) is the larger,
+in the metric of S, of two corrections:
+
+* the overlap-inflated n σ² S⁻¹: for white torque noise each sample's noise enters n windows,
+  and the variance of θ_LS is n times the naive figure;
+* a batch-means sandwich, which also covers noise that is coloured or not uniform: windows
+  grouped into consecutive batches of :data:`BATCH_WINDOWS` Δt (1 s by default, nearly
+  uncorrelated), Cov = S⁻¹ (G/(G−1) Σ_b s_b s_bᵀ) S⁻¹ with s_b = Σ_{i∈b} 𝒴ᵢᵀ(𝒯ᵢ − 𝒴ᵢθ_LS)
+  the G batch scores (used from :data:`MIN_BATCHES` batches on; with few batches it reads low).
+
+Calibration measured on the paper's trajectory (torque noise 0.02 N·m, angle noise 2e-5 rad):
+the rms of (θ_LS − θ)/σ over the nine parameters was 12.9 with the naive covariance, 0.91 with
+the overlap-inflated one on 10 s logs (12 seeds) and 1.03 on 40 s logs (6 seeds), where the
+batch-means alone gave 1.4 and 1.3 (ideal: 1).
+None of this covers systematic errors (Coulomb
+friction near reversals, a Savitzky–Golay derivative's bias, a torque-sensor offset, a wrong
+model): they are not random and do not average out. The ``physical`` estimators of
+:mod:`rassor_pin.payload` get the stack S, b themselves and derive their own uncertainty.
+
+Memory is O(window + chunk) beyond the log's columns: the regressors are computed in chunks
+(the θ-regressor blocks from Pinocchio, see :class:`RegressorBlocks`), and the sums, a 10×10
+QR factor and decimated histories are all that is kept.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import payload
+from .controller import Gains
+from .datalog import RobotLog
+from .icl import ICLEstimator, IntegralWindow, StackPolicy
+from .model import RobotModel
+from .regressor import Regressor
+from .theta import N_THETA, THETA_NAMES, THETA_UNITS, coulomb_sign, theta_to_dict
+
+__all__ = [
+    "COND_MAX",
+    "OFFSET_COLUMNS",
+    "LogEstimate",
+    "RegressorBlocks",
+    "estimate_log",
+    "save_figures",
+    "write_outputs",
+]
+
+CHUNK = 8192
+"""Samples per vectorized chunk."""
+BLOCK_S = 0.1
+"""Time between history records and QR updates [s]."""
+MAX_HISTORY = 2000
+"""Largest number of history records kept (older ones are thinned by halves)."""
+MAX_RESIDUALS = 20000
+"""Largest number of non-overlapping windows kept for the residual figure (thinned by halves)."""
+COND_MAX = 1e8
+"""Condition number of the column-scaled stacked 𝒴 beyond which θ is reported not identifiable."""
+COND_WEAK = 1e4
+"""... beyond which the excitation is reported weak (with advice)."""
+MIN_WINDOWS = 20
+"""Fewest windows for an estimate at all."""
+BATCH_WINDOWS = 5
+"""Length of the batches of the covariance estimate, in windows Δt."""
+MIN_BATCHES = 10
+"""Fewest batches for the batch-means covariance to be considered."""
+TRIG_TOL = 1e-10
+"""Largest relative error of the trigonometric form of the regressor blocks (else per-sample
+Pinocchio evaluations are used)."""
+OFFSET_COLUMNS = ("tau_offset1_Nm", "tau_offset2_Nm")
+"""Names of the torque-offset nuisance columns handed to the stack-based mass estimators."""
+
+ADVICE = {
+    "p1": "accelerate the arm (q1) harder, back and forth",
+    "p2": "accelerate the drum (q2) harder, back and forth",
+    "p3": "accelerate both joints at several different drum angles q2",
+    "G1": "move the arm (q1) through a wider range of angles",
+    "G2": "move the drum's absolute angle q1 + q2 through a wider range",
+    "fv1": "move the arm at several different speeds",
+    "fv2": "move the drum at several different speeds",
+    "fs1": "move the arm in both directions",
+    "fs2": "move the drum in both directions",
+}
+PAPER_MOTION = (
+    "e.g. the paper's trajectory q_d = [1 + 0.1 cos t, −π/2 − (1 + 0.1 cos t) + 0.1 cos 0.3t] "
+    "rad excites all nine parameters within about 10 s"
+)
+
+
+# --- the regressor blocks, vectorized ----------------------------------------------------
+
+
+class RegressorBlocks:
+    """The θ-regressor blocks (inertial (n, 5, 6), gravity (n, 2, 2)) of
+    :meth:`Regressor.basis <rassor_pin.regressor.Regressor.basis>` for many q at once.
+
+    For two parallel revolute joints every entry of the inertial blocks is a combination of
+    1, cos q2, sin q2 and every entry of the gravity block one of cos q1, sin q1, cos(q1 + q2),
+    sin(q1 + q2): the coefficients are fitted to Pinocchio's own evaluations at a few
+    configurations and checked at others (relative error <= :data:`TRIG_TOL`). If the check
+    fails (an unusual model), the blocks are evaluated by Pinocchio sample by sample.
+
+    Args:
+        robot: The model.
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.regressor = Regressor(robot)
+        rng = np.random.default_rng(20240607)
+        q_fit = rng.uniform(-math.pi, math.pi, (24, 2))
+        q_chk = rng.uniform(-math.pi, math.pi, (24, 2))
+        I_fit, G_fit = self._exact(q_fit)
+        Fi, Fg = self._features(q_fit)
+        self._ci = np.linalg.lstsq(Fi, I_fit.reshape(len(q_fit), -1), rcond=None)[0]
+        self._cg = np.linalg.lstsq(Fg, G_fit.reshape(len(q_fit), -1), rcond=None)[0]
+        I_chk, G_chk = self._exact(q_chk)
+        I_tr, G_tr = self._trig(q_chk)
+        scale = max(float(np.abs(I_chk).max()), float(np.abs(G_chk).max()), 1e-300)
+        err = max(float(np.abs(I_tr - I_chk).max()), float(np.abs(G_tr - G_chk).max()))
+        self.fit_error = err / scale
+        self.vectorized = self.fit_error <= TRIG_TOL
+
+    @staticmethod
+    def _features(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q1, q2 = q[:, 0], q[:, 1]
+        one = np.ones_like(q1)
+        Fi = np.column_stack([one, np.cos(q2), np.sin(q2)])
+        Fg = np.column_stack([np.cos(q1), np.sin(q1), np.cos(q1 + q2), np.sin(q1 + q2)])
+        return Fi, Fg
+
+    def _exact(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = q.shape[0]
+        inertial = np.empty((n, 5, 6))
+        gravity = np.empty((n, 2, 2))
+        for k in range(n):
+            b = self.regressor.basis(q[k])
+            inertial[k] = b.inertial
+            gravity[k] = b.gravity
+        return inertial, gravity
+
+    def _trig(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Fi, Fg = self._features(q)
+        n = q.shape[0]
+        return (Fi @ self._ci).reshape(n, 5, 6), (Fg @ self._cg).reshape(n, 2, 2)
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Blocks at the paper angles q [rad], shape (n, 2)."""
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        return self._trig(q) if self.vectorized else self._exact(q)
+
+
+def regressors(
+    inertial: np.ndarray, gravity: np.ndarray, dq: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Momentum regressor (M q̇) and Y4 (eq. 24) for many samples, shapes (n, 2, 9).
+
+    Vectorized form of :meth:`RegressorBasis.momentum` and :meth:`RegressorBasis.Y4`.
+    """
+    n = dq.shape[0]
+    v1, v2 = dq[:, 0], dq[:, 1]
+    P = np.zeros((n, 2, N_THETA))
+    P[:, :, :3] = (v1[:, None] * inertial[:, 0] + v2[:, None] * inertial[:, 1]).reshape(n, 2, 3)
+    w = np.zeros((n, 2, 5))
+    w[:, 0, 2], w[:, 0, 3], w[:, 0, 4] = v1 - 0.5 * v2, -0.5 * v2, 0.5 * v2
+    w[:, 1, 2], w[:, 1, 3], w[:, 1, 4] = -0.5 * v1, v2 - 0.5 * v1, 0.5 * v1
+    blocks = w @ inertial  # (n, 2, 6): V_m(q, e_i) q̇, rows [joint 1 | joint 2]
+    Y4 = np.zeros((n, 2, N_THETA))
+    Y4[:, :, :3] = -(v1[:, None, None] * blocks[:, :, :3] + v2[:, None, None] * blocks[:, :, 3:])
+    Y4[:, :, 3:5] = gravity
+    sg = coulomb_sign(dq)
+    Y4[:, 0, 5], Y4[:, 1, 6], Y4[:, 0, 7], Y4[:, 1, 8] = v1, v2, sg[:, 0], sg[:, 1]
+    return P, Y4
+
+
+def _window_chunk(
+    P: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau: np.ndarray, n: int, h: float, first: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(𝒴, 𝒯, reversals) of the windows ending at local samples first … len(P) − 1.
+
+    The arithmetic of :meth:`IntegralWindow.push <rassor_pin.icl.IntegralWindow.push>`:
+    trapezoidal ∫Y4 with the Coulomb columns integrated exactly across a sign change, and
+    ∫τ = h Σ τ (zero-order hold). ``tau[j]`` is applied over [t_j, t_{j+1}); window k covers
+    local samples k − n … k (so ``first >= n``).
+    """
+    inc = 0.5 * h * (Y4[:-1] + Y4[1:])  # interval j → j + 1, stored at j
+    crossed = np.zeros(inc.shape[0], dtype=bool)
+    for i in (0, 1):
+        a, c = dq[:-1, i], dq[1:, i]
+        sw = ((a < 0.0) & (c > 0.0)) | ((c < 0.0) & (a > 0.0)) | ((a == 0.0) != (c == 0.0))
+        if np.any(sw):
+            aa, cc = a[sw], c[sw]
+            fr = np.abs(aa) / (np.abs(aa) + np.abs(cc))
+            inc[sw, i, 7 + i] = h * (fr * np.sign(aa) + (1.0 - fr) * np.sign(cc))
+            crossed |= sw
+    dT = h * tau[:-1]
+    cY = np.concatenate([np.zeros((1, 2, N_THETA)), np.cumsum(inc, axis=0)])
+    cT = np.concatenate([np.zeros((1, 2)), np.cumsum(dT, axis=0)])
+    cR = np.concatenate([[0], np.cumsum(crossed.astype(np.int64))])
+    ks = np.arange(first, P.shape[0])
+    calY = P[ks] - P[ks - n] + (cY[ks] - cY[ks - n])
+    calT = cT[ks] - cT[ks - n]
+    rev = cR[ks] - cR[ks - n]
+    return calY, calT, rev
+
+
+class _StreamLS:
+    """Streaming least squares on rows [𝒴 | 𝒯] (10 columns) by QR, plus normal sums with
+    extra (nuisance) columns."""
+
+    def __init__(self, n_extra: int) -> None:
+        self.R = np.zeros((0, N_THETA + 1))
+        self.n_cols = N_THETA + n_extra
+        self.S = np.zeros((self.n_cols, self.n_cols))
+        self.b = np.zeros(self.n_cols)
+        self.tss = 0.0
+        self.points = 0
+
+    def add(self, calY: np.ndarray, calT: np.ndarray, extra: np.ndarray | None) -> None:
+        m = calY.shape[0]
+        if m == 0:
+            return
+        rows = np.concatenate([calY.reshape(2 * m, N_THETA), calT.reshape(2 * m, 1)], axis=1)
+        self.R = np.asarray(np.linalg.qr(np.vstack([self.R, rows]), mode="r"))
+        Ya = calY if extra is None else np.concatenate([calY, extra], axis=2)
+        flat = Ya.reshape(2 * m, self.n_cols)
+        self.S += flat.T @ flat
+        self.b += flat.T @ calT.reshape(2 * m)
+        self.tss += float(calT.reshape(-1) @ calT.reshape(-1))
+        self.points += m
+
+    def solve(self) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """(θ, (RᵀR)⁻¹, RSS, rank-ok) of the plain 9-column problem."""
+        R = self.R
+        if R.shape[0] < N_THETA + 1:
+            nan = np.full(N_THETA, np.nan)
+            return nan, np.full((N_THETA, N_THETA), np.nan), math.nan, 0
+        R9 = R[:N_THETA, :N_THETA]
+        d = np.abs(np.diag(R9))
+        if d.min() <= 1e-14 * max(d.max(), 1e-300):
+            nan = np.full(N_THETA, np.nan)
+            return nan, np.full((N_THETA, N_THETA), np.nan), math.nan, 0
+        theta = np.linalg.solve(R9, R[:N_THETA, N_THETA])
+        Rinv = np.linalg.inv(R9)
+        return theta, Rinv @ Rinv.T, float(R[N_THETA, N_THETA] ** 2), 1
+
+    def rss(self, theta: np.ndarray) -> float:
+        """Σ‖𝒯 − 𝒴θ‖² = ‖R [θ; −1]‖² (exact for any θ)."""
+        if self.R.shape[0] == 0:
+            return math.nan
+        x = np.append(theta, -1.0)
+        r = self.R @ x
+        return float(r @ r)
+
+
+class _Thinned:
+    """Keeps every ``stride``-th offered record, halving when ``limit`` is reached."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.stride = 1
+        self.count = 0
+        self.items: list[Any] = []
+
+    def offer(self, item: Any) -> None:
+        if self.count % self.stride == 0:
+            self.items.append(item)
+            if len(self.items) >= self.limit:
+                self.items = self.items[::2]
+                self.stride *= 2
+        self.count += 1
+
+
+# --- the result ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class LogEstimate:
+    """What :func:`estimate_log` found (SI units).
+
+    Attributes:
+        theta_ls: Batch least-squares θ̂, shape (9,) (NaN if not identifiable).
+        theta_cov: Its covariance (overlap-corrected, module docstring).
+        theta_cov_naive: σ² S⁻¹ treating the overlapping windows as independent (too small).
+        theta_icl: θ̂ of the ICL replay at the end (``None`` if not run).
+        masses: Every estimator of :mod:`rassor_pin.payload` on θ_LS (with ``theta_cov`` and
+            the stack).
+        masses_icl: The same on θ̂_ICL (no covariance; ``{}`` if not run).
+        default_estimator: The estimator reported as m̂_reg.
+        identifiable: Whether the log determines the mass.
+        advice: What motion would help (empty if well excited).
+        lambda_min: λ_min{Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ} over the windows used, w the policy's weight.
+        lambda_min_icl_stack: λ_min of the ICL replay's stack (frozen by the paper policy).
+        excitation_time: Log time at which λ_min reached the policy's ``lambda_stop`` [s].
+        condition_number: Condition number of the stacked 𝒴 (all windows), columns scaled to
+            unit norm (unit-free).
+        condition_number_raw: The same without scaling (SI units).
+        samples_used: Log samples in the segments processed.
+        windows_used: Windows in the least squares (and ICL stack, before any freezing).
+        windows_skipped: Windows left out for a velocity reversal.
+        windows_independent: Non-overlapping windows (N / n, roughly).
+        batches: Batches of the batch-means covariance.
+        covariance_method: Which correction ``theta_cov`` is: ``"overlap"`` or ``"batch"``.
+        residual_rms_Nm: RMS of (𝒯 − 𝒴θ_LS)/Δt per joint on those windows [N·m].
+        window: Δt used [s].
+        dt: Sample period [s].
+        duration: Time covered by the log's segments [s].
+        gains: ICL gains and stack policy of the replay.
+        stack: The normal equations over [θ | nuisance columns] (unweighted).
+        history: Columns ``t`` [s], ``m_ls``, ``m_icl`` [kg] (default estimator), ``lambda_min``.
+        residuals: Columns ``t`` [s], ``r1``, ``r2`` [N·m·s] (𝒯 − 𝒴θ_LS) on windows every Δt/10.
+        notes: What was done.
+        warnings: What looks wrong (the log's warnings included).
+        log_path: The log file.
+        urdf: The model's URDF file (``None`` for the shipped one loaded from a string).
+        gravity: g used [m/s²].
+    """
+
+    theta_ls: np.ndarray
+    theta_cov: np.ndarray
+    theta_cov_naive: np.ndarray
+    theta_icl: np.ndarray | None
+    masses: dict[str, payload.MassEstimate]
+    masses_icl: dict[str, payload.MassEstimate]
+    default_estimator: str
+    identifiable: bool
+    advice: str
+    lambda_min: float
+    lambda_min_icl_stack: float | None
+    excitation_time: float | None
+    condition_number: float
+    condition_number_raw: float
+    samples_used: int
+    windows_used: int
+    windows_skipped: int
+    windows_independent: int
+    batches: int
+    covariance_method: str
+    residual_rms_Nm: tuple[float, float]
+    window: float
+    dt: float
+    duration: float
+    gains: Gains
+    stack: payload.StackData
+    history: dict[str, np.ndarray] = field(repr=False)
+    residuals: dict[str, np.ndarray] = field(repr=False)
+    notes: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    log_path: Path | None = None
+    urdf: Path | None = None
+    gravity: float = math.nan
+
+    @property
+    def mass(self) -> payload.MassEstimate:
+        """The default estimator's mass on θ_LS."""
+        return self.masses[self.default_estimator]
+
+    @property
+    def theta_std(self) -> np.ndarray:
+        """One-sigma uncertainty of θ_LS from ``theta_cov``, shape (9,)."""
+        return np.sqrt(np.clip(np.diag(self.theta_cov), 0.0, None))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of ``rassor-pin estimate --json`` (NaN → null in print_json)."""
+        m = self.mass
+        icl = self.masses_icl.get(self.default_estimator)
+        return {
+            "log": None if self.log_path is None else str(self.log_path),
+            "urdf": None if self.urdf is None else str(self.urdf),
+            "gravity_m_s2": self.gravity,
+            "m_reg_hat_kg": m.kg if m.identifiable and self.identifiable else None,
+            "m_reg_std_kg": m.std_kg if m.identifiable and self.identifiable else None,
+            "estimator": self.default_estimator,
+            "identifiable": bool(self.identifiable and m.identifiable),
+            "m_reg_hat_icl_kg": icl.kg if icl is not None and icl.identifiable else None,
+            "theta_hat": theta_to_dict(self.theta_ls),
+            "theta_std": theta_to_dict(self.theta_std),
+            "theta_units": dict(zip(THETA_NAMES, THETA_UNITS, strict=True)),
+            "theta_hat_icl": None if self.theta_icl is None else theta_to_dict(self.theta_icl),
+            "estimators": {k: v.to_dict() for k, v in self.masses.items()},
+            "estimators_icl": {k: v.to_dict() for k, v in self.masses_icl.items()},
+            "lambda_min": self.lambda_min,
+            "lambda_min_icl_stack": self.lambda_min_icl_stack,
+            "excitation_time_s": self.excitation_time,
+            "condition_number": self.condition_number,
+            "condition_number_raw": self.condition_number_raw,
+            "samples_used": self.samples_used,
+            "windows_used": self.windows_used,
+            "windows_skipped_reversal": self.windows_skipped,
+            "windows_independent": self.windows_independent,
+            "covariance_batches": self.batches,
+            "covariance_method": self.covariance_method,
+            "residual_rms_Nm": list(self.residual_rms_Nm),
+            "window_s": self.window,
+            "dt_s": self.dt,
+            "duration_s": self.duration,
+            "policy": self.gains.policy.name,
+            "advice": self.advice,
+            "notes": list(self.notes),
+            "warnings": list(self.warnings),
+        }
+
+    def text(self) -> str:
+        """A human summary."""
+        m = self.mass
+        lines = [f"log: {self.log_path}  ({self.duration:.4g} s at {1 / self.dt:.6g} Hz)"]
+        if self.identifiable and m.identifiable:
+            std = f" ± {m.std_kg * 1e3:.3g} g" if math.isfinite(m.std_kg) else ""
+            lines.append(f"regolith mass ({self.default_estimator}): {m.kg:.6g} kg{std} (1σ)")
+        else:
+            lines.append(f"regolith mass: NOT IDENTIFIABLE ({m.reason or 'weak excitation'})")
+        if self.advice:
+            lines.append(f"advice: {self.advice}")
+        for name, est in self.masses.items():
+            if est.identifiable:
+                std = f" ± {est.std_kg:.3g}" if math.isfinite(est.std_kg) else ""
+                lines.append(f"  {name:18s} {est.kg:.6g}{std} kg")
+            else:
+                lines.append(f"  {name:18s} not identifiable: {est.reason}")
+        icl = self.masses_icl.get(self.default_estimator)
+        if icl is not None and icl.identifiable:
+            lines.append(f"  ICL replay ({self.default_estimator}): {icl.kg:.6g} kg")
+        exc = "never" if self.excitation_time is None else f"t = {self.excitation_time:.4g} s"
+        lines += [
+            f"λ_min = {self.lambda_min:.4g} (excitation reached: {exc}); condition number "
+            f"{self.condition_number:.3g} (column-scaled)",
+            f"windows: {self.windows_used} used, {self.windows_skipped} skipped (reversals), "
+            f"{self.windows_independent} independent; residual rms "
+            f"{self.residual_rms_Nm[0]:.3g}, {self.residual_rms_Nm[1]:.3g} N·m",
+            "θ̂ (batch LS ± 1σ):",
+        ]
+        for name, v, s, u in zip(
+            THETA_NAMES, self.theta_ls, self.theta_std, THETA_UNITS, strict=True
+        ):
+            lines.append(f"  {name:4s} = {v:.7g} ± {s:.2g} {u}")
+        lines += [f"note: {n}" for n in self.notes]
+        lines += [f"WARNING: {w}" for w in self.warnings]
+        return "\n".join(lines)
+
+
+# --- the estimate --------------------------------------------------------------------------
+
+
+def estimate_log(
+    log: RobotLog,
+    robot: RobotModel,
+    *,
+    window: float | None = None,
+    gains: Gains | None = None,
+    run_icl: bool = True,
+    tau_offsets: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> LogEstimate:
+    """Replay the ICL estimator and solve the batch least squares on a log.
+
+    Args:
+        log: The log (from :func:`rassor_pin.datalog.read_log`).
+        robot: The robot's model (its URDF, gravity and ``q_offset``).
+        window: Δt [s] (default: ``gains.window``, the paper's 0.2 s); rounded to a whole
+            number of sample periods.
+        gains: Γ, k_icl and the stack policy of the ICL replay (default: paper Table 1);
+            ``k`` and ``alpha`` are not used (no tracking controller in a replay).
+        run_icl: Also run the (slower, sample-by-sample) ICL replay.
+        tau_offsets: Give the stack-based mass estimators a constant torque-offset column per
+            joint (a motor-current or torque-sensor zero error is then estimated, not absorbed
+            into the mass).
+        progress: Called with the number of samples done.
+
+    Returns:
+        The estimate.
+    """
+    gains = gains or Gains()
+    policy: StackPolicy = gains.policy
+    h = float(log.dt)
+    want = float(gains.window if window is None else window)
+    if not (want > 0 and math.isfinite(want)):
+        raise ValueError(f"window = {want!r} s must be > 0")
+    n = max(1, int(round(want / h)))
+    win = n * h
+    notes: list[str] = list(log.notes)
+    warns: list[str] = list(log.warnings)
+    if abs(win - want) > 1e-9 * want:
+        notes.append(f"window Δt = {want:g} s rounded to {n} samples = {win:.6g} s")
+    weight = 1.0 if policy.name == "paper" else policy.data_gain * h
+    skip = policy.skips_reversals
+    blocks = RegressorBlocks(robot)
+    if not blocks.vectorized:
+        notes.append(
+            "the regressor blocks are not of the two-parallel-joint trigonometric form "
+            f"(fit error {blocks.fit_error:.2g}): evaluated by Pinocchio sample by sample (slow)"
+        )
+    _check_limits(log, robot, notes)
+
+    n_extra = 2 if tau_offsets else 0
+    ls = _StreamLS(n_extra)
+    batches: dict[tuple[int, int], list[Any]] = {}  # (segment, batch) → [Σ u, Σ A]
+    batch_len = BATCH_WINDOWS * n
+    n_indep = 0
+    extra_block = np.eye(2) * win  # 𝒴 columns of a constant torque offset: Δt on its row
+    est = None
+    if run_icl:
+        est = ICLEstimator(
+            gains.gamma_matrix(), gains.k_icl, win, h, policy, np.zeros(N_THETA), implicit=True
+        )
+    zero9 = np.zeros(N_THETA)
+    zero2 = np.zeros(2)
+    block = max(1, int(round(BLOCK_S / h)))
+    plot_stride = max(1, n // 10)  # residual figure: windows every Δt/10
+    if n % plot_stride:
+        plot_stride = 1
+    hist = _Thinned(MAX_HISTORY)
+    resid = _Thinned(MAX_RESIDUALS)
+    skipped = 0
+    excitation: float | None = None
+    stop = policy.lambda_stop
+    S_theta = np.zeros((N_THETA, N_THETA))  # unweighted Σ 𝒴ᵀ𝒴 of the windows used
+    done = 0
+    t_all, q_all, dq_all, tau_all = log.t, log.q, log.dq, log.tau
+
+    for seg, (a, b) in enumerate(log.segments):
+        if est is not None:
+            est.window = IntegralWindow(win, h)
+        for c0 in range(a, b, CHUNK):
+            c1 = min(b, c0 + CHUNK)
+            lo = max(a, c0 - n)
+            inertial, gravity = blocks(q_all[lo:c1])
+            P, Y4 = regressors(inertial, gravity, dq_all[lo:c1])
+            first = max(c0, a + n)  # first sample (global) whose window is complete
+            if first < c1:
+                calY, calT, rev = _window_chunk(
+                    P, Y4, dq_all[lo:c1], tau_all[lo:c1], n, h, first - lo
+                )
+                ks = np.arange(first, c1)
+            else:
+                calY = np.zeros((0, 2, N_THETA))
+                calT = np.zeros((0, 2))
+                rev = np.zeros(0, dtype=np.int64)
+                ks = np.zeros(0, dtype=np.int64)
+            sel = rev == 0 if skip else np.ones(ks.size, dtype=bool)
+            indep = sel & ((ks - a - n) % n == 0)
+            shown = sel & ((ks - a - n) % plot_stride == 0)
+            skipped += int(ks.size - sel.sum())
+            for s0 in range(c0, c1, block):
+                s1 = min(c1, s0 + block)
+                m = (ks >= s0) & (ks < s1)
+                ms = m & sel
+                Yb, Tb = calY[ms], calT[ms]
+                if Yb.shape[0]:
+                    ex = np.broadcast_to(extra_block, (Yb.shape[0], 2, 2)) if n_extra else None
+                    ls.add(Yb, Tb, ex)
+                    G = np.einsum("pri,prj->pij", Yb, Yb)
+                    u = np.einsum("pri,pr->pi", Yb, Tb)
+                    bid = (ks[ms] - a - n) // batch_len
+                    for j in np.unique(bid):
+                        sel_b = bid == j
+                        acc = batches.setdefault((seg, int(j)), [np.zeros(N_THETA), 0.0])
+                        acc[0] = acc[0] + u[sel_b].sum(axis=0)
+                        acc[1] = acc[1] + G[sel_b].sum(axis=0)
+                    if excitation is None:
+                        cum = S_theta + np.cumsum(G, axis=0)
+                        if _reached(weight * cum[-1], stop):
+                            lam = np.linalg.eigvalsh(weight * cum)[:, 0]
+                            i = int(np.argmax(lam >= stop))
+                            excitation = float(t_all[ks[ms][i]])
+                    S_theta += G.sum(axis=0)
+                n_indep += int(np.count_nonzero(m & indep))
+                mp = m & shown
+                for k, Yi, Ti, ind in zip(ks[mp], calY[mp], calT[mp], indep[mp], strict=True):
+                    resid.offer((float(t_all[k]), Yi.copy(), Ti.copy(), bool(ind)))
+                if est is not None:
+                    # writable, contiguous copies: the compiled ICL kernels are specialized on
+                    # array types (a read-only view would compile a new specialization)
+                    upd = est.update
+                    dq_c = np.array(dq_all[s0:s1], dtype=float)
+                    tau_c = np.array(tau_all[max(s0 - 1, 0) : s1], dtype=float)
+                    off = 1 if s0 > 0 else 0
+                    for k in range(s0, s1):
+                        j = k - lo
+                        upd(
+                            float(t_all[k]),
+                            P[j],
+                            Y4[j],
+                            dq_c[k - s0],
+                            tau_c[k - s0 - 1 + off] if k > a else zero2,
+                            zero9,
+                        )
+                th_ls, _, _, ok = ls.solve() if ls.points >= N_THETA else (None, None, None, 0)
+                hist.offer(
+                    (
+                        float(t_all[s1 - 1]),
+                        th_ls if ok else np.full(N_THETA, np.nan),
+                        None if est is None else est.theta_hat.copy(),
+                        weight * float(np.linalg.eigvalsh(S_theta)[0]),
+                        (ls.S.copy(), ls.b.copy(), ls.points),
+                    )
+                )
+            done += c1 - c0
+            if progress is not None:
+                progress(done)
+
+    return _finish(
+        log=log,
+        robot=robot,
+        gains=gains,
+        ls=ls,
+        batches=batches,
+        n_indep=n_indep,
+        est=est,
+        hist=hist,
+        resid=resid,
+        n=n,
+        win=win,
+        h=h,
+        weight=weight,
+        S_theta=S_theta,
+        skipped=skipped,
+        excitation=excitation,
+        notes=notes,
+        warns=warns,
+        tau_offsets=tau_offsets,
+    )
+
+
+def _reached(S: np.ndarray, stop: float) -> bool:
+    if S.trace() < N_THETA * stop:
+        return False
+    try:
+        np.linalg.cholesky(S - stop * np.eye(N_THETA))
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def _check_limits(log: RobotLog, robot: RobotModel, notes: list[str]) -> None:
+    lower, upper = robot.position_limits
+    margin = 0.05  # rad
+    for j in (0, 1):
+        lo_q, hi_q = float(log.q[:, j].min()), float(log.q[:, j].max())
+        if lo_q < lower[j] - margin or hi_q > upper[j] + margin:
+            notes.append(
+                f"q{j + 1} spans [{lo_q:.4g}, {hi_q:.4g}] rad, outside the URDF's joint "
+                f"limits [{lower[j]:.4g}, {upper[j]:.4g}] rad: the wrong URDF, a zero offset "
+                "(--q-offset), or degrees?"
+            )
+        vmax = float(np.abs(log.dq[:, j]).max())
+        vlim = float(robot.velocity_limit[j])
+        if vlim > 0 and vmax > 1.5 * vlim:
+            notes.append(
+                f"|q̇{j + 1}| reaches {vmax:.4g} rad/s, above 1.5 × the URDF's velocity limit "
+                f"{vlim:g} rad/s: degrees/s, or the wrong URDF?"
+            )
+
+
+def _finish(
+    *,
+    log: RobotLog,
+    robot: RobotModel,
+    gains: Gains,
+    ls: _StreamLS,
+    batches: dict[tuple[int, int], list[Any]],
+    n_indep: int,
+    est: ICLEstimator | None,
+    hist: _Thinned,
+    resid: _Thinned,
+    n: int,
+    win: float,
+    h: float,
+    weight: float,
+    S_theta: np.ndarray,
+    skipped: int,
+    excitation: float | None,
+    notes: list[str],
+    warns: list[str],
+    tau_offsets: bool,
+) -> LogEstimate:
+    constants = robot.constants
+    N = ls.points
+    theta, RtR_inv, rss, ok = ls.solve()
+    nan9 = np.full((N_THETA, N_THETA), np.nan)
+    cov_naive = nan9
+    if ok and 2 * N > N_THETA:
+        cov_naive = rss / (2 * N - N_THETA) * RtR_inv
+    G_b = len(batches)
+    cov = cov_naive * n
+    method = "overlap"
+    r_rms = (math.nan, math.nan)
+    if ok and G_b >= MIN_BATCHES:
+        S_all = sum(v[1] for v in batches.values())
+        scores = np.array([v[0] - v[1] @ theta for v in batches.values()])
+        omega = scores.T @ scores * (G_b / (G_b - 1))
+        S_inv = np.linalg.inv(S_all)
+        cov_b = S_inv @ omega @ S_inv
+        cov_b = 0.5 * (cov_b + cov_b.T)
+        if np.trace(cov_b @ S_all) > np.trace(cov @ S_all):
+            cov, method = cov_b, "batch"
+    # conditioning and advice
+    cond = cond_raw = math.inf
+    advice = reason = ""
+    weakest: list[str] = []
+    if ls.R.shape[0] >= N_THETA:
+        R9 = ls.R[:N_THETA, :N_THETA]
+        sv = np.linalg.svd(R9, compute_uv=False)
+        cond_raw = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+        d = np.linalg.norm(R9, axis=0)  # column norms of the stacked 𝒴
+        dead = d <= 1e-9 * max(float(d.max()), 1e-300)
+        if dead.any():  # columns the motion does not excite at all
+            weakest = [THETA_NAMES[i] for i in np.flatnonzero(dead)]
+        else:
+            _, svs, Vt = np.linalg.svd(R9 / d)
+            cond = float(svs[0] / svs[-1]) if svs[-1] > 0 else math.inf
+            v = Vt[-1]
+            weakest = [THETA_NAMES[i] for i in np.argsort(-np.abs(v)) if abs(v[i]) > 0.3]
+    identifiable = bool(ok and N >= MIN_WINDOWS and cond <= COND_MAX)
+    if N == 0:
+        reason = f"no complete window of Δt = {win:g} s in the log"
+        advice = (
+            f"the log has no complete window of Δt = {win:g} s (it is {log.duration:.3g} s "
+            f"long, in {len(log.segments)} segment(s)): record at least tens of seconds of "
+            f"motion of both joints; {PAPER_MOTION}"
+        )
+    elif not identifiable or cond > COND_WEAK:
+        what = "; ".join(dict.fromkeys(ADVICE[w] for w in weakest[:4])) or "move both joints"
+        level = "not identifiable" if not identifiable else "weakly excited"
+        reason = (
+            f"the log does not excite {', '.join(weakest[:4]) or 'θ'} (condition number {cond:.3g})"
+        )
+        advice = f"{level}: {reason}: {what}; {PAPER_MOTION}"
+    if not identifiable:
+        theta = np.full(N_THETA, np.nan) if not ok else theta
+    # stack for the payload estimators
+    extra = OFFSET_COLUMNS if tau_offsets else ()
+    stack = payload.StackData(ls.S.copy(), ls.b.copy(), N, extra, ls.tss)
+    if identifiable:
+        masses = payload.estimate_all(theta, constants, cov, stack=stack)
+    else:
+        masses = {
+            name: payload.MassEstimate(name, math.nan, math.nan, False, reason or "?")
+            for name in payload.ESTIMATORS
+        }
+    theta_icl = None if est is None else est.theta_hat.copy()
+    masses_icl: dict[str, payload.MassEstimate] = {}
+    if theta_icl is not None and identifiable:
+        masses_icl = {name: f(theta_icl, constants) for name, f in payload.ESTIMATORS.items()}
+    default = payload.DEFAULT_ESTIMATOR
+    # histories
+    hist_t = np.array([x[0] for x in hist.items]) if hist.items else np.zeros(0)
+    m_ls = np.full(hist_t.size, np.nan)
+    m_icl = np.full(hist_t.size, np.nan)
+    lam = np.array([x[3] for x in hist.items]) if hist.items else np.zeros(0)
+    f_default = payload.ESTIMATORS[default]
+    for i, (_, th_i, _, _, (S_i, b_i, p_i)) in enumerate(hist.items):
+        if p_i < MIN_WINDOWS or not np.all(np.isfinite(th_i)):
+            continue
+        e = f_default(th_i, constants, stack=payload.StackData(S_i, b_i, p_i, extra))
+        m_ls[i] = e.kg if e.identifiable else np.nan
+    if est is not None and hist.items:
+        th_icl_hist = np.array([x[2] for x in hist.items])
+        m_icl = np.asarray(payload.series(default, th_icl_hist, constants, stack=stack), float)
+    # residuals on the independent windows
+    if resid.items and np.all(np.isfinite(theta)):
+        rt = np.array([x[0] for x in resid.items])
+        r = np.array([x[2] - x[1] @ theta for x in resid.items])
+        ind = np.array([x[3] for x in resid.items])
+        ri = r[ind] if ind.any() else r
+        r_rms = (
+            float(np.sqrt(np.mean(ri[:, 0] ** 2)) / win),
+            float(np.sqrt(np.mean(ri[:, 1] ** 2)) / win),
+        )
+    else:
+        rt = np.zeros(0)
+        r = np.zeros((0, 2))
+    notes.append(
+        f"batch least squares over {N} windows of Δt = {win:.6g} s"
+        + (
+            f" ({skipped} windows with a velocity reversal left out by the stack policy)"
+            if skipped
+            else ""
+        )
+        + "; θ's covariance corrected for the overlap of the windows ("
+        + (
+            f"batch means over {G_b} batches of {BATCH_WINDOWS * win:g} s, larger than n σ² S⁻¹"
+            if method == "batch"
+            else f"n σ² S⁻¹ with n = {n}, not smaller than a batch-means estimate"
+            if G_b >= MIN_BATCHES
+            else f"n σ² S⁻¹ with n = {n}; too few batches ({G_b}) for a batch-means check"
+        )
+        + "; see rassor_pin.estimation)"
+    )
+    if est is not None:
+        notes.append(
+            "ICL replay: the update law (26) without its tracking term Γ Y2ᵀ r (a log has no "
+            "desired trajectory): gradient = 0, θ̂(0) = 0, Γ and k_icl of the gains, stack "
+            f"policy {gains.policy.name!r}"
+            + (
+                " (the paper policy froze its stack at the excitation time; the batch LS uses "
+                "every window)"
+                if gains.policy.name == "paper"
+                else ""
+            )
+        )
+    if tau_offsets:
+        notes.append(
+            "the stack-based estimators (physical) also fit a constant torque offset per joint "
+            "(see their details)"
+        )
+    return LogEstimate(
+        theta_ls=theta,
+        theta_cov=cov,
+        theta_cov_naive=cov_naive,
+        theta_icl=theta_icl,
+        masses=masses,
+        masses_icl=masses_icl,
+        default_estimator=default,
+        identifiable=identifiable,
+        advice=advice,
+        lambda_min=weight * float(np.linalg.eigvalsh(S_theta)[0]),
+        lambda_min_icl_stack=None if est is None else float(est.stack.lambda_min()),
+        excitation_time=excitation,
+        condition_number=cond,
+        condition_number_raw=cond_raw,
+        samples_used=int(sum(b - a for a, b in log.segments)),
+        windows_used=N,
+        windows_skipped=skipped,
+        windows_independent=n_indep,
+        batches=G_b,
+        covariance_method=method,
+        residual_rms_Nm=r_rms,
+        window=win,
+        dt=h,
+        duration=log.duration,
+        gains=gains,
+        stack=stack,
+        history={"t": hist_t, "m_ls": m_ls, "m_icl": m_icl, "lambda_min": lam},
+        residuals={"t": rt, "r1": r[:, 0], "r2": r[:, 1]},
+        notes=tuple(notes),
+        warnings=tuple(warns),
+        log_path=log.path,
+        urdf=robot.urdf_path,
+        gravity=robot.gravity,
+    )
+
+
+# --- outputs -------------------------------------------------------------------------------
+
+
+def jsonable(value: Any) -> Any:
+    """Plain JSON types: numpy → Python, non-finite floats → ``None``."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def save_figures(estimate: LogEstimate, out_dir: str | Path) -> list[Path]:
+    """``mass.png`` (m̂_reg(t) of the batch LS and the ICL replay, λ_min(t)) and
+    ``residuals.png`` (𝒯 − 𝒴 θ_LS on the non-overlapping windows) in ``out_dir``."""
+    from matplotlib.figure import Figure
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    H, R = estimate.history, estimate.residuals
+    name = estimate.default_estimator
+    fig = Figure(figsize=(8.0, 6.0), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    if H["t"].size:
+        ax1.plot(H["t"], H["m_ls"], label=f"batch LS ({name})")
+        if np.any(np.isfinite(H["m_icl"])):
+            ax1.plot(H["t"], H["m_icl"], label=f"ICL replay ({name})", alpha=0.8)
+        m = estimate.mass
+        if m.identifiable and math.isfinite(m.std_kg):
+            ax1.axhspan(
+                m.kg - 2 * m.std_kg,
+                m.kg + 2 * m.std_kg,
+                color="C0",
+                alpha=0.15,
+                label="final LS ± 2σ",
+            )
+        finite = H["m_ls"][np.isfinite(H["m_ls"])]
+        if finite.size:
+            mid, spread = float(np.median(finite)), float(np.ptp(finite[finite.size // 2 :]))
+            pad = max(5 * spread, 0.05 * abs(mid), 1e-3)
+            ax1.set_ylim(mid - pad, mid + pad)
+        ax2.semilogy(H["t"], np.clip(H["lambda_min"], 1e-12, None))
+    if estimate.excitation_time is not None:
+        ax2.axvline(estimate.excitation_time, color="k", ls=":", label="excitation")
+        ax2.legend()
+    ax2.axhline(estimate.gains.policy.lambda_stop, color="C3", ls="--", lw=0.8)
+    ax1.set(ylabel="regolith mass [kg]", title="mass estimate over the log")
+    ax1.grid(alpha=0.3)
+    ax1.legend()
+    ax2.set(xlabel="log time [s]", ylabel=r"$\lambda_{min}\{\Sigma w\,\mathcal{Y}^T\mathcal{Y}\}$")
+    ax2.grid(alpha=0.3)
+    paths = [out / "mass.png"]
+    fig.savefig(paths[0], dpi=110)
+    fig = Figure(figsize=(8.0, 5.0), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    for j, a in enumerate(axes):
+        r = R[f"r{j + 1}"]
+        if r.size:
+            a.plot(R["t"], r / estimate.window, ".", ms=2)
+        a.set(ylabel=f"joint {j + 1} [N·m]")
+        a.grid(alpha=0.3)
+    axes[0].set_title(
+        r"residuals $(\mathcal{T} - \mathcal{Y}\hat\theta_{LS})/\Delta t$, "
+        "windows every Δt/10"
+    )
+    axes[1].set_xlabel("log time [s]")
+    paths.append(out / "residuals.png")
+    fig.savefig(paths[1], dpi=110)
+    return paths
+
+
+def write_outputs(estimate: LogEstimate, out_dir: str | Path, figures: bool = True) -> list[Path]:
+    """``estimate.json`` (the object of ``--json``) and the figures in ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "estimate.json"
+    path.write_text(
+        json.dumps(jsonable(estimate.to_dict()), indent=2, allow_nan=False) + "\n",
+        encoding="utf-8",
+    )
+    paths = [path]
+    if figures:
+        paths += save_figures(estimate, out)
+    return paths
