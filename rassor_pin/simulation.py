@@ -54,7 +54,8 @@ class SensorModel:
         tau_bias: Constant torque-sensor bias per joint [N·m].
         tau_drift: Linear torque-sensor drift per joint [N·m/s].
         encoder_counts_per_rev: Quantize q to this many counts per revolution; q̇ is then
-            the backward difference of the (noisy, quantized) readings, low-pass filtered.
+            the backward difference of the (noisy, quantized) readings, low-pass filtered
+            (``dq_noise_std`` does not apply: there is no q̇ sensor). The filter starts at 0.
         velocity_filter_hz: Cut-off of the first-order filter on differentiated q̇ [Hz].
         seed: Seed of the noise generator.
     """
@@ -290,7 +291,7 @@ class _Sensors:
         if self.count_rad is not None:
             qm = np.round(qm / self.count_rad) * self.count_rad
             if self._prev_q is None:
-                self._dq_f = dq.copy()
+                self._dq_f = np.zeros(2)  # no derivative yet: assume at rest
             else:
                 raw = (qm - self._prev_q) / self.dt
                 self._dq_f = self.beta * self._dq_f + (1 - self.beta) * raw

@@ -19,7 +19,14 @@ from . import payload
 from .simulation import SimulationResult
 from .theta import THETA_NAMES, theta_to_dict
 
-__all__ = ["RunSummary", "mass_history", "settle_time", "summarize", "write_timeseries"]
+__all__ = [
+    "RunSummary",
+    "final_stack",
+    "mass_history",
+    "settle_time",
+    "summarize",
+    "write_timeseries",
+]
 
 RMS_FROM_S = 7.0
 """Start of the paper's RMS window [s] (§V: "the root mean square error after 7 seconds")."""
@@ -37,12 +44,12 @@ def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float | None:
 
 def mass_history(result: SimulationResult, estimator: str | None = None) -> np.ndarray:
     """m̂_reg(t) [kg] of an estimator (default: :data:`payload.DEFAULT_ESTIMATOR`) along
-    θ̂(t); NaN where not identifiable."""
+    θ̂(t); NaN where not identifiable.
+
+    Causal: each instant uses θ̂(t) only (the ``physical`` estimators project θ̂(t) in the
+    identity metric, not in the final stack's, which would use data from the future)."""
     name = estimator or payload.DEFAULT_ESTIMATOR
-    series = getattr(payload, "series", None)
-    if series is not None:
-        return np.asarray(series(name, result.theta_hat, result.robot.constants), dtype=float)
-    return payload.eq17_series(result.theta_hat, result.robot.constants)
+    return np.asarray(payload.series(name, result.theta_hat, result.robot.constants), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -101,7 +108,7 @@ class RunSummary:
             f"simulated {self.duration_s:g} s at {self.rate_Hz:g} Hz in {self.wall_s:.2f} s wall "
             f"(real-time factor {self.real_time_factor:.1f}×), policy {self.policy!r}",
             f"regolith mass: true {self.m_reg_true_kg:.4g} kg, estimated "
-            f"{g(self.m_reg_hat_final_kg, ' kg', '.6g')} ({self.default_estimator})",
+            f"{g(self.m_reg_hat_final_kg, ' kg', '.6f')} ({self.default_estimator})",
             f"  RMS error after 7 s: {g(self.mass_rms_after_7s_g, ' g')}; final error "
             f"{g(self.mass_abs_error_final_g, ' g')}",
             f"  error below 1 % from {g(self.time_to_1pct_s, ' s')}, below 0.1 % from "
@@ -116,7 +123,7 @@ class RunSummary:
             kg = est.get("kg")
             std = est.get("std_kg")
             lines.append(
-                f"  {name:14s} {g(kg, ' kg', '.6g'):>16s} ± {g(std, ' kg', '.2g'):>10s}"
+                f"  {name:18s} {g(kg, ' kg', '.6f'):>13s} ± {g(std, ' kg', '.2g'):>10s}"
                 f"{'' if est.get('identifiable') else '  (not identifiable)'}"
             )
         lines.append("θ̂ vs θ:")
@@ -150,11 +157,12 @@ def summarize(result: SimulationResult) -> RunSummary:
     if rms is not None and not math.isfinite(rms):
         rms = None
     bound = max(abs(m_true), 1e-9)
-    cov = result.theta_cov
-    stack = {"S": result.S, "b": result.b, "points": result.stack_points}
-    estimates = _estimate_all(result.theta_hat[-1], robot.constants, cov, stack)
-    default = estimates.get(payload.DEFAULT_ESTIMATOR)
-    final_kg = default["kg"] if default else None
+    found = payload.estimate_all(
+        result.theta_hat[-1], robot.constants, None, stack=final_stack(result)
+    )
+    estimates = {name: est.to_dict() for name, est in found.items()}
+    default = found[payload.DEFAULT_ESTIMATOR]
+    final_kg = default.kg if default.identifiable and math.isfinite(default.kg) else None
     e_norm = np.linalg.norm(result.e, axis=1)
     return RunSummary(
         m_reg_true_kg=float(m_true),
@@ -184,12 +192,17 @@ def summarize(result: SimulationResult) -> RunSummary:
     )
 
 
-def _estimate_all(theta_hat, constants, cov, stack):  # type: ignore[no-untyped-def]
+def final_stack(result: SimulationResult) -> Any:
+    """The run's history stack for the final estimates: rebuilt from the measured log with
+    torque-offset and drift columns (so the ``physical`` estimator can absorb a torque-sensor
+    bias and drift, see :mod:`rassor_pin.restack`), or the controller's own stack if the run is
+    too short for that."""
+    from .restack import rebuild_stack
+
     try:
-        found = payload.estimate_all(theta_hat, constants, cov, stack=stack)  # type: ignore[call-arg]
-    except TypeError:
-        found = payload.estimate_all(theta_hat, constants, cov)
-    return {name: est.to_dict() for name, est in found.items()}
+        return rebuild_stack(result, offsets=True, drift=True)
+    except (ValueError, np.linalg.LinAlgError):
+        return result
 
 
 def write_timeseries(result: SimulationResult, path: str | Path) -> None:
