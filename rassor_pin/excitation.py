@@ -277,15 +277,17 @@ def excitation(
     w = stack_weight(rate, policy)
     skip = reversal_windows(dq, dt, window) if _skips(policy) else np.zeros(len(calY), dtype=bool)
     keep = ~skip
-    outer = np.einsum("kri,krj->kij", calY, calY)
-    outer[skip] = 0.0
-    S_cum = np.cumsum(outer, axis=0)
-    S_cum *= w
+    Yw = calY.copy()
+    Yw[skip] = 0.0
     t_pts = t_all[m:]
-    idx = np.arange(0, len(t_pts), every)
-    if idx.size == 0 or idx[-1] != len(t_pts) - 1:
-        idx = np.append(idx, len(t_pts) - 1)
-    S_sel = S_cum[idx]
+    npts = len(t_pts)
+    # Σ at the end of each block of `every` points (memory O(points / every), not O(points)).
+    nb = -(-npts // every)
+    pad = np.zeros((nb * every, 2, N_THETA))
+    pad[:npts] = Yw
+    blocks = pad.reshape(nb, 2 * every, N_THETA)
+    S_sel = np.cumsum(np.einsum("bki,bkj->bij", blocks, blocks), axis=0) * w
+    idx = np.minimum(np.arange(1, nb + 1) * every - 1, npts - 1)
     S_sel = 0.5 * (S_sel + np.swapaxes(S_sel, 1, 2))
     eig = np.linalg.eigvalsh(S_sel)
     lam = eig[:, 0]
@@ -297,16 +299,19 @@ def excitation(
     v = vecs[:, 0]
     if v[np.argmax(np.abs(v))] < 0:
         v = -v
-    # First crossing, at full resolution between the summary points.
+    # First crossing, at full resolution inside the first block that reaches the threshold.
     t_hit: float | None = None
     above = np.flatnonzero(lam >= threshold)
     if above.size:
         j = int(above[0])
-        lo = int(idx[j - 1]) + 1 if j > 0 else 0
+        lo = j * every
         hi = int(idx[j])
-        cand = S_cum[lo : hi + 1]
+        S0 = S_sel[j - 1] if j > 0 else np.zeros((N_THETA, N_THETA))
+        cand = S0 + w * np.cumsum(np.einsum("kri,krj->kij", Yw[lo : hi + 1], Yw[lo : hi + 1]), 0)
         lam_c = np.linalg.eigvalsh(0.5 * (cand + np.swapaxes(cand, 1, 2)))[:, 0]
-        first = int(np.flatnonzero(lam_c >= threshold)[0])
+        first = (
+            int(np.flatnonzero(lam_c >= threshold)[0]) if (lam_c >= threshold).any() else hi - lo
+        )
         t_hit = float(t_pts[lo + first])
     return Excitation(
         t=t_pts[idx],
