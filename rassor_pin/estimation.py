@@ -294,8 +294,12 @@ class _Thinned:
         self.items: list[Any] = []
 
     def offer(self, item: Any) -> None:
+        self.offer_lazy(lambda: item)
+
+    def offer_lazy(self, make: Callable[[], Any]) -> None:
+        """Like :meth:`offer`, building the record only if it is kept."""
         if self.count % self.stride == 0:
-            self.items.append(item)
+            self.items.append(make())
             if len(self.items) >= self.limit:
                 self.items = self.items[::2]
                 self.stride *= 2
@@ -535,7 +539,8 @@ def estimate_log(
         )
     zero9 = np.zeros(N_THETA)
     zero2 = np.zeros(2)
-    block = max(1, int(round(BLOCK_S / h)))
+    # history records (and QR updates) every BLOCK_S, or coarser for long logs
+    block = max(1, int(round(max(BLOCK_S, log.duration / MAX_HISTORY) / h)))
     plot_stride = max(1, n // 10)  # residual figure: windows every Δt/10
     if n % plot_stride:
         plot_stride = 1
@@ -615,16 +620,17 @@ def estimate_log(
                             tau_c[k - s0 - 1 + off] if k > a else zero2,
                             zero9,
                         )
-                th_ls, _, _, ok = ls.solve() if ls.points >= N_THETA else (None, None, None, 0)
-                hist.offer(
-                    (
+
+                def record(s1: int = s1, S_theta: np.ndarray = S_theta) -> tuple[Any, ...]:
+                    return (
                         float(t_all[s1 - 1]),
-                        th_ls if ok else np.full(N_THETA, np.nan),
+                        ls.solve()[0] if ls.points >= N_THETA else np.full(N_THETA, np.nan),
                         None if est is None else est.theta_hat.copy(),
                         weight * float(np.linalg.eigvalsh(S_theta)[0]),
                         (ls.S.copy(), ls.b.copy(), ls.points),
                     )
-                )
+
+                hist.offer_lazy(record)
             done += c1 - c0
             if progress is not None:
                 progress(done)

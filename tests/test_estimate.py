@@ -43,6 +43,8 @@ RTOL_WINDOW = 1e-9
 """Vectorized window integrals vs IntegralWindow (cumulative sums vs running sums)."""
 RTOL_BLOCKS = 1e-10
 """Trigonometric form of the regressor blocks vs Pinocchio."""
+TAU_BIAS = (0.05, 0.02)
+"""Torque-sensor offsets of the offset round trip [N·m]."""
 STACK_CHECK_S = 3.0
 """Duration of the stack comparison with the simulated controller [s]."""
 RTOL_STACK = 1e-10
@@ -193,6 +195,20 @@ def test_noisy_round_trip_is_within_its_uncertainty(logs, ship):
     assert np.all(np.abs(z) < NOISY_SIGMAS), dict(zip(THETA_NAMES, z.round(2), strict=True))
     # the naive covariance would claim far more precision than the data have
     assert np.all(np.diag(e.theta_cov_naive) < np.diag(e.theta_cov) / 50)
+
+
+def test_a_torque_sensor_offset_is_estimated_not_weighed(ship, tmp_path):
+    run = simulate(
+        ship, paper_trajectory(), duration=DURATION_S, sensors=SensorModel(tau_bias=TAU_BIAS)
+    )
+    log = read_log(write_log(run, tmp_path / "bias.csv"))
+    e = estimate_log(log, ship, run_icl=False)
+    assert abs(e.mass.kg - ship.m_reg) < MASS_TOL_NOISE_FREE_KG
+    d = e.mass.details
+    assert d["tau_offset1_Nm"] == pytest.approx(TAU_BIAS[0], rel=1e-3)
+    assert d["tau_offset2_Nm"] == pytest.approx(TAU_BIAS[1], rel=1e-3)
+    plain = estimate_log(log, ship, run_icl=False, tau_offsets=False)
+    assert abs(plain.mass.kg - ship.m_reg) > 0.1  # the offset read as ~170 g of regolith
 
 
 def test_a_gap_splits_but_the_estimate_holds(clean_run, ship, tmp_path):
