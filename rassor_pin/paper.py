@@ -46,9 +46,7 @@ def coriolis_matrix(theta: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.ndar
     """V_m(q, q̇) of eq. (3) [kg·m²/s], shape (2, 2)."""
     p3 = theta[2]
     s2 = np.sin(q[1])
-    return np.array(
-        [[-p3 * s2 * dq[1], -p3 * s2 * (dq[0] + dq[1])], [p3 * s2 * dq[0], 0.0]]
-    )
+    return np.array([[-p3 * s2 * dq[1], -p3 * s2 * (dq[0] + dq[1])], [p3 * s2 * dq[0], 0.0]])
 
 
 def gravity_vector(theta: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -152,9 +150,7 @@ def momentum_regressor(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return Y
 
 
-def Y3(
-    q: np.ndarray, dq: np.ndarray, q_prev: np.ndarray, dq_prev: np.ndarray
-) -> np.ndarray:
+def Y3(q: np.ndarray, dq: np.ndarray, q_prev: np.ndarray, dq_prev: np.ndarray) -> np.ndarray:
     """Y3 of eq. (23): Y3 θ = M(q(t)) q̇(t) − M(q(t − Δt)) q̇(t − Δt); shape (2, 9)."""
     return momentum_regressor(q, dq) - momentum_regressor(q_prev, dq_prev)
 
