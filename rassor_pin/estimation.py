@@ -66,6 +66,7 @@ from .datalog import RobotLog
 from .icl import ICLEstimator, IntegralWindow, StackPolicy
 from .model import RobotModel
 from .regressor import Regressor
+from .restack import OFFSET_COLUMNS
 from .theta import N_THETA, THETA_NAMES, THETA_UNITS, coulomb_sign, theta_to_dict
 
 __all__ = [
@@ -99,8 +100,6 @@ MIN_BATCHES = 10
 TRIG_TOL = 1e-10
 """Largest relative error of the trigonometric form of the regressor blocks (else per-sample
 Pinocchio evaluations are used)."""
-OFFSET_COLUMNS = ("tau_offset1_Nm", "tau_offset2_Nm")
-"""Names of the torque-offset nuisance columns handed to the stack-based mass estimators."""
 
 ADVICE = {
     "p1": "accelerate the arm (q1) harder, back and forth",
@@ -274,14 +273,6 @@ class _StreamLS:
         theta = np.linalg.solve(R9, R[:N_THETA, N_THETA])
         Rinv = np.linalg.inv(R9)
         return theta, Rinv @ Rinv.T, float(R[N_THETA, N_THETA] ** 2), 1
-
-    def rss(self, theta: np.ndarray) -> float:
-        """Σ‖𝒯 − 𝒴θ‖² = ‖R [θ; −1]‖² (exact for any θ)."""
-        if self.R.shape[0] == 0:
-            return math.nan
-        x = np.append(theta, -1.0)
-        r = self.R @ x
-        return float(r @ r)
 
 
 class _Thinned:

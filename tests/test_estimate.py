@@ -281,9 +281,11 @@ def test_variant_round_trip_through_the_cli(tmp_path, capsys):
 
 
 def test_cli_json_is_one_object_with_the_documented_keys(logs, capsys, ship):
-    status, out, err = run_cli(capsys, ["estimate", str(logs["clean"]), "--json", "--quiet"])
+    # no --quiet: the progress bar goes to stderr, and only to a terminal
+    status, out, err = run_cli(capsys, ["estimate", str(logs["clean"]), "--json"])
     assert status == 0, err
     obj = json.loads(out)
+    assert "it/s" not in err and "sample/s" not in err
     for key in (
         "m_reg_hat_kg",
         "m_reg_std_kg",
