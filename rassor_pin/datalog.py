@@ -264,9 +264,7 @@ def _error(
     row: int | None = None,
     value: Any = None,
 ) -> LogError:
-    exc = LogError(message, path, column, row)
-    exc.value = value  # type: ignore[attr-defined]
-    return exc
+    return LogError(message, path, column, row, value)
 
 
 def _suggest(name: str, header: Sequence[str]) -> str | None:

@@ -146,6 +146,7 @@ class LogError(RassorError, ValueError):
         path: The log file.
         column: The offending column, if any.
         row: The 1-based data row (after the header), if any.
+        value: The offending value, if any.
     """
 
     def __init__(
@@ -154,12 +155,26 @@ class LogError(RassorError, ValueError):
         path: str | Path | None = None,
         column: str | None = None,
         row: int | None = None,
+        value: Any = None,
     ):
         self.path = None if path is None else Path(path)
         self.column = column
         self.row = row
+        self.value = value
         where = f"{self.path}: " if self.path is not None else ""
         super().__init__(where + message)
+
+
+class OutputExistsError(RassorError, FileExistsError):
+    """An output file that exists already (nothing the user gave is overwritten).
+
+    Attributes:
+        path: The existing file.
+    """
+
+    def __init__(self, message: str, path: str | Path):
+        self.path = Path(path)
+        super().__init__(f"{self.path}: {message}")
 
 
 class SimulationDivergedError(RassorError, RuntimeError):

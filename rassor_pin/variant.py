@@ -47,7 +47,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
-from .exceptions import NonPhysicalParameterError, UrdfError, UrdfParseError
+from .exceptions import NonPhysicalParameterError, OutputExistsError, UrdfError, UrdfParseError
 from .model import LUNAR_GRAVITY, REGOLITH_LINK, RobotModel, load_model, urdf_path
 from .theta import THETA_NAMES
 
@@ -523,12 +523,12 @@ def write_variant(
     if src is not None and not src.is_file():
         raise UrdfParseError("no such file; give the path of a .urdf file", src)
     if src is not None and out.exists() and os.path.samefile(out, src):
-        raise UrdfError(
+        raise OutputExistsError(
             "is the source URDF; a variant never overwrites its source: choose another --out",
             out,
         )
     if out.exists() and not force:
-        raise UrdfError(
+        raise OutputExistsError(
             "already exists; choose another --out, or pass --force (force=True) to replace it",
             out,
         )

@@ -93,10 +93,10 @@ def test_shipped_known_constants(robot):
     assert robot.link_names == ("arm", "drum")
     assert robot.regolith_link == "regolith"
     np.testing.assert_array_equal(robot.q_offset, [0.0, 0.0])
-    np.testing.assert_array_equal(robot.effort_limit, [40.0, 20.0])
+    np.testing.assert_array_equal(robot.effort_limit, [80.0, 80.0])
     np.testing.assert_array_equal(robot.velocity_limit, [2.0, 4.0])
-    np.testing.assert_allclose(robot.position_limits[0], [-1.5708, -6.2832])
-    np.testing.assert_allclose(robot.position_limits[1], [1.5708, 6.2832])
+    np.testing.assert_allclose(robot.position_limits[0], [-0.5236, -6.2832])
+    np.testing.assert_allclose(robot.position_limits[1], [2.618, 6.2832])
     assert robot.structure_residual < 1e-12
     np.testing.assert_allclose(robot.model.gravity.linear, [0, 0, -1.65])
 

@@ -11,7 +11,7 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.cli import build_parser, main
-from rassor_pin.exceptions import NonPhysicalParameterError, UrdfError
+from rassor_pin.exceptions import NonPhysicalParameterError, OutputExistsError
 from rassor_pin.model import LUNAR_GRAVITY, load_model, urdf_path
 from rassor_pin.theta import theta_from_physical
 from rassor_pin.variant import VariantSettings, build_variant, make_variant, write_variant
@@ -200,7 +200,7 @@ def test_write_never_overwrites_without_force(tmp_path):
     out = tmp_path / "sub" / "v.urdf"
     write_variant(out, arm_length=0.4)
     first = out.read_bytes()
-    with pytest.raises(UrdfError, match=r"already exists.*--force"):
+    with pytest.raises(OutputExistsError, match=r"already exists.*--force"):
         write_variant(out, arm_length=0.5)
     assert out.read_bytes() == first
     write_variant(out, arm_length=0.5, force=True)
@@ -212,9 +212,9 @@ def test_write_never_touches_the_source(tmp_path):
     src = tmp_path / "src.urdf"
     src.write_text(urdf_path().read_text())
     before = src.read_bytes()
-    with pytest.raises(UrdfError, match="is the source"):
+    with pytest.raises(OutputExistsError, match="is the source"):
         write_variant(src, src, arm_length=0.4, force=True)
-    with pytest.raises(UrdfError, match="is the source"):
+    with pytest.raises(OutputExistsError, match="is the source"):
         write_variant(urdf_path(), arm_length=0.4, force=True)
     write_variant(tmp_path / "out.urdf", src, arm_length=0.4)
     assert src.read_bytes() == before

@@ -45,7 +45,7 @@
     <child link="arm"/>
     <origin xyz="0 0 0.45" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1.5708" upper="1.5708" effort="40" velocity="2"/>
+    <limit lower="-0.5236" upper="2.618" effort="80" velocity="2"/>
     <dynamics damping="1.3" friction="0.2"/>
   </joint>
 
@@ -71,7 +71,7 @@
     <child link="drum"/>
     <origin xyz="0.3 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-6.2832" upper="6.2832" effort="20" velocity="4"/>
+    <limit lower="-6.2832" upper="6.2832" effort="80" velocity="4"/>
     <dynamics damping="1.1" friction="0.4"/>
   </joint>
 

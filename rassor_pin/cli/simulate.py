@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import sys
 from pathlib import Path
 
@@ -106,10 +105,9 @@ def run(args: argparse.Namespace) -> int:
         summary.write_json(out / "summary.json")
         (out / "scenario.toml").write_text(sc.to_toml())
         write_timeseries(result, out / "timeseries.csv")
-        if importlib.util.find_spec("rassor_pin.datalog") is not None:
-            from ..datalog import write_log
+        from ..datalog import write_log
 
-            write_log(result, out / "log.csv")
+        write_log(result, out / "log.csv")
         if not args.no_figures:
             import matplotlib
 
