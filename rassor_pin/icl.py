@@ -39,6 +39,11 @@ POLICIES = ("paper", "cumulative")
 """Names of the history-stack policies, see :class:`StackPolicy`."""
 
 
+def _f64(x: np.ndarray) -> np.ndarray:
+    """x as a float64 array (no copy when it already is one)."""
+    return x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, float)
+
+
 def lambda_min(S: np.ndarray) -> float:
     """Smallest eigenvalue of a symmetric matrix."""
     return float(np.linalg.eigvalsh(S)[0])
@@ -227,9 +232,17 @@ class HistoryStack:
         """
         if self.frozen:
             return False
-        _k.stack_add(self.S_raw, self.b_raw, self._c_raw, calY, calT)
+        reached = _k.stack_add(
+            self.S_raw,
+            self.b_raw,
+            self._c_raw,
+            calY,
+            calT,
+            self.excitation_time is None,
+            self._stop_raw,
+        )
         self.points += 1
-        if self.excitation_time is None and _k.is_above(self.S_raw, self._stop_raw):
+        if reached:
             self.excitation_time = t
             if self.policy.name == "paper":
                 self.frozen = True

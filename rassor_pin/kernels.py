@@ -22,6 +22,7 @@ __all__ = [
     "cholesky_solve",
     "combine_basis",
     "control_terms",
+    "cosines",
     "implicit_step",
     "is_above",
     "momentum_weights",
@@ -35,19 +36,28 @@ _jit = njit(cache=True, nogil=True)
 
 
 @_jit
-def combine_basis(buf, B, inertial, gravity):  # type: ignore[no-untyped-def]
-    """Six Pinocchio regressors (6, 2, 20) → inertial (5, 6) and gravity (2, 2) blocks.
+def _project(Yk, B, R, k):  # type: ignore[no-untyped-def]
+    for i in range(2):
+        for c in range(5):
+            s = 0.0
+            for j in range(B.shape[0]):
+                s += Yk[i, j] * B[j, c]
+            R[k, i, c] = s
 
-    buf[0] = Y_π(q, 0, 0); buf[1..5] are the other evaluations (not yet minus buf[0]).
+
+@_jit
+def combine_basis(Y0, Y1, Y2, Y3, Y4, Y5, B, inertial, gravity):  # type: ignore[no-untyped-def]
+    """Six Pinocchio regressors (each 2 × 20) → inertial (5, 6) and gravity (2, 2) blocks.
+
+    Y0 = Y_π(q, 0, 0); Y1..Y5 are the other evaluations (not yet minus Y0).
     """
     R = np.empty((6, 2, 5))
-    for k in range(6):
-        for i in range(2):
-            for c in range(5):
-                s = 0.0
-                for j in range(20):
-                    s += buf[k, i, j] * B[j, c]
-                R[k, i, c] = s
+    _project(Y0, B, R, 0)
+    _project(Y1, B, R, 1)
+    _project(Y2, B, R, 2)
+    _project(Y3, B, R, 3)
+    _project(Y4, B, R, 4)
+    _project(Y5, B, R, 5)
     for k in range(5):
         for i in range(2):
             for c in range(3):
@@ -82,6 +92,26 @@ def assemble(w, inertial, gravity, dq, full, out):  # type: ignore[no-untyped-de
         for i in range(2):
             for c in range(3, 9):
                 out[i, c] = 0.0
+
+
+@_jit
+def cosines(t, offset, A, w, phi, n_terms, out):  # type: ignore[no-untyped-def]
+    """q(t) = offset + Σ A cos(ω t + φ) per joint, with q̇, q̈: out (3, 2)."""
+    for i in range(2):
+        q = offset[i]
+        dq = 0.0
+        ddq = 0.0
+        for k in range(n_terms[i]):
+            arg = w[i, k] * t + phi[i, k]
+            c = math.cos(arg)
+            s = math.sin(arg)
+            a = A[i, k]
+            q += a * c
+            dq -= a * w[i, k] * s
+            ddq -= a * w[i, k] * w[i, k] * c
+        out[0, i] = q
+        out[1, i] = dq
+        out[2, i] = ddq
 
 
 @_jit
@@ -221,8 +251,9 @@ def window_push(  # type: ignore[no-untyped-def]
 
 
 @_jit
-def stack_add(S, b, c2, calY, calT):  # type: ignore[no-untyped-def]
-    """S += 𝒴ᵀ𝒴, b += 𝒴ᵀ𝒯, c2[0] += 𝒯ᵀ𝒯 (unweighted sums)."""
+def stack_add(S, b, c2, calY, calT, check, lam):  # type: ignore[no-untyped-def]
+    """S += 𝒴ᵀ𝒴, b += 𝒴ᵀ𝒯, c2[0] += 𝒯ᵀ𝒯 (unweighted sums); with ``check``, returns
+    whether λ_min(S) >= lam afterwards (else False)."""
     for a in range(9):
         ya0 = calY[0, a]
         ya1 = calY[1, a]
@@ -233,6 +264,7 @@ def stack_add(S, b, c2, calY, calT):  # type: ignore[no-untyped-def]
             if bb != a:
                 S[bb, a] += v
     c2[0] += calT[0] * calT[0] + calT[1] * calT[1]
+    return check and is_above(S, lam)
 
 
 @_jit

@@ -33,6 +33,8 @@ from .theta import N_THETA, coulomb_sign
 __all__ = ["Regressor", "RegressorBasis"]
 
 _E = np.eye(2)
+_E0 = np.ascontiguousarray(_E[0])
+_E1 = np.ascontiguousarray(_E[1])
 _E12 = np.array([1.0, 1.0])
 _Z2 = np.zeros(2)
 
@@ -108,7 +110,6 @@ class Regressor:
         self._data = robot.model.createData()
         self._B = np.ascontiguousarray(robot.B)
         self._offset = np.asarray(robot.q_offset, dtype=float)
-        self._buf = np.empty((6, 2, 20))
 
     def pinocchio_regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """Pinocchio's Y_π(q, q̇, q̈) (paper angles), shape (2, 20)."""
@@ -120,19 +121,24 @@ class Regressor:
 
     def basis(self, q: np.ndarray) -> RegressorBasis:
         """The six Pinocchio evaluations at q [rad] from which every regressor follows."""
-        qp = np.asarray(q, dtype=float) - self._offset
-        m, d, buf = self._model, self._data, self._buf
+        q = np.array(q, dtype=float)
+        qp = q - self._offset
+        m, d = self._model, self._data
         f = pin.computeJointTorqueRegressor
-        buf[0] = f(m, d, qp, _Z2, _Z2)
-        buf[1] = f(m, d, qp, _Z2, _E[0])
-        buf[2] = f(m, d, qp, _Z2, _E[1])
-        buf[3] = f(m, d, qp, _E[0], _Z2)
-        buf[4] = f(m, d, qp, _E[1], _Z2)
-        buf[5] = f(m, d, qp, _E12, _Z2)
         inertial = np.empty((5, 6))
         gravity = np.empty((2, 2))
-        _k.combine_basis(buf, self._B, inertial, gravity)
-        return RegressorBasis(np.array(q, dtype=float), inertial, gravity)
+        _k.combine_basis(
+            f(m, d, qp, _Z2, _Z2),
+            f(m, d, qp, _Z2, _E0),
+            f(m, d, qp, _Z2, _E1),
+            f(m, d, qp, _E0, _Z2),
+            f(m, d, qp, _E1, _Z2),
+            f(m, d, qp, _E12, _Z2),
+            self._B,
+            inertial,
+            gravity,
+        )
+        return RegressorBasis(q, inertial, gravity)
 
     # Convenience wrappers (one basis per call).
     def Y1(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels as _k
+
 __all__ = ["CosineTrajectory", "JointCosines", "paper_trajectory"]
 
 
@@ -68,10 +70,13 @@ class CosineTrajectory:
         self._A = [a[0] for a in arrays]
         self._w = [a[1] for a in arrays]
         self._phi = [a[2] for a in arrays]
-        # Flattened for the fast scalar path.
-        self._flat = [
-            [(float(A), float(w), float(p)) for A, w, p in zip(*a, strict=True)] for a in arrays
-        ]
+        # Padded (2, K) arrays for the compiled evaluation of one instant.
+        K = max(1, max(len(j.terms) for j in self.joints))
+        self._pad = [np.zeros((2, K)) for _ in range(3)]
+        for i, a in enumerate(arrays):
+            for arr, src in zip(self._pad, a, strict=True):
+                arr[i, : src.size] = src
+        self._n_terms = np.array([len(j.terms) for j in self.joints], dtype=np.int64)
 
     def __repr__(self) -> str:
         return f"CosineTrajectory(q1={self.joints[0]!r}, q2={self.joints[1]!r})"
@@ -79,16 +84,8 @@ class CosineTrajectory:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each shape (2,)."""
         out = np.empty((3, 2))
-        for i in range(2):
-            q = float(self._offset[i])
-            dq = ddq = 0.0
-            for A, w, p in self._flat[i]:
-                arg = w * t + p
-                c, s = math.cos(arg), math.sin(arg)
-                q += A * c
-                dq -= A * w * s
-                ddq -= A * w * w * c
-            out[0, i], out[1, i], out[2, i] = q, dq, ddq
+        A, w, phi = self._pad
+        _k.cosines(float(t), self._offset, A, w, phi, self._n_terms, out)
         return out[0], out[1], out[2]
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
