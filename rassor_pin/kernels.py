@@ -26,6 +26,7 @@ __all__ = [
     "implicit_step",
     "is_above",
     "momentum_weights",
+    "rk4_begin",
     "rk4_stage",
     "stack_add",
     "window_push",
@@ -344,9 +345,20 @@ def cholesky_solve(Ginv, S, hkw, refactor, L, rhs, out):  # type: ignore[no-unty
 
 
 @_jit
-def rk4_stage(stage, q, v, a, dt, te, fv, q_acc, v_acc, q_next, v_next, tau_next):  # type: ignore[no-untyped-def]
+def rk4_begin(q, offset, v, tau, fs, sgn, fv, qp, te, tau1):  # type: ignore[no-untyped-def]
+    """Start an RK4 step: URDF angles qp = q − offset, torque net of the (fixed) Coulomb
+    term te = τ − f_s sgn, first-stage torque tau1 = te − F_v v."""
+    for i in range(2):
+        qp[i] = q[i] - offset[i]
+        te[i] = tau[i] - fs[i] * sgn[i]
+        tau1[i] = te[i] - fv[i] * v[i]
+
+
+@_jit
+def rk4_stage(stage, q, v, a, dt, te, fv, q_acc, v_acc, q_next, v_next, tau_next, offset):  # type: ignore[no-untyped-def]
     """Accumulate RK4 stage ``stage`` (1..4) with acceleration ``a`` and prepare the next
-    stage's state and torque (te − F_v v), or the final state after stage 4."""
+    stage's state and torque (te − F_v v), or, after stage 4, the final state with the
+    offset added back (paper angles)."""
     w = 1.0 if stage == 1 or stage == 4 else 2.0
     for i in range(2):
         if stage == 1:
@@ -364,5 +376,5 @@ def rk4_stage(stage, q, v, a, dt, te, fv, q_acc, v_acc, q_next, v_next, tau_next
             tau_next[i] = te[i] - fv[i] * v_next[i]
     else:
         for i in range(2):
-            q_next[i] = q[i] + dt / 6.0 * q_acc[i]
+            q_next[i] = q[i] + dt / 6.0 * q_acc[i] + offset[i]
             v_next[i] = v[i] + dt / 6.0 * v_acc[i]

@@ -192,19 +192,22 @@ class _Plant:
 
     def _rk4(self, q, v, tau, sgn, dt):  # type: ignore[no-untyped-def]
         # The Coulomb term is constant over the step; ABA takes URDF angles.
-        m, d, aba, stage = self.model, self.data, pin.aba, _k.rk4_stage
-        te = tau - self.fs * sgn
-        qp = q - self.offset
-        qa, va, qn, vn, tn = self._scratch
-        a = aba(m, d, qp, v, te - self.fv * v)
-        stage(1, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
-        a = aba(m, d, qn, vn, tn)
-        stage(2, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
-        a = aba(m, d, qn, vn, tn)
-        stage(3, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
-        a = aba(m, d, qn, vn, tn)
-        stage(4, qp, v, a, dt, te, self.fv, qa, va, qn, vn, tn)
-        return qn + self.offset, vn.copy()
+        m, d, aba, stage, fv, off = (
+            self.model,
+            self.data,
+            pin.aba,
+            _k.rk4_stage,
+            self.fv,
+            self.offset,
+        )
+        qp, te, t1, qa, va = self._scratch
+        qn, vn, tn = np.empty(2), np.empty(2), np.empty(2)
+        _k.rk4_begin(q, off, v, tau, self.fs, sgn, fv, qp, te, t1)
+        stage(1, qp, v, aba(m, d, qp, v, t1), dt, te, fv, qa, va, qn, vn, tn, off)
+        stage(2, qp, v, aba(m, d, qn, vn, tn), dt, te, fv, qa, va, qn, vn, tn, off)
+        stage(3, qp, v, aba(m, d, qn, vn, tn), dt, te, fv, qa, va, qn, vn, tn, off)
+        stage(4, qp, v, aba(m, d, qn, vn, tn), dt, te, fv, qa, va, qn, vn, tn, off)
+        return qn, vn
 
     def _start_sign(self, q, v, tau):  # type: ignore[no-untyped-def]
         v0, v1 = float(v[0]), float(v[1])
