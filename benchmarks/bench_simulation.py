@@ -69,6 +69,8 @@ def main() -> None:
             s = summarize(r)
             m = mass_history(r)
             after = r.t >= 7.0
+            e17 = (mass_history(r, "eq17")[after] - r.robot.m_reg) * 1000.0
+            rms17 = float(np.sqrt(np.mean(e17**2)))
             table.append(
                 {
                     "policy": policy,
@@ -78,6 +80,8 @@ def main() -> None:
                     "time_to_0p1pct_s": s.time_to_0p1pct_s,
                     "tracking_error_at_7s_rad": float(np.linalg.norm(r.e[int(7 * rate)])),
                     "not_identifiable_after_7s_fraction": float(np.isnan(m[after]).mean()),
+                    "eq17_rms_after_7s_g": rms17 if np.isfinite(rms17) else None,
+                    "eq17_not_identifiable_after_7s_fraction": float(np.isnan(e17).mean()),
                     "wall_s": r.wall_s,
                 }
             )
@@ -92,34 +96,32 @@ def main() -> None:
     )
     print()
     print(
-        "| policy | rate [Hz] | mass RMS after 7 s [g] | final error [g] | "
-        "error < 0.1 % from [s] | ‖e(7 s)‖ [rad] |"
+        "| policy | rate [Hz] | eq. (17) RMS after 7 s [g] | default estimator RMS after 7 s [g]"
+        " | final error [g] | error < 0.1 % from [s] | ‖e(7 s)‖ [rad] |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|")
 
-    def f(x: float | None, fmt: str) -> str:
-        return "never" if x is None else format(x, fmt)
+    def f(x: float | None, fmt: str, none: str = "never") -> str:
+        return none if x is None else format(x, fmt)
 
     for row in table:
         if "diverged_at_s" in row:
             print(
                 f"| {row['policy']} | {row['rate_Hz']:g} | closed loop diverged at "
-                f"t = {row['diverged_at_s']:.3f} s (k = 50 too stiff for this period) | | | |"
+                f"t = {row['diverged_at_s']:.3f} s (k = 50 too stiff for this period) | | | | |"
             )
             continue
-        if row["mass_rms_after_7s_g"] is None:
-            frac = row["not_identifiable_after_7s_fraction"]
-            rms = f"undefined (m̂ not identifiable {100 * frac:.0f} % of t ≥ 7 s)"
-            row = {**row, "mass_rms_after_7s_g": None}
-            print(
-                f"| {row['policy']} | {row['rate_Hz']:g} | {rms} |"
-                f" {f(row['mass_abs_error_final_g'], '.3g')} |"
-                f" {f(row['time_to_0p1pct_s'], '.2f')} |"
-                f" {row['tracking_error_at_7s_rad']:.2e} |"
+        cells = []
+        for key, frac_key in (
+            ("eq17_rms_after_7s_g", "eq17_not_identifiable_after_7s_fraction"),
+            ("mass_rms_after_7s_g", "not_identifiable_after_7s_fraction"),
+        ):
+            frac = 100 * row[frac_key]
+            cells.append(
+                f(row[key], ".3g", f"undefined (not identifiable {frac:.0f} % of t ≥ 7 s)")
             )
-            continue
         print(
-            f"| {row['policy']} | {row['rate_Hz']:g} | {f(row['mass_rms_after_7s_g'], '.3g')} |"
+            f"| {row['policy']} | {row['rate_Hz']:g} | {cells[0]} | {cells[1]} |"
             f" {f(row['mass_abs_error_final_g'], '.3g')} | {f(row['time_to_0p1pct_s'], '.2f')} |"
             f" {row['tracking_error_at_7s_rad']:.2e} |"
         )
