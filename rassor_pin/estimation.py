@@ -67,6 +67,7 @@ from .icl import ICLEstimator, IntegralWindow, StackPolicy
 from .model import RobotModel
 from .regressor import Regressor
 from .restack import OFFSET_COLUMNS
+from .summary import jsonable
 from .theta import N_THETA, THETA_NAMES, THETA_UNITS, coulomb_sign, theta_to_dict
 
 __all__ = [
@@ -869,21 +870,6 @@ def _finish(
 
 
 # --- outputs -------------------------------------------------------------------------------
-
-
-def jsonable(value: Any) -> Any:
-    """Plain JSON types: numpy → Python, non-finite floats → ``None``."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def save_figures(estimate: LogEstimate, out_dir: str | Path) -> list[Path]:

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .icl import StackPolicy
+from .icl import StackPolicy, window_samples
 from .paper import batch_momentum_regressor, batch_Y4
 from .theta import N_THETA, THETA_NAMES
 from .trajectory import CosineTrajectory
@@ -86,7 +86,7 @@ def integral_regressors(q: np.ndarray, dq: np.ndarray, dt: float, window: float)
     Returns:
         𝒴 at t_m, ..., t_{n−1}, shape (n − m, 2, 9) (empty if n <= m).
     """
-    m = _window_samples(window, dt)
+    m = window_samples(window, dt)
     q = np.asarray(q, dtype=float).reshape(-1, 2)
     dq = np.asarray(dq, dtype=float).reshape(-1, 2)
     n = q.shape[0]
@@ -115,7 +115,7 @@ def reversal_windows(dq: np.ndarray, dt: float, window: float) -> np.ndarray:
     A reversal is an interval [t_{k−1}, t_k] in which a joint's q̇ changes sign (or starts or
     stops exactly), as :class:`rassor_pin.icl.IntegralWindow` counts them; shape (n − m,).
     """
-    m = _window_samples(window, dt)
+    m = window_samples(window, dt)
     dq = np.asarray(dq, dtype=float).reshape(-1, 2)
     v0, v1 = dq[:-1], dq[1:]
     cross = ((v0 < 0.0) & (v1 > 0.0)) | ((v1 < 0.0) & (v0 > 0.0)) | ((v0 == 0.0) != (v1 == 0.0))
@@ -123,18 +123,6 @@ def reversal_windows(dq: np.ndarray, dt: float, window: float) -> np.ndarray:
     if c.size <= m:
         return np.zeros(0, dtype=bool)
     return (c[m:] - c[:-m]) > 0
-
-
-def _window_samples(window: float, dt: float) -> int:
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"sample period dt = {dt!r} s must be > 0")
-    m = round(window / dt)
-    if m < 1 or abs(m * dt - window) > 1e-9 * max(window, dt):
-        raise ValueError(
-            f"window Δt = {window!r} s must be a whole number (>= 1) of sample periods "
-            f"dt = {dt!r} s"
-        )
-    return int(m)
 
 
 def _normalized(S: np.ndarray) -> np.ndarray:
@@ -269,7 +257,7 @@ def excitation(
     if not (threshold > 0 and math.isfinite(threshold)):
         raise ValueError(f"threshold = {threshold!r} must be > 0")
     dt = 1.0 / rate
-    m = _window_samples(window, dt)
+    m = window_samples(window, dt)
     n = int(math.floor(horizon * rate + 1e-9)) + 1
     t_all = np.arange(n) * dt
     q, dq, _ = trajectory.evaluate(t_all)
@@ -409,7 +397,7 @@ def mass_error_prediction(
         skip_reversals: Leave out windows with a velocity reversal (the default stack).
     """
     dt = 1.0 / rate
-    m = _window_samples(window, dt)
+    m = window_samples(window, dt)
     n = int(math.floor(horizon * rate + 1e-9)) + 1
     t = np.arange(n) * dt
     q, dq, _ = trajectory.evaluate(t)

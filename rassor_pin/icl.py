@@ -33,10 +33,28 @@ __all__ = [
     "IntegralWindow",
     "StackPolicy",
     "lambda_min",
+    "window_samples",
 ]
 
 POLICIES = ("paper", "cumulative")
 """Names of the history-stack policies, see :class:`StackPolicy`."""
+
+
+def window_samples(window: float, dt: float) -> int:
+    """Periods per window, n = Δt / h.
+
+    Raises:
+        ValueError: h <= 0, or Δt not a whole number (>= 1) of periods (to 1e-9 relative).
+    """
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"sample period dt = {dt!r} s must be > 0")
+    n = round(window / dt)
+    if n < 1 or abs(n * dt - window) > 1e-9 * max(window, dt):
+        raise ValueError(
+            f"window Δt = {window!r} s must be a whole number (>= 1) of sample periods "
+            f"dt = {dt!r} s; choose Δt = {max(n, 1) * dt:g} s or another rate"
+        )
+    return int(n)
 
 
 def _f64(x: np.ndarray) -> np.ndarray:
@@ -64,14 +82,7 @@ class IntegralWindow:
     """
 
     def __init__(self, window: float, dt: float) -> None:
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"sample period dt = {dt!r} s must be > 0")
-        n = round(window / dt)
-        if n < 1 or abs(n * dt - window) > 1e-9 * max(window, dt):
-            raise ValueError(
-                f"window Δt = {window!r} s must be a whole number (>= 1) of sample periods "
-                f"dt = {dt!r} s; choose Δt = {max(n, 1) * dt:g} s or another rate"
-            )
+        n = window_samples(window, dt)
         self.window = float(window)
         self.dt = float(dt)
         self.n = n

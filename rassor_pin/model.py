@@ -258,23 +258,17 @@ class RobotModel:
         model.inertias[2] = pin.Inertia.FromDynamicParameters(
             empty.toDynamicParameters() + new.toDynamicParameters()
         )
-        return _finish(
-            model,
-            visual=self.visual_model,
-            collision=self.collision_model,
-            path=self.urdf_path,
-            text=self.urdf_text,
-            gravity=self.gravity,
-            q_offset=self.q_offset,
-            regolith_link=self.regolith_link,
-            regolith_inertia=new,
-            tol_angle=TOL_ANGLE,
-        )
+        return self._rebuilt(model, self.gravity, new)
 
     def with_gravity(self, gravity: float) -> RobotModel:
         """The same robot under another gravity magnitude [m/s²]."""
         _check_gravity(gravity)
-        model = self.model.copy()
+        return self._rebuilt(self.model.copy(), gravity, self.regolith_inertia)
+
+    def _rebuilt(
+        self, model: pin.Model, gravity: float, regolith_inertia: pin.Inertia | None
+    ) -> RobotModel:
+        """Validate a modified copy of this robot's Pinocchio model and recompute θ."""
         return _finish(
             model,
             visual=self.visual_model,
@@ -284,7 +278,7 @@ class RobotModel:
             gravity=gravity,
             q_offset=self.q_offset,
             regolith_link=self.regolith_link,
-            regolith_inertia=self.regolith_inertia,
+            regolith_inertia=regolith_inertia,
             tol_angle=TOL_ANGLE,
         )
 

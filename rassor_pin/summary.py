@@ -22,6 +22,7 @@ from .theta import THETA_NAMES, theta_to_dict
 __all__ = [
     "RunSummary",
     "final_stack",
+    "jsonable",
     "mass_history",
     "settle_time",
     "summarize",
@@ -96,7 +97,7 @@ class RunSummary:
 
     def write_json(self, path: str | Path) -> None:
         """Write summary.json."""
-        Path(path).write_text(json.dumps(_clean(self.to_dict()), indent=2) + "\n")
+        Path(path).write_text(json.dumps(jsonable(self.to_dict()), indent=2) + "\n")
 
     def text(self) -> str:
         """A human summary."""
@@ -133,16 +134,19 @@ class RunSummary:
         return "\n".join(lines)
 
 
-def _clean(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
+def jsonable(value: Any) -> Any:
+    """Plain JSON types: numpy → Python, non-finite floats → ``None`` (for every JSON output)."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
         return None
-    return obj
+    return value
 
 
 def summarize(result: SimulationResult) -> RunSummary:

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
-import numpy as np
+from ..summary import jsonable
 
 
 def add_robot_options(parser: argparse.ArgumentParser, gravity_default: bool = True) -> None:
@@ -33,21 +32,6 @@ def add_robot_options(parser: argparse.ArgumentParser, gravity_default: bool = T
         default=None,
         help="q_paper = q_urdf + offset [rad], for URDFs with other zero angles (default 0 0)",
     )
-
-
-def jsonable(value: Any) -> Any:
-    """Plain JSON types: numpy → Python, non-finite floats → null."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def print_json(obj: Any) -> None:
