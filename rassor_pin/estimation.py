@@ -63,12 +63,12 @@ import numpy as np
 from . import payload
 from .controller import Gains
 from .datalog import RobotLog
-from .icl import ICLEstimator, IntegralWindow, StackPolicy
+from .icl import ICLEstimator, IntegralWindow, StackPolicy, mask_reversals, window_batch
 from .model import RobotModel
-from .regressor import Regressor
+from .regressor import RegressorBlocks, batch_regressors
 from .restack import OFFSET_COLUMNS
 from .summary import jsonable
-from .theta import N_THETA, THETA_NAMES, THETA_UNITS, coulomb_sign, theta_to_dict
+from .theta import N_THETA, THETA_NAMES, THETA_UNITS, theta_to_dict
 
 __all__ = [
     "COND_MAX",
@@ -98,10 +98,6 @@ BATCH_WINDOWS = 5
 """Length of the batches of the covariance estimate, in windows Δt."""
 MIN_BATCHES = 10
 """Fewest batches for the batch-means covariance to be considered."""
-TRIG_TOL = 1e-10
-"""Largest relative error of the trigonometric form of the regressor blocks (else per-sample
-Pinocchio evaluations are used)."""
-
 ADVICE = {
     "p1": "accelerate the arm (q1) harder, back and forth",
     "p2": "accelerate the drum (q2) harder, back and forth",
@@ -117,122 +113,6 @@ PAPER_MOTION = (
     "e.g. the paper's trajectory q_d = [1 + 0.1 cos t, −π/2 − (1 + 0.1 cos t) + 0.1 cos 0.3t] "
     "rad excites all nine parameters within about 10 s"
 )
-
-
-# --- the regressor blocks, vectorized ----------------------------------------------------
-
-
-class RegressorBlocks:
-    """The θ-regressor blocks (inertial (n, 5, 6), gravity (n, 2, 2)) of
-    :meth:`Regressor.basis <rassor_pin.regressor.Regressor.basis>` for many q at once.
-
-    For two parallel revolute joints every entry of the inertial blocks is a combination of
-    1, cos q2, sin q2 and every entry of the gravity block one of cos q1, sin q1, cos(q1 + q2),
-    sin(q1 + q2): the coefficients are fitted to Pinocchio's own evaluations at a few
-    configurations and checked at others (relative error <= :data:`TRIG_TOL`). If the check
-    fails (an unusual model), the blocks are evaluated by Pinocchio sample by sample.
-
-    Args:
-        robot: The model.
-    """
-
-    def __init__(self, robot: RobotModel) -> None:
-        self.regressor = Regressor(robot)
-        rng = np.random.default_rng(20240607)
-        q_fit = rng.uniform(-math.pi, math.pi, (24, 2))
-        q_chk = rng.uniform(-math.pi, math.pi, (24, 2))
-        I_fit, G_fit = self._exact(q_fit)
-        Fi, Fg = self._features(q_fit)
-        self._ci = np.linalg.lstsq(Fi, I_fit.reshape(len(q_fit), -1), rcond=None)[0]
-        self._cg = np.linalg.lstsq(Fg, G_fit.reshape(len(q_fit), -1), rcond=None)[0]
-        I_chk, G_chk = self._exact(q_chk)
-        I_tr, G_tr = self._trig(q_chk)
-        scale = max(float(np.abs(I_chk).max()), float(np.abs(G_chk).max()), 1e-300)
-        err = max(float(np.abs(I_tr - I_chk).max()), float(np.abs(G_tr - G_chk).max()))
-        self.fit_error = err / scale
-        self.vectorized = self.fit_error <= TRIG_TOL
-
-    @staticmethod
-    def _features(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q1, q2 = q[:, 0], q[:, 1]
-        one = np.ones_like(q1)
-        Fi = np.column_stack([one, np.cos(q2), np.sin(q2)])
-        Fg = np.column_stack([np.cos(q1), np.sin(q1), np.cos(q1 + q2), np.sin(q1 + q2)])
-        return Fi, Fg
-
-    def _exact(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = q.shape[0]
-        inertial = np.empty((n, 5, 6))
-        gravity = np.empty((n, 2, 2))
-        for k in range(n):
-            b = self.regressor.basis(q[k])
-            inertial[k] = b.inertial
-            gravity[k] = b.gravity
-        return inertial, gravity
-
-    def _trig(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        Fi, Fg = self._features(q)
-        n = q.shape[0]
-        return (Fi @ self._ci).reshape(n, 5, 6), (Fg @ self._cg).reshape(n, 2, 2)
-
-    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Blocks at the paper angles q [rad], shape (n, 2)."""
-        q = np.asarray(q, dtype=float).reshape(-1, 2)
-        return self._trig(q) if self.vectorized else self._exact(q)
-
-
-def regressors(
-    inertial: np.ndarray, gravity: np.ndarray, dq: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Momentum regressor (M q̇) and Y4 (eq. 24) for many samples, shapes (n, 2, 9).
-
-    Vectorized form of :meth:`RegressorBasis.momentum` and :meth:`RegressorBasis.Y4`.
-    """
-    n = dq.shape[0]
-    v1, v2 = dq[:, 0], dq[:, 1]
-    P = np.zeros((n, 2, N_THETA))
-    P[:, :, :3] = (v1[:, None] * inertial[:, 0] + v2[:, None] * inertial[:, 1]).reshape(n, 2, 3)
-    w = np.zeros((n, 2, 5))
-    w[:, 0, 2], w[:, 0, 3], w[:, 0, 4] = v1 - 0.5 * v2, -0.5 * v2, 0.5 * v2
-    w[:, 1, 2], w[:, 1, 3], w[:, 1, 4] = -0.5 * v1, v2 - 0.5 * v1, 0.5 * v1
-    blocks = w @ inertial  # (n, 2, 6): V_m(q, e_i) q̇, rows [joint 1 | joint 2]
-    Y4 = np.zeros((n, 2, N_THETA))
-    Y4[:, :, :3] = -(v1[:, None, None] * blocks[:, :, :3] + v2[:, None, None] * blocks[:, :, 3:])
-    Y4[:, :, 3:5] = gravity
-    sg = coulomb_sign(dq)
-    Y4[:, 0, 5], Y4[:, 1, 6], Y4[:, 0, 7], Y4[:, 1, 8] = v1, v2, sg[:, 0], sg[:, 1]
-    return P, Y4
-
-
-def _window_chunk(
-    P: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau: np.ndarray, n: int, h: float, first: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(𝒴, 𝒯, reversals) of the windows ending at local samples first … len(P) − 1.
-
-    The arithmetic of :meth:`IntegralWindow.push <rassor_pin.icl.IntegralWindow.push>`:
-    trapezoidal ∫Y4 with the Coulomb columns integrated exactly across a sign change, and
-    ∫τ = h Σ τ (zero-order hold). ``tau[j]`` is applied over [t_j, t_{j+1}); window k covers
-    local samples k − n … k (so ``first >= n``).
-    """
-    inc = 0.5 * h * (Y4[:-1] + Y4[1:])  # interval j → j + 1, stored at j
-    crossed = np.zeros(inc.shape[0], dtype=bool)
-    for i in (0, 1):
-        a, c = dq[:-1, i], dq[1:, i]
-        sw = ((a < 0.0) & (c > 0.0)) | ((c < 0.0) & (a > 0.0)) | ((a == 0.0) != (c == 0.0))
-        if np.any(sw):
-            aa, cc = a[sw], c[sw]
-            fr = np.abs(aa) / (np.abs(aa) + np.abs(cc))
-            inc[sw, i, 7 + i] = h * (fr * np.sign(aa) + (1.0 - fr) * np.sign(cc))
-            crossed |= sw
-    dT = h * tau[:-1]
-    cY = np.concatenate([np.zeros((1, 2, N_THETA)), np.cumsum(inc, axis=0)])
-    cT = np.concatenate([np.zeros((1, 2)), np.cumsum(dT, axis=0)])
-    cR = np.concatenate([[0], np.cumsum(crossed.astype(np.int64))])
-    ks = np.arange(first, P.shape[0])
-    calY = P[ks] - P[ks - n] + (cY[ks] - cY[ks - n])
-    calT = cT[ks] - cT[ks - n]
-    rev = cR[ks] - cR[ks - n]
-    return calY, calT, rev
 
 
 class _StreamLS:
@@ -552,19 +432,24 @@ def estimate_log(
             c1 = min(b, c0 + CHUNK)
             lo = max(a, c0 - n)
             inertial, gravity = blocks(q_all[lo:c1])
-            P, Y4 = regressors(inertial, gravity, dq_all[lo:c1])
+            P, Y4 = batch_regressors(inertial, gravity, dq_all[lo:c1])
             first = max(c0, a + n)  # first sample (global) whose window is complete
             if first < c1:
-                calY, calT, rev = _window_chunk(
-                    P, Y4, dq_all[lo:c1], tau_all[lo:c1], n, h, first - lo
+                calY, calT, rev = window_batch(
+                    P, Y4, dq_all[lo:c1], tau_all[lo : c1 - 1], n, h, first - lo
                 )
+                if skip:
+                    calY, calT, rows, sel = mask_reversals(calY, calT, rev)
+                else:
+                    rows = np.ones((ks_n := calY.shape[0], 2), dtype=bool)
+                    sel = np.ones(ks_n, dtype=bool)
                 ks = np.arange(first, c1)
             else:
                 calY = np.zeros((0, 2, N_THETA))
                 calT = np.zeros((0, 2))
-                rev = np.zeros(0, dtype=np.int64)
+                rows = np.zeros((0, 2), dtype=bool)
+                sel = np.zeros(0, dtype=bool)
                 ks = np.zeros(0, dtype=np.int64)
-            sel = rev == 0 if skip else np.ones(ks.size, dtype=bool)
             indep = sel & ((ks - a - n) % n == 0)
             shown = sel & ((ks - a - n) % plot_stride == 0)
             skipped += int(ks.size - sel.sum())
@@ -574,7 +459,7 @@ def estimate_log(
                 ms = m & sel
                 Yb, Tb = calY[ms], calT[ms]
                 if Yb.shape[0]:
-                    ex = np.broadcast_to(extra_block, (Yb.shape[0], 2, 2)) if n_extra else None
+                    ex = extra_block[None] * rows[ms][:, :, None] if n_extra else None
                     ls.add(Yb, Tb, ex)
                     G = np.einsum("pri,prj->pij", Yb, Yb)
                     u = np.einsum("pri,pr->pi", Yb, Tb)

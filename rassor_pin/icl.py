@@ -33,6 +33,8 @@ __all__ = [
     "IntegralWindow",
     "StackPolicy",
     "lambda_min",
+    "mask_reversals",
+    "window_batch",
     "window_samples",
 ]
 
@@ -89,12 +91,12 @@ class IntegralWindow:
         self._P = np.zeros((n + 1, 2, N_THETA))  # momentum regressors, ring of n + 1
         self._dY = np.zeros((n, 2, N_THETA))  # ∫Y4 over each period, ring of n
         self._dT = np.zeros((n, 2))  # ∫τ over each period
-        self._cross = np.zeros(n, dtype=np.bool_)  # a q̇ sign change inside each period
+        self._cross = np.zeros((n, 2), dtype=np.bool_)  # a joint's q̇ changed sign in a period
         self._sumY = np.zeros((2, N_THETA))
         self._sumT = np.zeros(2)
         self._prev_Y4 = np.zeros((2, N_THETA))
         self._prev_dq = np.zeros(2)
-        self._ints = np.zeros(3, dtype=np.int64)  # count, reversals, has_prev
+        self._ints = np.zeros(4, dtype=np.int64)  # count, reversals 1, has_prev, reversals 2
         self.calY = np.zeros((2, N_THETA))  # the last full window's 𝒴
         self.calT = np.zeros(2)  # ... and 𝒯
 
@@ -105,8 +107,14 @@ class IntegralWindow:
 
     @property
     def reversals(self) -> int:
-        """Periods inside the current window in which a joint's q̇ changed sign."""
-        return int(self._ints[1])
+        """Periods inside the current window in which a joint's q̇ changed sign, summed over
+        the joints."""
+        return int(self._ints[1] + self._ints[3])
+
+    @property
+    def reversals_per_joint(self) -> tuple[int, int]:
+        """The same per joint."""
+        return int(self._ints[1]), int(self._ints[3])
 
     @property
     def full(self) -> bool:
@@ -155,16 +163,86 @@ class IntegralWindow:
         return None
 
 
+def window_batch(
+    momentum: np.ndarray,
+    Y4: np.ndarray,
+    dq: np.ndarray,
+    tau_interval: np.ndarray,
+    n: int,
+    h: float,
+    first: int | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vectorized :class:`IntegralWindow`: (𝒴, 𝒯, reversals) of every full window of a log.
+
+    The same arithmetic as :meth:`IntegralWindow.push` (trapezoidal ∫Y4, the Coulomb columns
+    integrated exactly across a sign change of a linearly interpolated q̇, ∫τ = h Σ τ under a
+    zero-order hold), for offline replays of recorded data.
+
+    Args:
+        momentum: M(q_k) q̇_k regressors, shape (N, 2, 9).
+        Y4: Y4(q_k, q̇_k), shape (N, 2, 9).
+        dq: q̇_k [rad/s], shape (N, 2).
+        tau_interval: Torque applied over [t_j, t_{j+1}] [N·m], shape (N − 1, 2).
+        n: Periods per window (:func:`window_samples`).
+        h: Sample period [s].
+        first: First sample whose window is returned (default n; must be >= n).
+
+    Returns:
+        𝒴 (m, 2, 9), 𝒯 (m, 2) [N·m·s] and, per joint, the number of periods with a velocity
+        sign change in each window (m, 2), for the windows ending at samples first … N − 1.
+    """
+    first = n if first is None else first
+    inc = 0.5 * h * (Y4[:-1] + Y4[1:])  # period j → j + 1, stored at j
+    crossed = np.zeros((inc.shape[0], 2), dtype=np.int64)
+    for i in (0, 1):
+        a, c = dq[:-1, i], dq[1:, i]
+        sw = ((a < 0.0) & (c > 0.0)) | ((c < 0.0) & (a > 0.0)) | ((a == 0.0) != (c == 0.0))
+        if np.any(sw):
+            aa, cc = a[sw], c[sw]
+            fr = np.abs(aa) / (np.abs(aa) + np.abs(cc))
+            inc[sw, i, 7 + i] = h * (fr * np.sign(aa) + (1.0 - fr) * np.sign(cc))
+            crossed[:, i] = sw
+    dT = h * np.asarray(tau_interval, dtype=float)
+    cY = np.concatenate([np.zeros((1, 2, N_THETA)), np.cumsum(inc, axis=0)])
+    cT = np.concatenate([np.zeros((1, 2)), np.cumsum(dT, axis=0)])
+    cR = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(crossed, axis=0)])
+    ks = np.arange(first, momentum.shape[0])
+    calY = momentum[ks] - momentum[ks - n] + (cY[ks] - cY[ks - n])
+    calT = cT[ks] - cT[ks - n]
+    return calY, calT, cR[ks] - cR[ks - n]
+
+
+def mask_reversals(
+    calY: np.ndarray, calT: np.ndarray, reversals: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Zero the rows of joints that reversed inside their window (``skip_reversals``).
+
+    Args:
+        calY: 𝒴, shape (m, 2, 9).
+        calT: 𝒯, shape (m, 2).
+        reversals: Per-joint reversal counts from :func:`window_batch`, shape (m, 2).
+
+    Returns:
+        (𝒴, 𝒯, rows, keep): copies with those rows zeroed; ``rows`` (m, 2) is True for the
+        rows kept, ``keep`` (m,) for the windows with at least one row left.
+    """
+    rows = np.asarray(reversals) == 0
+    return calY * rows[:, :, None], calT * rows, rows, rows.any(axis=1)
+
+
 @dataclass(frozen=True)
 class StackPolicy:
     """How data enter the history stack.
 
     Attributes:
-        skip_reversals: Leave out windows in which a joint's velocity changes sign. Near
-            q̇ = 0 Coulomb friction is set-valued (stiction, or chattering of the sgn(q̇)
-            feed-forward), so samples cannot integrate it: such windows carry errors that a
-            cumulative stack would keep forever. ``None``: on for ``"cumulative"``, off for
-            ``"paper"`` (which takes every sample).
+        skip_reversals: Leave out, from each window, the rows (joints) whose velocity changes
+            sign inside it (the whole window if both do). Near q̇ = 0 Coulomb friction is
+            set-valued (stiction, or chattering of the sgn(q̇) feed-forward), so samples
+            cannot integrate it, and the unknown friction torque is in that joint's row of
+            𝒯 only: such rows carry errors that a cumulative stack would keep forever, while
+            the other joint's row stays exact (so a joint held still does not starve the
+            stack). ``None``: on for ``"cumulative"``, off for ``"paper"`` (which takes every
+            sample).
         name: ``"paper"``: a point every controller sample, each of weight 1, until
             λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} reaches ``lambda_stop``, then frozen (paper §V).
             ``"cumulative"`` (the default): a point every sample with weight
@@ -347,10 +425,17 @@ class ICLEstimator:
         """
         win = self.window
         changed = False
-        if win.push_inplace(momentum, Y4, dq, tau_interval) and not (
-            self._skip_reversals and win.reversals > 0
-        ):
-            changed = self.stack.add(win.calY, win.calT, t)
+        if win.push_inplace(momentum, Y4, dq, tau_interval):
+            if self._skip_reversals and win.reversals > 0:
+                r1, r2 = win.reversals_per_joint
+                if not (r1 and r2):  # keep the row of the joint that did not reverse
+                    calY, calT = win.calY.copy(), win.calT.copy()
+                    i = 0 if r1 else 1
+                    calY[i] = 0.0
+                    calT[i] = 0.0
+                    changed = self.stack.add(calY, calT, t)
+            else:
+                changed = self.stack.add(win.calY, win.calT, t)
         stack = self.stack
         th = self.theta_hat
         h = self.dt

@@ -188,8 +188,9 @@ def window_push(  # type: ignore[no-untyped-def]
 ):
     """Add one sample to the integral window (see :class:`rassor_pin.icl.IntegralWindow`).
 
-    ``ints`` = [count, reversals, has_prev]. Returns True when (calY, calT) hold a full
-    window's (𝒴, 𝒯).
+    ``ints`` = [count, reversals of joint 1, has_prev, reversals of joint 2] (periods in the
+    window in which that joint's q̇ changed sign); ``cross`` (n, 2) marks them per period.
+    Returns True when (calY, calT) hold a full window's (𝒴, 𝒯).
     """
     n = dY.shape[0]
     k = ints[0]
@@ -199,7 +200,6 @@ def window_push(  # type: ignore[no-untyped-def]
             P[kp, i, c] = momentum[i, c]
     if ints[2] == 1:
         j = (k - 1) % n
-        crossed = False
         for i in range(2):
             for c in range(9):
                 inc = 0.5 * h * (prev_Y4[i, c] + Y4[i, c])
@@ -217,9 +217,12 @@ def window_push(  # type: ignore[no-untyped-def]
                 inc = h * (f * s0 + (1.0 - f) * s1)
                 sumY[i, c] += inc - dY[j, i, c]
                 dY[j, i, c] = inc
-                crossed = True
-        ints[1] += int(crossed) - int(cross[j])
-        cross[j] = crossed
+                if not cross[j, i]:
+                    ints[1 + 2 * i] += 1
+                    cross[j, i] = True
+            elif cross[j, i]:
+                ints[1 + 2 * i] -= 1
+                cross[j, i] = False
         for i in range(2):
             d = h * tau[i]
             sumT[i] += d - dT[j, i]

@@ -23,6 +23,8 @@ Then Y1 (eq. 7), Y2 (eq. 14, with the mixed term V_m(q, q̇)(q̇_d + α e)), the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -30,7 +32,11 @@ from . import kernels as _k
 from .model import RobotModel
 from .theta import N_THETA, coulomb_sign
 
-__all__ = ["Regressor", "RegressorBasis"]
+__all__ = ["TRIG_TOL", "Regressor", "RegressorBasis", "RegressorBlocks", "batch_regressors"]
+
+TRIG_TOL = 1e-10
+"""Largest relative error of the trigonometric form of the regressor blocks (else per-sample
+Pinocchio evaluations are used), see :class:`RegressorBlocks`."""
 
 _E = np.eye(2)
 _E0 = np.ascontiguousarray(_E[0])
@@ -187,3 +193,86 @@ class Regressor:
         return np.asarray(self._model.damping) * dq + np.asarray(
             self._model.friction
         ) * coulomb_sign(dq)
+
+
+class RegressorBlocks:
+    """The θ-regressor blocks (inertial (n, 5, 6), gravity (n, 2, 2)) of
+    :meth:`Regressor.basis <rassor_pin.regressor.Regressor.basis>` for many q at once.
+
+    For two parallel revolute joints every entry of the inertial blocks is a combination of
+    1, cos q2, sin q2 and every entry of the gravity block one of cos q1, sin q1, cos(q1 + q2),
+    sin(q1 + q2): the coefficients are fitted to Pinocchio's own evaluations at a few
+    configurations and checked at others (relative error <= :data:`TRIG_TOL`). If the check
+    fails (an unusual model), the blocks are evaluated by Pinocchio sample by sample.
+
+    Args:
+        robot: The model.
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.regressor = Regressor(robot)
+        rng = np.random.default_rng(20240607)
+        q_fit = rng.uniform(-math.pi, math.pi, (24, 2))
+        q_chk = rng.uniform(-math.pi, math.pi, (24, 2))
+        I_fit, G_fit = self._exact(q_fit)
+        Fi, Fg = self._features(q_fit)
+        self._ci = np.linalg.lstsq(Fi, I_fit.reshape(len(q_fit), -1), rcond=None)[0]
+        self._cg = np.linalg.lstsq(Fg, G_fit.reshape(len(q_fit), -1), rcond=None)[0]
+        I_chk, G_chk = self._exact(q_chk)
+        I_tr, G_tr = self._trig(q_chk)
+        scale = max(float(np.abs(I_chk).max()), float(np.abs(G_chk).max()), 1e-300)
+        err = max(float(np.abs(I_tr - I_chk).max()), float(np.abs(G_tr - G_chk).max()))
+        self.fit_error = err / scale
+        self.vectorized = self.fit_error <= TRIG_TOL
+
+    @staticmethod
+    def _features(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q1, q2 = q[:, 0], q[:, 1]
+        one = np.ones_like(q1)
+        Fi = np.column_stack([one, np.cos(q2), np.sin(q2)])
+        Fg = np.column_stack([np.cos(q1), np.sin(q1), np.cos(q1 + q2), np.sin(q1 + q2)])
+        return Fi, Fg
+
+    def _exact(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = q.shape[0]
+        inertial = np.empty((n, 5, 6))
+        gravity = np.empty((n, 2, 2))
+        for k in range(n):
+            b = self.regressor.basis(q[k])
+            inertial[k] = b.inertial
+            gravity[k] = b.gravity
+        return inertial, gravity
+
+    def _trig(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Fi, Fg = self._features(q)
+        n = q.shape[0]
+        return (Fi @ self._ci).reshape(n, 5, 6), (Fg @ self._cg).reshape(n, 2, 2)
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Blocks at the paper angles q [rad], shape (n, 2)."""
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        return self._trig(q) if self.vectorized else self._exact(q)
+
+
+def batch_regressors(
+    inertial: np.ndarray, gravity: np.ndarray, dq: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Momentum regressor (M q̇) and Y4 (eq. 24) for many samples, shapes (n, 2, 9).
+
+    Vectorized form of :meth:`RegressorBasis.momentum` and :meth:`RegressorBasis.Y4` (for
+    offline replays of logs).
+    """
+    n = dq.shape[0]
+    v1, v2 = dq[:, 0], dq[:, 1]
+    P = np.zeros((n, 2, N_THETA))
+    P[:, :, :3] = (v1[:, None] * inertial[:, 0] + v2[:, None] * inertial[:, 1]).reshape(n, 2, 3)
+    w = np.zeros((n, 2, 5))
+    w[:, 0, 2], w[:, 0, 3], w[:, 0, 4] = v1 - 0.5 * v2, -0.5 * v2, 0.5 * v2
+    w[:, 1, 2], w[:, 1, 3], w[:, 1, 4] = -0.5 * v1, v2 - 0.5 * v1, 0.5 * v1
+    blocks = w @ inertial  # (n, 2, 6): V_m(q, e_i) q̇, rows [joint 1 | joint 2]
+    Y4 = np.zeros((n, 2, N_THETA))
+    Y4[:, :, :3] = -(v1[:, None, None] * blocks[:, :, :3] + v2[:, None, None] * blocks[:, :, 3:])
+    Y4[:, :, 3:5] = gravity
+    sg = coulomb_sign(dq)
+    Y4[:, 0, 5], Y4[:, 1, 6], Y4[:, 0, 7], Y4[:, 1, 8] = v1, v2, sg[:, 0], sg[:, 1]
+    return P, Y4

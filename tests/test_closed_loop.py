@@ -10,12 +10,12 @@ import pytest
 
 from rassor_pin.controller import Gains, ICLController
 from rassor_pin.exceptions import SimulationDivergedError
-from rassor_pin.icl import StackPolicy
+from rassor_pin.icl import StackPolicy, mask_reversals
 from rassor_pin.payload import eq17, eq17_series
 from rassor_pin.regressor import Regressor
 from rassor_pin.simulation import simulate
 from rassor_pin.summary import settle_time, summarize
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.trajectory import CosineTrajectory, paper_trajectory
 
 RTOL_THETA = 1e-4
 """θ̂ after 10 s of the paper's run with the default (cumulative) stack, relative."""
@@ -101,3 +101,27 @@ def test_paper_policy_runs_and_keeps_every_sample(robot):
     # a point every sample after the first window (t > Δt): no reversal filter
     assert r.stack_points == len(r.t) - 200 - 1 + 1 or r.stack_points >= len(r.t) - 202
     assert np.all(np.isfinite(r.theta_hat))
+
+
+def test_a_joint_held_still_does_not_starve_the_stack(robot):
+    """The drum held fixed relative to the arm: its velocity chatters around 0, so every
+    window has a drum reversal; only the drum's row is left out and the arm's row still
+    identifies the mass (through G1 and G2)."""
+    traj = CosineTrajectory.from_terms((1.0, -2.57), [(0.1, 1.0, 0.0)], [])
+    r = simulate(robot, traj, Gains(), duration=10.0)
+    windows = len(r.t) - 200
+    assert r.stack_points >= 0.9 * windows, f"{r.stack_points=} of {windows}"
+    s = summarize(r)
+    assert s.mass_abs_error_final_g is not None and s.mass_abs_error_final_g <= ATOL_MASS_G
+
+
+def test_mask_reversals_keeps_the_other_row():
+    rng = np.random.default_rng(5)
+    calY = rng.normal(size=(3, 2, 9))
+    calT = rng.normal(size=(3, 2))
+    rev = np.array([[0, 0], [1, 0], [2, 3]])
+    Y, T, rows, keep = mask_reversals(calY, calT, rev)
+    np.testing.assert_array_equal(keep, [True, True, False])
+    np.testing.assert_array_equal(Y[0], calY[0])
+    assert np.all(Y[1, 0] == 0) and np.all(Y[1, 1] == calY[1, 1]) and T[1, 0] == 0
+    assert rows.tolist() == [[True, True], [False, True], [False, False]]

@@ -13,16 +13,12 @@ import urdf_factory as uf
 
 from rassor_pin.cli import main
 from rassor_pin.datalog import LogWarning, read_log, write_log, write_log_arrays
-from rassor_pin.estimation import (
-    RegressorBlocks,
-    _window_chunk,
-    estimate_log,
-    regressors,
-)
-from rassor_pin.icl import IntegralWindow
+from rassor_pin.estimation import estimate_log
+from rassor_pin.icl import IntegralWindow, window_batch
 from rassor_pin.model import load_model
 from rassor_pin.payload import DEFAULT_ESTIMATOR
-from rassor_pin.regressor import Regressor
+from rassor_pin.regressor import Regressor, RegressorBlocks
+from rassor_pin.regressor import batch_regressors as regressors
 from rassor_pin.simulation import SensorModel, simulate
 from rassor_pin.theta import THETA_NAMES
 from rassor_pin.trajectory import paper_trajectory
@@ -127,7 +123,7 @@ def test_vectorized_windows_equal_integral_window(logs, ship):
     q, dq, tau = log.q[:m], np.array(log.dq[:m]), np.array(log.tau[:m])
     inertial, gravity = RegressorBlocks(ship)(q)
     P, Y4 = regressors(inertial, gravity, dq)
-    calY, calT, rev = _window_chunk(P, Y4, dq, tau, n, h, n)
+    calY, calT, rev = window_batch(P, Y4, dq, tau[:-1], n, h, n)
     window = IntegralWindow(n * h, h)
     reg = Regressor(ship)
     for k in range(m):
@@ -140,7 +136,7 @@ def test_vectorized_windows_equal_integral_window(logs, ship):
         scale = np.abs(Y_ref).max()
         np.testing.assert_allclose(calY[k - n], Y_ref, rtol=0, atol=RTOL_WINDOW * scale)
         np.testing.assert_allclose(calT[k - n], T_ref, rtol=RTOL_WINDOW, atol=1e-14)
-        assert rev[k - n] == window.reversals
+        assert tuple(rev[k - n]) == window.reversals_per_joint
 
 
 # --- round trips --------------------------------------------------------------------------
