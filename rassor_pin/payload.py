@@ -352,6 +352,26 @@ def _sub_stack(stack: StackData, extra_cols: Sequence[int]) -> StackData:
     )
 
 
+def _fit_separable(
+    stack: StackData, constants: KnownConstants
+) -> tuple[PhysicalFit | None, StackData]:
+    """:func:`fit_physical`, dropping nuisance columns the data cannot separate.
+
+    Too little data to separate them (a short run: drift ≈ offset; a badly conditioned
+    stack): the drift columns go first, then every nuisance column. Returns the fit and the
+    stack it was made on.
+    """
+    fit = fit_physical(stack, constants)
+    if fit is None and stack.extra:
+        keep = [i for i, n in enumerate(stack.extra) if "drift" not in n]
+        for cols in (keep, []) if len(keep) < len(stack.extra) else ([],):
+            sub = _sub_stack(stack, cols)
+            fit = fit_physical(sub, constants)
+            if fit is not None:
+                return fit, sub
+    return fit, stack
+
+
 def theta_covariance(stack: Any, constants: KnownConstants) -> np.ndarray | None:
     """Cov(θ̂) ≈ s² S⁻¹ (θ block, nuisance columns marginalized) with s² from the constraint
     violation of the stack's unconstrained solution (see the module docstring).
@@ -361,7 +381,7 @@ def theta_covariance(stack: Any, constants: KnownConstants) -> np.ndarray | None
     st = as_stack(stack)
     if st is None:
         return None
-    fit = fit_physical(st, constants)
+    fit, st = _fit_separable(st, constants)
     if fit is None or not math.isfinite(fit.s2):
         return None
     _, S_inv, rcond = _spd_solve(st.S, np.zeros(st.S.shape[0]))
@@ -561,15 +581,7 @@ def _physical(
     if st is not None:
         if not use_extra:
             st = st.theta_block()
-        fit = fit_physical(st, constants)
-        if fit is None and st.extra:
-            # Too little data to separate the nuisance columns (a short run: drift ≈ offset):
-            # drop the drift columns, then every nuisance column.
-            keep = [i for i, n in enumerate(st.extra) if "drift" not in n]
-            for cols in (keep, []) if len(keep) < len(st.extra) else ([],):
-                fit = fit_physical(_sub_stack(st, cols), constants)
-                if fit is not None:
-                    break
+        fit, st = _fit_separable(st, constants)
         if fit is None:
             return _fail(
                 name,
