@@ -32,7 +32,6 @@ DRIFT_COLUMNS = ("tau_drift1_Nm_per_s", "tau_drift2_Nm_per_s")
 """Names of the torque-drift nuisance columns [N·m/s]."""
 
 
-
 def window_data(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every ICL data point (𝒴_k, 𝒯_k) of a run's measured log, as the controller formed it.
 

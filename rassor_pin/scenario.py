@@ -113,6 +113,21 @@ class Scenario:
             robot = robot.with_regolith_mass(self.robot.regolith_mass)
         return robot
 
+    def simulate_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`rassor_pin.simulation.simulate` for this scenario (all
+        but the robot, trajectory, gains and progress callback)."""
+        th = self.initial.theta_hat
+        return {
+            "duration": self.run.duration,
+            "rate": self.run.rate,
+            "q0": np.asarray(self.initial.q),
+            "dq0": np.asarray(self.initial.dq),
+            "theta_hat0": None if th is None else np.asarray(th),
+            "sensors": self.sensors,
+            "actuators": self.actuators,
+            "substeps": self.run.substeps,
+        }
+
     def to_dict(self) -> dict[str, Any]:
         """The TOML-file form (every key)."""
         g = self.gains
@@ -472,7 +487,6 @@ def run_scenario(
         SimulationDivergedError: the run diverged.
     """
     robot = robot or scenario.load_robot()
-    theta0 = None if scenario.initial.theta_hat is None else np.asarray(scenario.initial.theta_hat)
     if scenario.sensors.velocity_filter_hz <= 0:
         raise NonPhysicalParameterError(
             "velocity_filter_hz must be > 0",
@@ -480,16 +494,5 @@ def run_scenario(
             scenario.sensors.velocity_filter_hz,
         )
     return simulate(
-        robot,
-        scenario.trajectory,
-        scenario.gains,
-        duration=scenario.run.duration,
-        rate=scenario.run.rate,
-        q0=np.asarray(scenario.initial.q),
-        dq0=np.asarray(scenario.initial.dq),
-        theta_hat0=theta0,
-        sensors=scenario.sensors,
-        actuators=scenario.actuators,
-        substeps=scenario.run.substeps,
-        progress=progress,
+        robot, scenario.trajectory, scenario.gains, progress=progress, **scenario.simulate_kwargs()
     )

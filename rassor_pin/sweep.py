@@ -259,19 +259,7 @@ def _gradient_columns(row: dict[str, Any], sc: Scenario, robot: Any, m_true: flo
     """The gradient-only baseline's columns; its own failure (it may diverge where the ICL
     loop does not) goes to ``gradient_status`` and leaves the run's ``status`` alone."""
     try:
-        gr = gradient_only(
-            robot,
-            sc.trajectory,
-            sc.gains,
-            duration=sc.run.duration,
-            rate=sc.run.rate,
-            q0=np.asarray(sc.initial.q),
-            dq0=np.asarray(sc.initial.dq),
-            theta_hat0=None if sc.initial.theta_hat is None else np.asarray(sc.initial.theta_hat),
-            sensors=sc.sensors,
-            actuators=sc.actuators,
-            substeps=sc.run.substeps,
-        )
+        gr = gradient_only(robot, sc.trajectory, sc.gains, **sc.simulate_kwargs())
         _est_columns(row, "gradient", gr.estimate, m_true)
         row["gradient_status"] = "ok"
     except (RassorError, ValueError, np.linalg.LinAlgError) as exc:
