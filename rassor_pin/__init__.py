@@ -7,6 +7,7 @@ on Pinocchio.
 
 from __future__ import annotations
 
+from .controller import Gains, ICLController
 from .exceptions import (
     AxisError,
     GravityPlaneError,
@@ -22,6 +23,7 @@ from .exceptions import (
     UrdfError,
     UrdfParseError,
 )
+from .icl import HistoryStack, ICLEstimator, IntegralWindow, StackPolicy
 from .model import (
     EARTH_GRAVITY,
     LUNAR_GRAVITY,
@@ -33,22 +35,38 @@ from .model import (
     load_model,
     urdf_path,
 )
+from .payload import DEFAULT_ESTIMATOR, ESTIMATORS, MassEstimate, estimate_all
 from .regressor import Regressor, RegressorBasis
+from .scenario import Scenario, default_scenario, load_scenario, run_scenario
+from .simulation import ActuatorModel, SensorModel, SimulationResult, simulate
+from .summary import RunSummary, summarize
 from .theta import THETA_NAMES, THETA_UNITS, theta_from_physical, theta_to_dict
+from .trajectory import CosineTrajectory, JointCosines, paper_trajectory
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "DEFAULT_ESTIMATOR",
     "EARTH_GRAVITY",
+    "ESTIMATORS",
     "LUNAR_GRAVITY",
     "MARS_GRAVITY",
     "THETA_NAMES",
     "THETA_UNITS",
+    "ActuatorModel",
     "AxisError",
+    "CosineTrajectory",
+    "Gains",
     "GravityPlaneError",
+    "HistoryStack",
+    "ICLController",
+    "ICLEstimator",
+    "IntegralWindow",
+    "JointCosines",
     "JointStructureError",
     "KnownConstants",
     "LogError",
+    "MassEstimate",
     "MissingInertiaError",
     "NonPhysicalParameterError",
     "OffAxisMassError",
@@ -57,14 +75,26 @@ __all__ = [
     "Regressor",
     "RegressorBasis",
     "RobotModel",
+    "RunSummary",
+    "Scenario",
     "ScenarioError",
+    "SensorModel",
     "SimulationDivergedError",
+    "SimulationResult",
+    "StackPolicy",
     "UrdfError",
     "UrdfParseError",
     "__version__",
+    "default_scenario",
     "describe",
+    "estimate_all",
     "example_robot_urdf",
     "load_model",
+    "load_scenario",
+    "paper_trajectory",
+    "run_scenario",
+    "simulate",
+    "summarize",
     "theta_from_physical",
     "theta_to_dict",
     "urdf_path",
