@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -920,6 +920,7 @@ def design_trajectory(
     *,
     threshold: float = 1.0,
     policy: StackPolicy | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> DesignResult:
     """Find the most exciting trajectory within ``constraints`` (module docstring).
 
@@ -933,6 +934,7 @@ def design_trajectory(
         settings: Optimizer settings (:meth:`DesignSettings.fast` for a quick search).
         threshold: λ_min threshold for the result's time to threshold [units of Σ].
         policy: Weighting of the reported excitation (``None``: 1 per 1 kHz sample).
+        progress: Called with the number of local optimisations done after each one.
 
     Raises:
         NonPhysicalParameterError: constraints that admit no trajectory (e.g. a torque
@@ -947,6 +949,7 @@ def design_trajectory(
     omegas = np.geomspace(lo, hi, st.omega_grid) if st.omega_grid > 1 else np.array([lo])
     kappas = (-1.0, 1.0) if st.reversals == "sync" else (-1.0,)
     evaluations = 0
+    solves = [0]
     # (value, ω0, κ, x, problem), the value minimized
     found: list[tuple[float, float, float, np.ndarray, _Problem]] = []
 
@@ -957,6 +960,9 @@ def design_trajectory(
             out = prob.solve(x0)
             if out is not None:
                 found.append((out[1], float(omega), kappa, out[0], prob))
+            solves[0] += 1
+            if progress is not None:
+                progress(solves[0])
         evaluations += prob.evaluations
 
     for omega in omegas:

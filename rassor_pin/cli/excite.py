@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -109,6 +110,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE.toml", help="write the scenario here")
     p.add_argument("--plot", metavar="FILE.png", help="plot both trajectories and λ_min(t)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
@@ -330,7 +332,22 @@ def run(args: argparse.Namespace) -> int:
         }
     )
     start = time.perf_counter()
-    result: DesignResult = design_trajectory(robot, constraints, settings, threshold=args.threshold)
+    from tqdm import tqdm
+
+    with tqdm(
+        desc="excite: local optimisations",
+        unit="solve",
+        file=sys.stderr,
+        leave=False,
+        disable=args.quiet,
+    ) as bar:
+        result: DesignResult = design_trajectory(
+            robot,
+            constraints,
+            settings,
+            threshold=args.threshold,
+            progress=lambda k: bar.update(k - bar.n),
+        )
     wall = time.perf_counter() - start
     paper = paper_trajectory()
     trajectories = {"paper": paper, "optimised": result.trajectory}
