@@ -292,16 +292,10 @@ class HistoryStack:
         self.weight = 1.0 if policy.name == "paper" else policy.data_gain * dt
         self.S_raw = np.zeros((N_THETA, N_THETA))
         self.b_raw = np.zeros(N_THETA)
-        self._c_raw = np.zeros(1)  # Σ 𝒯ᵢᵀ𝒯ᵢ (for residuals)
         self.points = 0
         self.frozen = False
         self.excitation_time: float | None = None
         self._stop_raw = policy.lambda_stop / self.weight
-
-    @property
-    def c_raw(self) -> float:
-        """Σ 𝒯ᵢᵀ𝒯ᵢ (unweighted)."""
-        return float(self._c_raw[0])
 
     @property
     def S(self) -> np.ndarray:
@@ -324,7 +318,6 @@ class HistoryStack:
         reached = _k.stack_add(
             self.S_raw,
             self.b_raw,
-            self._c_raw,
             calY,
             calT,
             self.excitation_time is None,
@@ -340,24 +333,6 @@ class HistoryStack:
     def lambda_min(self) -> float:
         """λ_min{Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ}."""
         return self.weight * lambda_min(self.S_raw)
-
-    @property
-    def c(self) -> float:
-        """Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ [N²·m²·s²]."""
-        return self.weight * self.c_raw
-
-    def covariance(self, theta: np.ndarray) -> np.ndarray | None:
-        """Least-squares covariance of θ from the stack's residuals at ``theta``:
-        σ² (Σ 𝒴ᵢᵀ𝒴ᵢ)⁻¹ with σ² = Σ ‖𝒯ᵢ − 𝒴ᵢθ‖² / (2N − 9). Overlapping windows are
-        correlated, so this is optimistic by up to the number of samples per window."""
-        if self.points <= N_THETA:
-            return None
-        rss = self.c_raw - 2.0 * float(theta @ self.b_raw) + float(theta @ self.S_raw @ theta)
-        try:
-            inv = np.linalg.inv(self.S_raw)
-        except np.linalg.LinAlgError:
-            return None
-        return max(rss, 0.0) / (2 * self.points - N_THETA) * inv
 
     def residual(self, theta: np.ndarray) -> np.ndarray:
         """Σ wᵢ 𝒴ᵢᵀ(𝒯ᵢ − 𝒴ᵢ θ) = b − S θ (the ICL term of eq. 26 before k_icl Γ)."""

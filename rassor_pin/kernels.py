@@ -255,8 +255,8 @@ def window_push(  # type: ignore[no-untyped-def]
 
 
 @_jit
-def stack_add(S, b, c2, calY, calT, check, lam):  # type: ignore[no-untyped-def]
-    """S += 𝒴ᵀ𝒴, b += 𝒴ᵀ𝒯, c2[0] += 𝒯ᵀ𝒯 (unweighted sums); with ``check``, returns
+def stack_add(S, b, calY, calT, check, lam):  # type: ignore[no-untyped-def]
+    """S += 𝒴ᵀ𝒴, b += 𝒴ᵀ𝒯 (unweighted sums); with ``check``, returns
     whether λ_min(S) >= lam afterwards (else False)."""
     for a in range(9):
         ya0 = calY[0, a]
@@ -267,7 +267,6 @@ def stack_add(S, b, c2, calY, calT, check, lam):  # type: ignore[no-untyped-def]
             S[a, bb] += v
             if bb != a:
                 S[bb, a] += v
-    c2[0] += calT[0] * calT[0] + calT[1] * calT[1]
     return check and is_above(S, lam)
 
 

@@ -129,8 +129,6 @@ class SimulationResult:
         excitation_time: When λ_min first reached the threshold [s], or ``None``.
         stack_points: Points in the history stack at the end.
         S, b: Final Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
-        theta_cov: Least-squares covariance of the final θ̂ from the stack's residuals
-            (``None`` before enough data), see :meth:`HistoryStack.covariance`.
         robot: The plant's model.
         gains: The gains used.
         rate: Control rate [Hz].
@@ -160,7 +158,6 @@ class SimulationResult:
     gains: Gains
     rate: float
     wall_s: float
-    theta_cov: np.ndarray | None = None
 
     @property
     def duration(self) -> float:
@@ -457,5 +454,4 @@ def simulate(
         gains=gains,
         rate=float(rate),
         wall_s=wall,
-        theta_cov=stack.covariance(theta_hist[-1]),
     )

@@ -17,17 +17,7 @@ from rassor_pin.theta import THETA_NAMES
 RTOL_JSON = 1e-9
 """θ through JSON (repr of float64) and back; exact in practice."""
 
-TABLE_1 = {
-    "p1": 1.237712,
-    "p2": 0.067712,
-    "p3": 0.2208,
-    "G1": 6.435,
-    "G2": 1.2144,
-    "fv1": 1.3,
-    "fv2": 1.1,
-    "fs1": 0.2,
-    "fs2": 0.4,
-}
+TABLE_1 = uf.TABLE_1
 
 SUBPROCESS_TIMEOUT_S = 60
 

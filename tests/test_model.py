@@ -30,18 +30,7 @@ from rassor_pin.theta import THETA_NAMES, theta_from_physical
 RTOL_THETA = 1e-12
 """Relative tolerance of θ and the constants: exact numbers through a few float64 operations."""
 
-TABLE_1 = {
-    "p1": 1.237712,
-    "p2": 0.067712,
-    "p3": 0.2208,
-    "G1": 6.435,
-    "G2": 1.2144,
-    "fv1": 1.3,
-    "fv2": 1.1,
-    "fs1": 0.2,
-    "fs2": 0.4,
-}
-"""The paper's Table 1 (lunar gravity 1.65 m/s²)."""
+TABLE_1 = uf.TABLE_1
 TABLE_1_THETA = np.array([TABLE_1[n] for n in THETA_NAMES])
 
 Y_AXIS = (0.0, -1.0, 0.0)

@@ -29,6 +29,20 @@ HALF_PI = math.pi / 2  # full precision: rpy="1.5708 0 0" leaves the axis 3.7e-6
 # --- rigid-body formulas (independent of rassor_pin) ----------------------------------------
 
 
+TABLE_1 = {
+    "p1": 1.237712,
+    "p2": 0.067712,
+    "p3": 0.2208,
+    "G1": 6.435,
+    "G2": 1.2144,
+    "fv1": 1.3,
+    "fv2": 1.1,
+    "fs1": 0.2,
+    "fs2": 0.4,
+}
+"""The paper's Table 1 θ (lunar gravity 1.65 m/s²), typed from the paper."""
+
+
 def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
     """URDF's fixed-axis roll-pitch-yaw rotation R = Rz(yaw) Ry(pitch) Rx(roll)."""
     r, p, y = rpy
