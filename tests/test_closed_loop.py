@@ -98,8 +98,10 @@ def test_divergence_is_reported(robot):
 
 def test_paper_policy_runs_and_keeps_every_sample(robot):
     r = simulate(robot, paper_trajectory(), Gains(policy=StackPolicy("paper")), duration=3.0)
-    # a point every sample after the first window (t > Δt): no reversal filter
-    assert r.stack_points == len(r.t) - 200 - 1 + 1 or r.stack_points >= len(r.t) - 202
+    # a point every sample once the first window is full (samples 200 …), no reversal filter;
+    # λ_min stays below the threshold in 3 s, so the stack never freezes
+    assert r.excitation_time is None
+    assert r.stack_points == len(r.t) - 200, f"{r.stack_points=}"
     assert np.all(np.isfinite(r.theta_hat))
 
 
