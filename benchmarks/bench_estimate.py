@@ -4,7 +4,7 @@ The log is synthesized from a known trajectory through Pinocchio's inverse dynam
 faster than a closed-loop simulation: q, q̇, q̈ of the paper's desired trajectory, and the
 torque of row k the exact average over [t_k, t_k + h) of τ(t) = RNEA(q, q̇, q̈) + F_v q̇ +
 F_s sgn q̇ (Simpson's rule on the smooth part, so the zero-order-hold convention of the log
-holds to O(h⁴)). It is written with :func:`rassor_pin.datalog.write_log_arrays`, then read and
+holds to O(h⁴)). It is written with :func:`rassor_pin.io.datalog.write_log_arrays`, then read and
 estimated, each phase timed with time.perf_counter. Memory: the peak of Python/numpy
 allocations (tracemalloc, in separate passes: it slows numpy down) of reading and of the batch
 least squares, and the process's peak resident set size (ru_maxrss) at the end. Not a test.
@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from rassor_pin.datalog import read_log, write_log, write_log_arrays
-from rassor_pin.estimation import estimate_log
-from rassor_pin.model import load_model
-from rassor_pin.simulation import SensorModel, simulate
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.estimation.log import estimate_log
+from rassor_pin.io.datalog import read_log, write_log, write_log_arrays
+from rassor_pin.model.loading import load_model
+from rassor_pin.sim.simulation import SensorModel, simulate
 
 
 def synthesize(robot, duration: float, rate: float) -> tuple[np.ndarray, ...]:  # type: ignore[no-untyped-def]

@@ -36,19 +36,19 @@ from typing import Any
 
 import numpy as np
 
-from rassor_pin import payload
-from rassor_pin.excitation import excitation, mass_error_prediction
-from rassor_pin.icl import StackPolicy
-from rassor_pin.model import load_model
-from rassor_pin.simulation import SensorModel, simulate
-from rassor_pin.summary import mass_history, settle_time, summarize
-from rassor_pin.trajectory import CosineTrajectory, paper_trajectory
-from rassor_pin.trajectory_design import (
+from rassor_pin.control.icl import StackPolicy
+from rassor_pin.control.trajectory import CosineTrajectory, paper_trajectory
+from rassor_pin.design.excitation import excitation, mass_error_prediction
+from rassor_pin.design.trajectory_design import (
     DesignConstraints,
     DesignSettings,
     check_constraints,
     design_trajectory,
 )
+from rassor_pin.estimation import payload
+from rassor_pin.model.loading import load_model
+from rassor_pin.sim.simulation import SensorModel, simulate
+from rassor_pin.sim.summary import mass_history, settle_time, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "excitation.md"

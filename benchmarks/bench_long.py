@@ -12,12 +12,12 @@ import argparse
 
 import numpy as np
 
-from rassor_pin.controller import Gains
-from rassor_pin.icl import StackPolicy
-from rassor_pin.model import load_model
-from rassor_pin.simulation import simulate
-from rassor_pin.summary import summarize
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.control.controller import Gains
+from rassor_pin.control.icl import StackPolicy
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.model.loading import load_model
+from rassor_pin.sim.simulation import simulate
+from rassor_pin.sim.summary import summarize
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """Microseconds per call of the paper's regressors: Pinocchio-derived vs hand-written.
 
-Times rassor_pin.regressor.Regressor.{Y1, Y2, Y3, Y4, basis} (six Pinocchio joint-torque
-regressor calls per basis) and rassor_pin.paper.{Y1, Y2, Y3, Y4} (closed forms), for the shipped
+Times rassor_pin.dynamics.regressor.Regressor.{Y1, Y2, Y3, Y4, basis} (six Pinocchio joint-torque
+regressor calls per basis) and rassor_pin.dynamics.paper.{Y1, Y2, Y3, Y4} (closed forms), for the shipped
 RASSOR URDF. Each entry is the median over ``--repeats`` repeats of ``--calls`` calls, timed
 with time.perf_counter. Not a test.
 
@@ -21,9 +21,9 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from rassor_pin import paper
-from rassor_pin.model import load_model
-from rassor_pin.regressor import Regressor
+from rassor_pin.dynamics import paper
+from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.model.loading import load_model
 
 
 def time_call(fn: Callable[[], object], repeats: int, calls: int) -> dict[str, float]:

@@ -2,7 +2,7 @@
 
 Final mass error m̂_reg − m_reg [g] after 30 s of the paper's trajectory and gains (Table 1,
 §V; 3 kg of regolith, lunar gravity, 1 kHz), mean (signed) and worst (largest |error|) over
-5 noise seeds, for every estimator of :data:`rassor_pin.payload.ESTIMATORS` and the two
+5 noise seeds, for every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` and the two
 baselines (static torque weighing, gradient-only adaptation), under:
 
 * no noise;
@@ -14,7 +14,7 @@ baselines (static torque weighing, gradient-only adaptation), under:
 * noise + torque saturation at 80 % of the noise-free run's peak |τ| per joint;
 * urdf/rassor_drum.urdf (real drum shell, a lump of regolith, a real arm): no noise; noise.
 
-Runs in parallel on the machine's cores (ProcessPoolExecutor, through rassor_pin.sweep); takes
+Runs in parallel on the machine's cores (ProcessPoolExecutor, through rassor_pin.sim.sweep); takes
 several minutes on 2 cores. Prints the table and writes it into docs/robustness.md (between the
 BEGIN/END markers), the runs to OUT/runs.csv and the error plot to OUT/errors.png::
 
@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from rassor_pin import payload
-from rassor_pin.scenario import default_scenario
-from rassor_pin.sweep import SweepTask, plot_errors, run_sweep, run_task, write_csv
+from rassor_pin.estimation import payload
+from rassor_pin.sim.scenario import default_scenario
+from rassor_pin.sim.sweep import SweepTask, plot_errors, run_sweep, run_task, write_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "robustness.md"

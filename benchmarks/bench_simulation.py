@@ -15,14 +15,14 @@ import time
 
 import numpy as np
 
-from rassor_pin.controller import Gains, ICLController
+from rassor_pin.control.controller import Gains, ICLController
+from rassor_pin.control.icl import StackPolicy
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.dynamics.regressor import Regressor
 from rassor_pin.exceptions import SimulationDivergedError
-from rassor_pin.icl import StackPolicy
-from rassor_pin.model import load_model
-from rassor_pin.regressor import Regressor
-from rassor_pin.simulation import simulate
-from rassor_pin.summary import mass_history, summarize
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.model.loading import load_model
+from rassor_pin.sim.simulation import simulate
+from rassor_pin.sim.summary import mass_history, summarize
 
 
 def step_time_us(repeats: int = 7, calls: int = 2000) -> float:

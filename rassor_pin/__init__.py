@@ -7,7 +7,11 @@ on Pinocchio.
 
 from __future__ import annotations
 
-from .controller import Gains, ICLController
+from .control.controller import Gains, ICLController
+from .control.icl import HistoryStack, ICLEstimator, IntegralWindow, StackPolicy
+from .control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
+from .dynamics.regressor import Regressor, RegressorBasis
+from .estimation.payload import DEFAULT_ESTIMATOR, ESTIMATORS, MassEstimate, estimate_all
 from .exceptions import (
     AxisError,
     GravityPlaneError,
@@ -23,8 +27,7 @@ from .exceptions import (
     UrdfError,
     UrdfParseError,
 )
-from .icl import HistoryStack, ICLEstimator, IntegralWindow, StackPolicy
-from .model import (
+from .model.loading import (
     EARTH_GRAVITY,
     LUNAR_GRAVITY,
     MARS_GRAVITY,
@@ -35,13 +38,10 @@ from .model import (
     load_model,
     urdf_path,
 )
-from .payload import DEFAULT_ESTIMATOR, ESTIMATORS, MassEstimate, estimate_all
-from .regressor import Regressor, RegressorBasis
-from .scenario import Scenario, default_scenario, load_scenario, run_scenario
-from .simulation import ActuatorModel, SensorModel, SimulationResult, simulate
-from .summary import RunSummary, summarize
-from .theta import THETA_NAMES, THETA_UNITS, theta_from_physical, theta_to_dict
-from .trajectory import CosineTrajectory, JointCosines, paper_trajectory
+from .params import THETA_NAMES, THETA_UNITS, theta_from_physical, theta_to_dict
+from .sim.scenario import Scenario, default_scenario, load_scenario, run_scenario
+from .sim.simulation import ActuatorModel, SensorModel, SimulationResult, simulate
+from .sim.summary import RunSummary, summarize
 
 __version__ = "0.1.0"
 

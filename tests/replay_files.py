@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rassor_pin.payload import eq17_series
-from rassor_pin.simulation import SimulationResult
-from rassor_pin.theta import THETA_NAMES
+from rassor_pin.estimation.payload import eq17_series
+from rassor_pin.params import THETA_NAMES
+from rassor_pin.sim.simulation import SimulationResult
 
 CHROMIUM = "/usr/bin/chromium"
 ARM_ORANGE = (0.95, 0.45, 0.10)

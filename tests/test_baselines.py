@@ -7,14 +7,19 @@ import math
 import numpy as np
 import pytest
 
-from rassor_pin import payload
-from rassor_pin.baselines import GRADIENT_ONLY_K_ICL, gradient_only, gravity_torque, static_weighing
-from rassor_pin.controller import Gains
-from rassor_pin.icl import StackPolicy
-from rassor_pin.model import RobotModel
-from rassor_pin.restack import DRIFT_COLUMNS, OFFSET_COLUMNS, rebuild_stack
-from rassor_pin.simulation import SensorModel, simulate
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.control.controller import Gains
+from rassor_pin.control.icl import StackPolicy
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.estimation import payload
+from rassor_pin.estimation.restack import DRIFT_COLUMNS, OFFSET_COLUMNS, rebuild_stack
+from rassor_pin.model.loading import RobotModel
+from rassor_pin.sim.baselines import (
+    GRADIENT_ONLY_K_ICL,
+    gradient_only,
+    gravity_torque,
+    static_weighing,
+)
+from rassor_pin.sim.simulation import SensorModel, simulate
 
 TOL_EXACT_KG = 1e-9
 """Static weighing with perfect sensors, or a pure bias (it cancels) [kg]."""

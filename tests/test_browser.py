@@ -22,10 +22,10 @@ from replay_files import (
     screenshot,
 )
 
-from rassor_pin.model import RobotModel, load_model
-from rassor_pin.simulation import SimulationResult, simulate
-from rassor_pin.trajectory import paper_trajectory
-from rassor_pin.visualization import Viewer, export_html
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.model.loading import RobotModel, load_model
+from rassor_pin.sim.simulation import SimulationResult, simulate
+from rassor_pin.viz.visualization import Viewer, export_html
 
 pytestmark = [
     pytest.mark.browser,

@@ -12,7 +12,7 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.cli import main
-from rassor_pin.theta import THETA_NAMES
+from rassor_pin.params import THETA_NAMES
 
 RTOL_JSON = 1e-9
 """θ through JSON (repr of float64) and back; exact in practice."""

@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from rassor_pin.controller import Gains, ICLController
+from rassor_pin.control.controller import Gains, ICLController
+from rassor_pin.control.icl import StackPolicy, mask_reversals
+from rassor_pin.control.trajectory import CosineTrajectory, paper_trajectory
+from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.estimation.payload import eq17, eq17_series
 from rassor_pin.exceptions import SimulationDivergedError
-from rassor_pin.icl import StackPolicy, mask_reversals
-from rassor_pin.payload import eq17, eq17_series
-from rassor_pin.regressor import Regressor
-from rassor_pin.simulation import simulate
-from rassor_pin.summary import settle_time, summarize
-from rassor_pin.trajectory import CosineTrajectory, paper_trajectory
+from rassor_pin.sim.simulation import simulate
+from rassor_pin.sim.summary import settle_time, summarize
 
 RTOL_THETA = 1e-4
 """θ̂ after 10 s of the paper's run with the default (cumulative) stack, relative."""

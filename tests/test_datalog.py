@@ -10,16 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rassor_pin.datalog import (
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.exceptions import LogError
+from rassor_pin.io.datalog import (
     COLUMNS,
     LogWarning,
     read_log,
     write_log,
     write_log_arrays,
 )
-from rassor_pin.exceptions import LogError
-from rassor_pin.simulation import simulate
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.sim.simulation import simulate
 
 H = 1e-3
 """Sample period of the synthetic logs [s]."""
@@ -65,7 +65,7 @@ def write(tmp_path: Path):
 
 @pytest.fixture(scope="module")
 def short_run(robot=None):
-    from rassor_pin.model import load_model
+    from rassor_pin.model.loading import load_model
 
     return simulate(load_model(with_geometry=False), paper_trajectory(), duration=0.5)
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import urdf_factory as uf
 
-from rassor_pin import payload
-from rassor_pin.model import RobotModel, load_model, urdf_path
-from rassor_pin.restack import rebuild_stack
-from rassor_pin.simulation import SensorModel, simulate
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.estimation import payload
+from rassor_pin.estimation.restack import rebuild_stack
+from rassor_pin.model.loading import RobotModel, load_model, urdf_path
+from rassor_pin.sim.simulation import SensorModel, simulate
 
 TOL_THETA = 1e-7
 """θ from Pinocchio vs by hand (the URDF's inertias have 12 significant digits) [SI]."""

@@ -12,17 +12,17 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.cli import main
-from rassor_pin.datalog import LogWarning, read_log, write_log, write_log_arrays
-from rassor_pin.estimation import estimate_log
-from rassor_pin.icl import IntegralWindow, window_batch
-from rassor_pin.model import load_model
-from rassor_pin.payload import DEFAULT_ESTIMATOR
-from rassor_pin.regressor import Regressor, RegressorBlocks
-from rassor_pin.regressor import batch_regressors as regressors
-from rassor_pin.simulation import SensorModel, simulate
-from rassor_pin.theta import THETA_NAMES
-from rassor_pin.trajectory import paper_trajectory
-from rassor_pin.variant import write_variant
+from rassor_pin.control.icl import IntegralWindow, window_batch
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.dynamics.regressor import Regressor, RegressorBlocks
+from rassor_pin.dynamics.regressor import batch_regressors as regressors
+from rassor_pin.estimation.log import estimate_log
+from rassor_pin.estimation.payload import DEFAULT_ESTIMATOR
+from rassor_pin.io.datalog import LogWarning, read_log, write_log, write_log_arrays
+from rassor_pin.model.loading import load_model
+from rassor_pin.model.variant import write_variant
+from rassor_pin.params import THETA_NAMES
+from rassor_pin.sim.simulation import SensorModel, simulate
 
 DURATION_S = 10.0
 """Simulated time of the round trips [s]: the paper's trajectory excites θ by ~7.5 s."""
@@ -348,7 +348,7 @@ def test_cli_reports_log_warnings_on_stderr(tmp_path, capsys):
 
 
 def test_estimate_json_roundtrips_through_file(clean_estimate, tmp_path):
-    from rassor_pin.estimation import write_outputs
+    from rassor_pin.estimation.log import write_outputs
 
     paths = write_outputs(clean_estimate, tmp_path, figures=False)
     assert [p.name for p in paths] == ["estimate.json"]

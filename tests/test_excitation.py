@@ -1,7 +1,7 @@
 """Excitation along q = q_d and the trajectory designer (issue 7).
 
-* the vectorized closed-form regressors of rassor_pin.paper equal Pinocchio's row by row;
-* the stack built from them equals what rassor_pin.icl.IntegralWindow builds sample by sample;
+* the vectorized closed-form regressors of rassor_pin.dynamics.paper equal Pinocchio's row by row;
+* the stack built from them equals what rassor_pin.control.icl.IntegralWindow builds sample by sample;
 * the paper's trajectory is (almost) not exciting along q = q_d: an independent
   re-implementation found λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} ≈ 1e-9 after 30 s, weakest direction ≈ (p1 + p2)/√2
   with a little G2 (the drum stays near vertical, so φ̈ ∝ sin φ); we find 4.5e-9 at 30 s
@@ -20,28 +20,28 @@ import sys
 import numpy as np
 import pytest
 
-from rassor_pin import paper
 from rassor_pin.cli import main
-from rassor_pin.exceptions import NonPhysicalParameterError
-from rassor_pin.excitation import (
+from rassor_pin.control.icl import IntegralWindow, StackPolicy
+from rassor_pin.control.trajectory import CosineTrajectory, paper_trajectory
+from rassor_pin.design.excitation import (
     excitation,
     integral_regressors,
     mass_error_prediction,
     reversal_windows,
     stack_weight,
 )
-from rassor_pin.icl import IntegralWindow, StackPolicy
-from rassor_pin.regressor import Regressor
-from rassor_pin.scenario import load_scenario
-from rassor_pin.theta import THETA_NAMES
-from rassor_pin.trajectory import CosineTrajectory, paper_trajectory
-from rassor_pin.trajectory_design import (
+from rassor_pin.design.trajectory_design import (
     DesignConstraints,
     DesignSettings,
     check_constraints,
     design_trajectory,
     drum_tilt,
 )
+from rassor_pin.dynamics import paper
+from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.exceptions import NonPhysicalParameterError
+from rassor_pin.params import THETA_NAMES
+from rassor_pin.sim.scenario import load_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -236,7 +236,7 @@ def test_design_is_deterministic(design):
 
 @pytest.mark.parametrize("objective", ["lambda_min", "mass"])
 def test_objective_gradient_is_exact(robot, objective):
-    from rassor_pin.trajectory_design import _initial, _Problem
+    from rassor_pin.design.trajectory_design import _initial, _Problem
 
     st = DesignSettings(horizon=3.0, objective=objective)
     rng = np.random.default_rng(3)

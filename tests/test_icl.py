@@ -6,10 +6,16 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson
 
-from rassor_pin import paper
-from rassor_pin.icl import HistoryStack, ICLEstimator, IntegralWindow, StackPolicy, lambda_min
-from rassor_pin.regressor import Regressor
-from rassor_pin.trajectory import paper_trajectory
+from rassor_pin.control.icl import (
+    HistoryStack,
+    ICLEstimator,
+    IntegralWindow,
+    StackPolicy,
+    lambda_min,
+)
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.dynamics import paper
+from rassor_pin.dynamics.regressor import Regressor
 
 RTOL_WINDOW = 1e-6
 """Trapezoidal ∫Y4 over Δt = 0.2 s at h = 1 ms on the paper trajectory: O(h²) relative."""

@@ -1,7 +1,7 @@
 """θ and the known constants of loaded URDFs, against Table 1 and against hand computations.
 
 The hand computations use only rigid-body physics (parallel-axis theorem, the URDF's rpy
-rotation) on the numbers written into the URDF, never rassor_pin.model's own method:
+rotation) on the numbers written into the URDF, never rassor_pin.model.loading's own method:
 
     p1 = I1 + I2 + m2 a1²,  p2 = I2,  p3 = a1 (m2 c2),  G1 = g (m1 lc1 + m2 a1),  G2 = g m2 c2,
 
@@ -17,15 +17,15 @@ import numpy as np
 import pytest
 import urdf_factory as uf
 
-from rassor_pin import paper
+from rassor_pin.dynamics import paper
 from rassor_pin.exceptions import (
     GravityPlaneError,
     NonPhysicalParameterError,
     OffAxisMassError,
     UrdfError,
 )
-from rassor_pin.model import EARTH_GRAVITY, LUNAR_GRAVITY, MARS_GRAVITY, load_model
-from rassor_pin.theta import THETA_NAMES, theta_from_physical
+from rassor_pin.model.loading import EARTH_GRAVITY, LUNAR_GRAVITY, MARS_GRAVITY, load_model
+from rassor_pin.params import THETA_NAMES, theta_from_physical
 
 RTOL_THETA = 1e-12
 """Relative tolerance of θ and the constants: exact numbers through a few float64 operations."""

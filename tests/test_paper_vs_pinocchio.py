@@ -1,4 +1,4 @@
-"""The hand-written model of rassor_pin.paper (eqs 1–7) against Pinocchio's algorithms.
+"""The hand-written model of rassor_pin.dynamics.paper (eqs 1–7) against Pinocchio's algorithms.
 
 For the shipped URDF (Table 1) and for a variant with real link inertias; both have
 q_offset = 0, so Pinocchio's URDF angles are the paper's angles.
@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rassor_pin import paper
+from rassor_pin.dynamics import paper
 
 ATOL_DYNAMICS = 1e-10
 """Absolute tolerance on M [kg·m²], V_m [kg·m²/s], G, torques [N·m], q̈ [rad/s²] (all O(1–10)):

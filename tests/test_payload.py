@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from rassor_pin import payload
-from rassor_pin.model import KnownConstants
-from rassor_pin.theta import theta_from_physical
+from rassor_pin.estimation import payload
+from rassor_pin.model.loading import KnownConstants
+from rassor_pin.params import theta_from_physical
 
 TOL_EXACT_KG = 1e-9
 """Exact θ in → mass out to rounding [kg]."""

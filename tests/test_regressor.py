@@ -1,4 +1,4 @@
-"""rassor_pin.regressor (from Pinocchio's joint-torque regressor) against rassor_pin.paper.
+"""rassor_pin.dynamics.regressor (from Pinocchio's joint-torque regressor) against rassor_pin.dynamics.paper.
 
 Three robots: the shipped URDF, a yourdfpy variant with real inertias, a motor link and other
 sizes/friction, and example-robot-data's double pendulum (q_offset = (π/2, 0), g = 9.81).
@@ -10,8 +10,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rassor_pin import paper
-from rassor_pin.regressor import Regressor
+from rassor_pin.dynamics import paper
+from rassor_pin.dynamics.regressor import Regressor
 
 ATOL_REGRESSOR = 1e-10
 """Regressor (Pinocchio-derived) vs regressor (hand-written): entries are O(1–25) with

@@ -9,7 +9,7 @@ import pytest
 
 from rassor_pin.cli import main
 from rassor_pin.exceptions import ScenarioError
-from rassor_pin.scenario import default_scenario, load_scenario, parse_scenario
+from rassor_pin.sim.scenario import default_scenario, load_scenario, parse_scenario
 
 
 def test_default_is_the_paper():

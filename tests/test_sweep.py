@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from rassor_pin import payload
 from rassor_pin.cli import main
+from rassor_pin.estimation import payload
 from rassor_pin.exceptions import ScenarioError
-from rassor_pin.scenario import Scenario, default_scenario
-from rassor_pin.sweep import (
+from rassor_pin.sim.scenario import Scenario, default_scenario
+from rassor_pin.sim.sweep import (
     SweepTask,
     apply_overrides,
     column_name,

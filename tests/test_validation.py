@@ -24,7 +24,7 @@ from rassor_pin.exceptions import (
     UrdfError,
     UrdfParseError,
 )
-from rassor_pin.model import TOL_ANGLE, load_model
+from rassor_pin.model.loading import TOL_ANGLE, load_model
 
 TABLE_1_THETA = np.array([1.237712, 0.067712, 0.2208, 6.435, 1.2144, 1.3, 1.1, 0.2, 0.4])
 RTOL_THETA = 1e-12

@@ -12,9 +12,9 @@ import urdf_factory as uf
 
 from rassor_pin.cli import build_parser, main
 from rassor_pin.exceptions import NonPhysicalParameterError, OutputExistsError
-from rassor_pin.model import LUNAR_GRAVITY, load_model, urdf_path
-from rassor_pin.theta import theta_from_physical
-from rassor_pin.variant import VariantSettings, build_variant, make_variant, write_variant
+from rassor_pin.model.loading import LUNAR_GRAVITY, load_model, urdf_path
+from rassor_pin.model.variant import VariantSettings, build_variant, make_variant, write_variant
+from rassor_pin.params import theta_from_physical
 
 RTOL = 1e-10
 """θ of a variant vs the point-mass formulas (numbers are written with 12 digits)."""

@@ -1,4 +1,4 @@
-"""rassor_pin.visualization and ``rassor-pin view``: server lifecycle, scene, export, replay."""
+"""rassor_pin.viz.visualization and ``rassor-pin view``: server lifecycle, scene, export, replay."""
 
 from __future__ import annotations
 
@@ -17,11 +17,11 @@ import pytest
 from replay_files import alive, meshcat_servers, wait_dead, write_run_dir
 
 from rassor_pin.cli import main
-from rassor_pin.model import RobotModel, load_model
-from rassor_pin.payload import eq17_series
-from rassor_pin.simulation import SimulationResult, simulate
-from rassor_pin.trajectory import paper_trajectory
-from rassor_pin.visualization import (
+from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.estimation.payload import eq17_series
+from rassor_pin.model.loading import RobotModel, load_model
+from rassor_pin.sim.simulation import SimulationResult, simulate
+from rassor_pin.viz.visualization import (
     MeshcatServer,
     Replay,
     Viewer,
@@ -108,8 +108,8 @@ def test_no_orphan_server_when_python_ends_without_close(ending: str) -> None:
     code = textwrap.dedent(
         f"""
         import os, signal, sys
-        from rassor_pin.model import load_model
-        from rassor_pin.visualization import Viewer
+        from rassor_pin.model.loading import load_model
+        from rassor_pin.viz.visualization import Viewer
         v = Viewer(load_model())
         print(v.server_process.pid, flush=True)
         {ending}

@@ -1,7 +1,7 @@
 """Build URDF variants of the shipped RASSOR model for the tests.
 
 The variants are edited with yourdfpy (``URDF.load`` → edit ``urdf.robot`` → ``write_xml_string``)
-and handed to :func:`rassor_pin.model.load_model` as strings. Plain text surgery is used only
+and handed to :func:`rassor_pin.model.loading.load_model` as strings. Plain text surgery is used only
 where yourdfpy cannot express the broken file (a truncated document).
 
 Also here: the rigid-body formulas (box/cylinder/sphere inertias, parallel-axis theorem, the
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import yourdfpy
 
-from rassor_pin.model import example_robot_urdf, urdf_path
+from rassor_pin.model.loading import example_robot_urdf, urdf_path
 
 SHIPPED_URDF = urdf_path()
 DOUBLE_PENDULUM_URDF = example_robot_urdf("double_pendulum_description/urdf/double_pendulum.urdf")

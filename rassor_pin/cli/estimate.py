@@ -8,12 +8,12 @@ import math
 import sys
 import warnings
 
-from ..controller import Gains
-from ..datalog import LogWarning, read_log
-from ..estimation import estimate_log, write_outputs
+from ..control.controller import Gains
+from ..control.icl import POLICIES, StackPolicy
+from ..estimation.log import estimate_log, write_outputs
 from ..exceptions import ScenarioError
-from ..icl import POLICIES, StackPolicy
-from ..model import LUNAR_GRAVITY, load_model
+from ..io.datalog import LogWarning, read_log
+from ..model.loading import LUNAR_GRAVITY, load_model
 from .common import add_robot_options, print_json
 
 

@@ -1,8 +1,8 @@
 """``rassor-pin excite``: design an exciting trajectory within RASSOR's constraints.
 
-Optimises an "offset + sum of cosines" trajectory (:mod:`rassor_pin.trajectory_design`),
+Optimises an "offset + sum of cosines" trajectory (:mod:`rassor_pin.design.trajectory_design`),
 prints the excitation along q = q_d of the paper's trajectory and of the optimised one
-(:mod:`rassor_pin.excitation`), and writes a scenario that starts on the optimised trajectory
+(:mod:`rassor_pin.design.excitation`), and writes a scenario that starts on the optimised trajectory
 ([initial] q = q_d(0), dq = q̇_d(0)).
 """
 
@@ -17,12 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import NonPhysicalParameterError, ScenarioError
-from ..excitation import Excitation, excitation, mass_error_prediction
-from ..icl import StackPolicy
-from ..model import LUNAR_GRAVITY, RobotModel, load_model
-from ..trajectory import CosineTrajectory, paper_trajectory
-from ..trajectory_design import (
+from ..control.icl import StackPolicy
+from ..control.trajectory import CosineTrajectory, paper_trajectory
+from ..design.excitation import Excitation, excitation, mass_error_prediction
+from ..design.trajectory_design import (
     OBJECTIVES,
     ConstraintReport,
     DesignConstraints,
@@ -32,6 +30,8 @@ from ..trajectory_design import (
     design_trajectory,
     drum_tilt,
 )
+from ..exceptions import NonPhysicalParameterError, ScenarioError
+from ..model.loading import LUNAR_GRAVITY, RobotModel, load_model
 from .common import add_robot_options, print_json
 
 __all__ = ["register", "run", "scenario_document", "write_plot"]
@@ -252,7 +252,7 @@ def write_plot(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..paper import batch_Y1
+    from ..dynamics.paper import batch_Y1
 
     t = np.linspace(0.0, duration, int(duration * 200) + 1)
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)

@@ -7,10 +7,10 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from ..control.icl import POLICIES
 from ..exceptions import ScenarioError
-from ..icl import POLICIES
-from ..scenario import default_scenario, load_scenario, run_scenario
-from ..summary import summarize, write_timeseries
+from ..sim.scenario import default_scenario, load_scenario, run_scenario
+from ..sim.summary import summarize, write_timeseries
 from .common import print_json
 
 
@@ -105,18 +105,18 @@ def run(args: argparse.Namespace) -> int:
         summary.write_json(out / "summary.json")
         (out / "scenario.toml").write_text(sc.to_toml())
         write_timeseries(result, out / "timeseries.csv")
-        from ..datalog import write_log
+        from ..io.datalog import write_log
 
         write_log(result, out / "log.csv")
         if not args.no_figures:
             import matplotlib
 
             matplotlib.use("Agg")
-            from ..plots import save_paper_figures
+            from ..viz.plots import save_paper_figures
 
             save_paper_figures(result, out)
         if args.html:
-            from ..visualization import export_html
+            from ..viz.visualization import export_html
 
             export_html(result, out / "animation.html")
     if args.json:

@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ScenarioError
-from ..scenario import default_scenario, load_scenario
-from ..sweep import error_names, make_tasks, parse_set, plot_errors, run_sweep, write_csv
+from ..sim.scenario import default_scenario, load_scenario
+from ..sim.sweep import error_names, make_tasks, parse_set, plot_errors, run_sweep, write_csv
 from .common import print_json
 
 

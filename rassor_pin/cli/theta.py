@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from ..model import LUNAR_GRAVITY, describe, load_model
+from ..model.loading import LUNAR_GRAVITY, describe, load_model
 from .common import add_robot_options, print_json
 
 

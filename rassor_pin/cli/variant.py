@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from ..model import LUNAR_GRAVITY, describe
-from ..variant import VariantSettings, write_variant
+from ..model.loading import LUNAR_GRAVITY, describe
+from ..model.variant import VariantSettings, write_variant
 from .common import print_json
 
 

@@ -9,7 +9,7 @@ import threading
 from pathlib import Path
 from types import FrameType
 
-from ..visualization import DEFAULT_FPS, Viewer, load_replay
+from ..viz.visualization import DEFAULT_FPS, Viewer, load_replay
 
 
 def register(sub: argparse._SubParsersAction) -> None:

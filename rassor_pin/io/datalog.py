@@ -50,7 +50,7 @@ What :func:`read_log` does with imperfect logs (every action is reported in
   A Python :class:`LogWarning` is also issued for each warning.
 
 Whether a log excites the robot enough to identify the mass is decided by the estimator
-(:mod:`rassor_pin.estimation`), which reports "not identifiable" with advice instead of a
+(:mod:`rassor_pin.estimation.log`), which reports "not identifiable" with advice instead of a
 number.
 
 :func:`write_log` writes the measured signals of a simulation in this format. The input file
@@ -71,7 +71,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .exceptions import LogError
+from ..exceptions import LogError
 
 __all__ = [
     "ANGLE_LIMIT_RAD",
@@ -236,7 +236,7 @@ def write_log(result: Any, path: str | Path, *, velocity: bool = True, digits: i
     samples 0 … n − 2.
 
     Args:
-        result: A :class:`~rassor_pin.simulation.SimulationResult`.
+        result: A :class:`~rassor_pin.sim.simulation.SimulationResult`.
         path: The CSV file to write (replaced if it exists).
         velocity: Also write the measured rates (otherwise a reader estimates them from q).
         digits: Significant digits.

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels as _k
+from . import _trajectory_kernels as _k
 
 __all__ = ["CosineTrajectory", "JointCosines", "paper_trajectory"]
 

@@ -1,6 +1,6 @@
 """Regolith mass from a logged run: the ICL replay and the batch least squares.
 
-:func:`estimate_log` makes one pass over a :class:`~rassor_pin.datalog.RobotLog` and forms,
+:func:`estimate_log` makes one pass over a :class:`~rassor_pin.io.datalog.RobotLog` and forms,
 at every sample t_k after the first window of each segment, the paper's integral data
 (eqs 18–25) with the log's torque as the applied torque (zero-order hold)::
 
@@ -9,8 +9,8 @@ at every sample t_k after the first window of each segment, the paper's integral
 With these it computes two estimates of θ:
 
 * **ICL replay** (``theta_icl``): the update law (26) run through
-  :class:`~rassor_pin.icl.ICLEstimator` (its :class:`~rassor_pin.icl.IntegralWindow` and
-  :class:`~rassor_pin.icl.HistoryStack`), sample by sample, from θ̂(0) = 0 with the gains and
+  :class:`~rassor_pin.control.icl.ICLEstimator` (its :class:`~rassor_pin.control.icl.IntegralWindow` and
+  :class:`~rassor_pin.control.icl.HistoryStack`), sample by sample, from θ̂(0) = 0 with the gains and
   stack policy given (paper Table 1 by default). Its gradient term Γ Y2ᵀ r needs the desired
   trajectory q_d(t) of the controller, which a log does not record: the replay uses the ICL
   term alone (gradient = 0). θ̂_ICL(t) is what the online estimator would have learnt from the
@@ -42,7 +42,7 @@ batch-means alone gave 1.4 and 1.3 (ideal: 1).
 None of this covers systematic errors (Coulomb
 friction near reversals, a Savitzky–Golay derivative's bias, a torque-sensor offset, a wrong
 model): they are not random and do not average out. The ``physical`` estimators of
-:mod:`rassor_pin.payload` get the stack S, b themselves and derive their own uncertainty.
+:mod:`rassor_pin.estimation.payload` get the stack S, b themselves and derive their own uncertainty.
 
 Memory is O(window + chunk) beyond the log's columns: the regressors are computed in chunks
 (the θ-regressor blocks from Pinocchio, see :class:`RegressorBlocks`), and the sums, a 10×10
@@ -60,15 +60,15 @@ from typing import Any
 
 import numpy as np
 
+from ..control.controller import Gains
+from ..control.icl import ICLEstimator, IntegralWindow, StackPolicy, mask_reversals, window_batch
+from ..dynamics.regressor import RegressorBlocks, batch_regressors
+from ..io.datalog import RobotLog
+from ..model.loading import RobotModel
+from ..params import N_THETA, THETA_NAMES, THETA_UNITS, theta_to_dict
+from ..sim.summary import jsonable
 from . import payload
-from .controller import Gains
-from .datalog import RobotLog
-from .icl import ICLEstimator, IntegralWindow, StackPolicy, mask_reversals, window_batch
-from .model import RobotModel
-from .regressor import RegressorBlocks, batch_regressors
 from .restack import OFFSET_COLUMNS
-from .summary import jsonable
-from .theta import N_THETA, THETA_NAMES, THETA_UNITS, theta_to_dict
 
 __all__ = [
     "COND_MAX",
@@ -190,7 +190,7 @@ class LogEstimate:
         theta_cov: Its covariance (overlap-corrected, module docstring).
         theta_cov_naive: σ² S⁻¹ treating the overlapping windows as independent (too small).
         theta_icl: θ̂ of the ICL replay at the end (``None`` if not run).
-        masses: Every estimator of :mod:`rassor_pin.payload` on θ_LS (with ``theta_cov`` and
+        masses: Every estimator of :mod:`rassor_pin.estimation.payload` on θ_LS (with ``theta_cov`` and
             the stack).
         masses_icl: The same on θ̂_ICL (no covariance; ``{}`` if not run).
         default_estimator: The estimator reported as m̂_reg.
@@ -361,7 +361,7 @@ def estimate_log(
     """Replay the ICL estimator and solve the batch least squares on a log.
 
     Args:
-        log: The log (from :func:`rassor_pin.datalog.read_log`).
+        log: The log (from :func:`rassor_pin.io.datalog.read_log`).
         robot: The robot's model (its URDF, gravity and ``q_offset``).
         window: Δt [s] (default: ``gains.window``, the paper's 0.2 s); rounded to a whole
             number of sample periods.
@@ -698,7 +698,7 @@ def _finish(
             if G_b >= MIN_BATCHES
             else f"n σ² S⁻¹ with n = {n}; too few batches ({G_b}) for a batch-means check"
         )
-        + "; see rassor_pin.estimation)"
+        + "; see rassor_pin.estimation.log)"
     )
     if est is not None:
         notes.append(

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import (
+from ..exceptions import (
     AxisError,
     GravityPlaneError,
     JointStructureError,
@@ -40,7 +40,7 @@ from .exceptions import (
     UrdfError,
     UrdfParseError,
 )
-from .theta import N_THETA, THETA_NAMES
+from ..params import N_THETA, THETA_NAMES
 
 LUNAR_GRAVITY = 1.65
 """Magnitude of lunar surface gravity used in the paper's Table 1 [m/s²]."""
@@ -74,7 +74,7 @@ def urdf_dir() -> Path:
     it is ``<prefix>/share/rassor-pin/urdf``.
     """
     candidates = [
-        Path(__file__).resolve().parent.parent / "urdf",
+        Path(__file__).resolve().parents[2] / "urdf",
         Path(sys.prefix) / "share" / "rassor-pin" / "urdf",
     ]
     for candidate in candidates:
@@ -172,7 +172,7 @@ class RobotModel:
         K: Map from π to the rigid part of θ (p1, p2, p3, G1, G2), shape (5, 20).
         B: Parameters of canonical bodies, shape (20, 5): columns 0–2 give (p1, p2, p3) from
             the inertial part of Pinocchio's regressor, columns 3–4 give (G1, G2) from its
-            gravity part, see :mod:`rassor_pin.regressor`. K[:3] B[:, :3] = I and
+            gravity part, see :mod:`rassor_pin.dynamics.regressor`. K[:3] B[:, :3] = I and
             K[3:] B[:, 3:] = I.
         theta: The URDF's true θ, shape (9,).
         effort_limit: Joint torque limits from ``<limit effort>`` [N·m], shape (2,).

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from . import payload
+from ..estimation import payload
+from ..params import THETA_NAMES, theta_to_dict
 from .simulation import SimulationResult
-from .theta import THETA_NAMES, theta_to_dict
 
 __all__ = [
     "RunSummary",
@@ -199,9 +199,9 @@ def summarize(result: SimulationResult) -> RunSummary:
 def final_stack(result: SimulationResult) -> Any:
     """The run's history stack for the final estimates: rebuilt from the measured log with
     torque-offset and drift columns (so the ``physical`` estimator can absorb a torque-sensor
-    bias and drift, see :mod:`rassor_pin.restack`), or the controller's own stack if the run is
+    bias and drift, see :mod:`rassor_pin.estimation.restack`), or the controller's own stack if the run is
     too short for that."""
-    from .restack import rebuild_stack
+    from ..estimation.restack import rebuild_stack
 
     try:
         return rebuild_stack(result, offsets=True, drift=True)

@@ -1,7 +1,7 @@
 """Regolith-mass estimators from θ̂ and the history stack (eq. 17 and physical alternatives).
 
 θ = [p1, p2, p3, G1, G2, f_v1, f_v2, f_s1, f_s2] of a real arm + drum (any rigid bodies whose
-centres of mass lie on the arm's line, see :mod:`rassor_pin.model`) is
+centres of mass lie on the arm's line, see :mod:`rassor_pin.model.loading`) is
 
 * p1 = I1 + I2 + m2 a1²,  p2 = I2,  p3 = a1 h2,  G1 = g (m1_lc1 + m2 a1),  G2 = g h2,
 
@@ -35,7 +35,7 @@ from the known constants (:func:`physical_map`). The estimators of :data:`ESTIMA
     S-metric projection of the unconstrained solution S⁻¹ b onto the physically consistent θ.
     It imposes p3 = a1 G2 / g and the m2 coupling of p1 and G1, so p̂2 no longer decides the
     mass. When the stack carries nuisance columns (torque-sensor offset, drift: see
-    :func:`rassor_pin.restack.rebuild_stack`), they are estimated along with φ; when the data
+    :func:`rassor_pin.estimation.restack.rebuild_stack`), they are estimated along with φ; when the data
     cannot separate them (a run of a few seconds), the drift columns, then all of them, are
     dropped (``details["nuisance_columns"]`` says how many were used). Without a stack it
     projects θ̂ in the metric θ_cov⁻¹ (or the identity in SI units).
@@ -83,8 +83,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import KnownConstants
-from .theta import N_THETA
+from ..model.loading import KnownConstants
+from ..params import N_THETA
 
 __all__ = [
     "DEFAULT_ESTIMATOR",
@@ -208,8 +208,8 @@ class StackData:
 def as_stack(obj: Any) -> StackData | None:
     """A :class:`StackData` from anything that carries S, b (and a point count).
 
-    Accepts a :class:`StackData`, an :class:`~rassor_pin.icl.HistoryStack` (``S``, ``b``,
-    ``points``), a :class:`~rassor_pin.simulation.SimulationResult` (``S``, ``b``,
+    Accepts a :class:`StackData`, an :class:`~rassor_pin.control.icl.HistoryStack` (``S``, ``b``,
+    ``points``), a :class:`~rassor_pin.sim.simulation.SimulationResult` (``S``, ``b``,
     ``stack_points``), a mapping with keys ``S``, ``b`` (``points``), a tuple ``(S, b[, points])``
     or ``None``.
     """

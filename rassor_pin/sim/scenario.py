@@ -33,12 +33,12 @@ from typing import Any
 
 import numpy as np
 
-from .controller import Gains
-from .exceptions import NonPhysicalParameterError, RassorError, ScenarioError
-from .icl import POLICIES, StackPolicy
-from .model import LUNAR_GRAVITY, RobotModel, load_model
+from ..control.controller import Gains
+from ..control.icl import POLICIES, StackPolicy
+from ..control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
+from ..exceptions import NonPhysicalParameterError, RassorError, ScenarioError
+from ..model.loading import LUNAR_GRAVITY, RobotModel, load_model
 from .simulation import ActuatorModel, SensorModel, SimulationResult, simulate
-from .trajectory import CosineTrajectory, JointCosines, paper_trajectory
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -114,7 +114,7 @@ class Scenario:
         return robot
 
     def simulate_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`rassor_pin.simulation.simulate` for this scenario (all
+        """Keyword arguments of :func:`rassor_pin.sim.simulation.simulate` for this scenario (all
         but the robot, trajectory, gains and progress callback)."""
         th = self.initial.theta_hat
         return {

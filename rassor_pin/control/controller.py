@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kernels as _k
+from ..dynamics.regressor import Regressor
+from ..params import N_THETA
+from . import _controller_kernels as _k
 from .icl import ICLEstimator, StackPolicy
-from .regressor import Regressor
-from .theta import N_THETA
 from .trajectory import CosineTrajectory
 
 __all__ = ["Gains", "ICLController"]

@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from . import payload
-from .controller import Gains
-from .model import RobotModel
+from ..control.controller import Gains
+from ..control.trajectory import CosineTrajectory
+from ..estimation import payload
+from ..model.loading import RobotModel
 from .simulation import SensorModel, SimulationResult, simulate
-from .trajectory import CosineTrajectory
 
 __all__ = [
     "GRADIENT_ONLY_K_ICL",
@@ -90,7 +90,7 @@ def _read_tau(
     sensors: SensorModel, tau: np.ndarray, t: np.ndarray, rng: np.random.Generator
 ) -> np.ndarray:
     """Mean of torque readings at times t [s] of a constant torque τ [N·m] (the sensor model
-    of :mod:`rassor_pin.simulation`: τ + bias + drift·t + white noise)."""
+    of :mod:`rassor_pin.sim.simulation`: τ + bias + drift·t + white noise)."""
     bias = np.asarray(sensors.tau_bias, dtype=float)
     drift = np.asarray(sensors.tau_drift, dtype=float)
     reads = tau[None, :] + bias[None, :] + drift[None, :] * t[:, None]
@@ -184,7 +184,7 @@ class GradientOnlyResult:
 
     Attributes:
         result: The closed-loop run (k_icl = :data:`GRADIENT_ONLY_K_ICL`).
-        estimates: Every estimator of :data:`rassor_pin.payload.ESTIMATORS` on the final θ̂
+        estimates: Every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` on the final θ̂
             alone (no history stack: the gradient law has none).
     """
 
@@ -207,9 +207,9 @@ def gradient_only(
     adaptation, θ̂̇ = Γ Y2ᵀ r.
 
     Args:
-        robot, trajectory: As for :func:`rassor_pin.simulation.simulate`.
+        robot, trajectory: As for :func:`rassor_pin.sim.simulation.simulate`.
         gains: Gains (paper Table 1 by default); only ``k_icl`` is replaced.
-        **simulate_kwargs: Passed on to :func:`~rassor_pin.simulation.simulate`.
+        **simulate_kwargs: Passed on to :func:`~rassor_pin.sim.simulation.simulate`.
     """
     g = dataclasses.replace(gains or Gains(), k_icl=GRADIENT_ONLY_K_ICL)
     res = simulate(robot, trajectory, g, **simulate_kwargs)

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels as _k
-from .theta import N_THETA
+from ..params import N_THETA
+from . import _icl_kernels as _k
 
 __all__ = [
     "POLICIES",

@@ -1,7 +1,7 @@
 """The paper's closed-form model, equation by equation (eqs 2–7, 14, 23, 24).
 
 Hand-written in terms of θ = [p1, p2, p3, G1, G2, f_v1, f_v2, f_s1, f_s2]; knows nothing of
-Pinocchio. This is the independent cross-check of :mod:`rassor_pin.regressor` (the fast
+Pinocchio. This is the independent cross-check of :mod:`rassor_pin.dynamics.regressor` (the fast
 path), used by the tests and the benchmarks. Angles [rad], rates [rad/s], accelerations
 [rad/s²], torques [N·m].
 """
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .theta import coulomb_sign
+from ..params import coulomb_sign
 
 __all__ = [
     "Y1",
@@ -170,7 +170,7 @@ def Y4(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return Y
 
 
-# --- vectorized batches (appended for rassor_pin.excitation) --------------------------------
+# --- vectorized batches (appended for rassor_pin.design.excitation) --------------------------------
 #
 # The same closed forms as :func:`momentum_regressor`, :func:`Y4` and :func:`Y1`, evaluated on
 # n samples at once: q, q̇, q̈ of shape (n, 2) in, regressors of shape (n, 2, 9) out. They

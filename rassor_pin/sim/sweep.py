@@ -5,12 +5,12 @@ sweep runs the same on the machine's cores (:class:`concurrent.futures.ProcessPo
 or on a Dask cluster (optional extra ``dask``: ``pip install 'rassor-pin[dask]'``).
 
 A row holds the swept fields (units in the column names), the seed, the true regolith mass
-and, for every estimator of :data:`rassor_pin.payload.ESTIMATORS` and every baseline,
+and, for every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` and every baseline,
 ``<name>_kg``, ``<name>_std_kg``, ``<name>_identifiable`` and ``<name>_error_g``. The
 estimators see the run's history stack rebuilt with torque-offset and drift columns
-(:func:`rassor_pin.restack.rebuild_stack`); ``physical_nooffset`` is the constrained least
+(:func:`rassor_pin.estimation.restack.rebuild_stack`); ``physical_nooffset`` is the constrained least
 squares on the controller's own stack. Baselines: ``static`` (torque weighing at rest,
-:func:`rassor_pin.baselines.static_weighing`) always, ``gradient`` (no ICL term, the default
+:func:`rassor_pin.sim.baselines.static_weighing`) always, ``gradient`` (no ICL term, the default
 estimator on its θ̂) with ``gradient=True`` (a second simulation per run).
 """
 
@@ -32,11 +32,11 @@ from typing import Any
 
 import numpy as np
 
-from . import payload
+from ..estimation import payload
+from ..estimation.restack import rebuild_stack
+from ..exceptions import RassorError, ScenarioError
+from ..model.loading import urdf_path
 from .baselines import gradient_only, static_weighing
-from .exceptions import RassorError, ScenarioError
-from .model import urdf_path
-from .restack import rebuild_stack
 from .scenario import Scenario, default_scenario, parse_scenario, run_scenario
 
 __all__ = [

@@ -53,9 +53,9 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from . import payload
-from .model import KnownConstants, RobotModel, load_model
-from .theta import THETA_NAMES
+from ..estimation import payload
+from ..model.loading import KnownConstants, RobotModel, load_model
+from ..params import THETA_NAMES
 
 with warnings.catch_warnings():
     # meshcat 0.3.2 imports zmq.eventloop.ioloop, which pyzmq deprecates.
@@ -120,7 +120,7 @@ _REPLY_TIMEOUT_MS = 60_000
 
 
 class Playable(Protocol):
-    """A run that can be shown: a :class:`~rassor_pin.simulation.SimulationResult` or a
+    """A run that can be shown: a :class:`~rassor_pin.sim.simulation.SimulationResult` or a
     :class:`Replay`.
 
     Attributes:
@@ -282,7 +282,7 @@ def mass_series(
 ) -> tuple[np.ndarray, str]:
     """m̂_reg(t) [kg] along θ̂(t) (shape (n, 9)) and the estimator's name.
 
-    The estimator is ``rassor_pin.payload.DEFAULT_ESTIMATOR`` (what ``simulate`` reports) by
+    The estimator is ``rassor_pin.estimation.payload.DEFAULT_ESTIMATOR`` (what ``simulate`` reports) by
     default; eq. (17) where the payload module offers no series of it.
     """
     th = np.asarray(theta_hat, dtype=float)

@@ -5,12 +5,12 @@ A constant torque-sensor offset β_j on joint j enters 𝒯 = ∫ τ_meas as β_
 as d_j ∫ σ dσ: 𝒯ᵢ = 𝒴ᵢ θ + [Δt e_j] β + [∫σ dσ e_j] d. The controller's own stack holds only
 S = Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and b = Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ, which cannot be augmented afterwards (the cross sums
 Σ wᵢ 𝒴ᵢ are missing), so :func:`rebuild_stack` replays the measured log (q_meas, q̇_meas,
-τ_meas) with the arithmetic of :class:`~rassor_pin.icl.IntegralWindow` and the run's stack
-policy and returns the augmented normal equations as a :class:`~rassor_pin.payload.StackData`.
+τ_meas) with the arithmetic of :class:`~rassor_pin.control.icl.IntegralWindow` and the run's stack
+policy and returns the augmented normal equations as a :class:`~rassor_pin.estimation.payload.StackData`.
 Its θ block equals the controller's S, b (same points, same weights; to rounding).
 
-The replay is vectorized (:class:`~rassor_pin.regressor.RegressorBlocks`, the same blocks as
-:meth:`rassor_pin.regressor.Regressor.basis`), the rest in numpy (~1 s for a 30 s run at 1 kHz).
+The replay is vectorized (:class:`~rassor_pin.dynamics.regressor.RegressorBlocks`, the same blocks as
+:meth:`rassor_pin.dynamics.regressor.Regressor.basis`), the rest in numpy (~1 s for a 30 s run at 1 kHz).
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from .icl import mask_reversals, window_batch
+from ..control.icl import mask_reversals, window_batch
+from ..dynamics.regressor import RegressorBlocks, batch_regressors
+from ..params import N_THETA
 from .payload import StackData
-from .regressor import RegressorBlocks, batch_regressors
-from .theta import N_THETA
 
 __all__ = ["DRIFT_COLUMNS", "OFFSET_COLUMNS", "rebuild_stack", "window_data"]
 
@@ -59,7 +59,7 @@ def rebuild_stack(result: Any, *, offsets: bool = True, drift: bool = False) -> 
     """The history stack of a run, rebuilt from its measured log, with nuisance columns.
 
     Args:
-        result: A :class:`~rassor_pin.simulation.SimulationResult` (or anything with ``robot``,
+        result: A :class:`~rassor_pin.sim.simulation.SimulationResult` (or anything with ``robot``,
             ``gains``, ``rate``, ``t``, ``q_meas``, ``dq_meas``, ``tau_meas``).
         offsets: Append a constant torque-offset column per joint [N·m].
         drift: Append a linear torque-drift column per joint [N·m/s].

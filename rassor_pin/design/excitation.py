@@ -11,15 +11,15 @@ For every sample t_k at the rate of the stack (eq. 25),
 
 with P the momentum regressor (the two halves of Y3, eq. 23) and ∫ Y4 the cumulative
 trapezoid of Y4 (eq. 24) — the Coulomb columns sgn(q̇) integrated exactly for a q̇ linear
-between samples, as :class:`rassor_pin.icl.IntegralWindow` does. Then Σ(t) = Σ_{t_k <= t}
-w 𝒴_kᵀ𝒴_k with the weight w of a :class:`rassor_pin.icl.StackPolicy` (default: w = 1 per
+between samples, as :class:`rassor_pin.control.icl.IntegralWindow` does. Then Σ(t) = Σ_{t_k <= t}
+w 𝒴_kᵀ𝒴_k with the weight w of a :class:`rassor_pin.control.icl.StackPolicy` (default: w = 1 per
 1 kHz sample, so Σ is 1000 × the time integral of 𝒴ᵀ𝒴 [1/s]); a policy that skips windows
 containing a velocity reversal skips them here too.
 
 Everything is vectorized over the samples (closed-form batch regressors of
-:mod:`rassor_pin.paper`, valid for every URDF that :func:`rassor_pin.model.load_model`
+:mod:`rassor_pin.dynamics.paper`, valid for every URDF that :func:`rassor_pin.model.loading.load_model`
 accepts): a 20 s trajectory at 1 kHz takes a few milliseconds, fast enough for the
-optimizer of :mod:`rassor_pin.trajectory_design`.
+optimizer of :mod:`rassor_pin.design.trajectory_design`.
 
 The columns of 𝒴 have very different scales (the Coulomb columns are O(Δt), the G2 column
 is O(Δt · drum tilt)), so besides λ_min of the raw Σ — the quantity that sets the
@@ -34,10 +34,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .icl import StackPolicy, window_samples
-from .paper import batch_momentum_regressor, batch_Y4
-from .theta import N_THETA, THETA_NAMES
-from .trajectory import CosineTrajectory
+from ..control.icl import StackPolicy, window_samples
+from ..control.trajectory import CosineTrajectory
+from ..dynamics.paper import batch_momentum_regressor, batch_Y4
+from ..params import N_THETA, THETA_NAMES
 
 __all__ = [
     "REFERENCE_RATE",
@@ -61,7 +61,7 @@ def stack_weight(rate: float, policy: StackPolicy | None = None) -> float:
 
     ``None``: 1 per sample at :data:`REFERENCE_RATE` (w = 1000/rate), i.e. the paper's stack
     at 1 kHz, whatever the rate used to evaluate it. A policy: as
-    :class:`rassor_pin.icl.HistoryStack` does (``"paper"``: 1 per sample, ``"cumulative"``:
+    :class:`rassor_pin.control.icl.HistoryStack` does (``"paper"``: 1 per sample, ``"cumulative"``:
     data_gain / rate).
     """
     if policy is None:
@@ -113,7 +113,7 @@ def reversal_windows(dq: np.ndarray, dt: float, window: float) -> np.ndarray:
     """Whether the window ending at each of t_m, ..., t_{n−1} contains a velocity reversal.
 
     A reversal is an interval [t_{k−1}, t_k] in which a joint's q̇ changes sign (or starts or
-    stops exactly), as :class:`rassor_pin.icl.IntegralWindow` counts them; shape (n − m,).
+    stops exactly), as :class:`rassor_pin.control.icl.IntegralWindow` counts them; shape (n − m,).
     """
     m = window_samples(window, dt)
     dq = np.asarray(dq, dtype=float).reshape(-1, 2)

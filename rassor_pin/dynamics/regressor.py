@@ -1,14 +1,14 @@
 """The paper's regressors from Pinocchio's joint-torque regressor (the fast path).
 
 Pinocchio gives τ = Y_π(q, q̇, q̈) π with π the 10 dynamic parameters per body about each
-joint frame. :class:`~rassor_pin.model.RobotModel` carries matrices ``B`` that turn Y_π into
-the paper's θ-regressor (see :func:`rassor_pin.model.rigid_parameter_map`): the inertial part
+joint frame. :class:`~rassor_pin.model.loading.RobotModel` carries matrices ``B`` that turn Y_π into
+the paper's θ-regressor (see :func:`rassor_pin.model.loading.rigid_parameter_map`): the inertial part
 Y_π(q, q̇, q̈) − Y_π(q, 0, 0) times ``B[:, :3]`` gives the (p1, p2, p3) columns, the gravity
 part Y_π(q, 0, 0) times ``B[:, 3:]`` the (G1, G2) columns; friction columns are q̇ and
 sgn(q̇) (eqs 5–6).
 
 Every regressor here comes from six Pinocchio calls at one configuration q
-(:meth:`Regressor.basis`), none from :mod:`rassor_pin.paper`:
+(:meth:`Regressor.basis`), none from :mod:`rassor_pin.dynamics.paper`:
 
 * G: Y_π(q, 0, 0);
 * the columns of M(q): Y_π(q, 0, e_j) − Y_π(q, 0, 0), so M(q) a is linear in a;
@@ -28,9 +28,9 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from . import kernels as _k
-from .model import RobotModel
-from .theta import N_THETA, coulomb_sign
+from ..model.loading import RobotModel
+from ..params import N_THETA, coulomb_sign
+from . import _regressor_kernels as _k
 
 __all__ = ["TRIG_TOL", "Regressor", "RegressorBasis", "RegressorBlocks", "batch_regressors"]
 
@@ -107,7 +107,7 @@ class Regressor:
     Holds its own Pinocchio ``Data``: one instance per thread.
 
     Args:
-        robot: A model from :func:`rassor_pin.model.load_model`.
+        robot: A model from :func:`rassor_pin.model.loading.load_model`.
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -197,7 +197,7 @@ class Regressor:
 
 class RegressorBlocks:
     """The θ-regressor blocks (inertial (n, 5, 6), gravity (n, 2, 2)) of
-    :meth:`Regressor.basis <rassor_pin.regressor.Regressor.basis>` for many q at once.
+    :meth:`Regressor.basis <rassor_pin.dynamics.regressor.Regressor.basis>` for many q at once.
 
     For two parallel revolute joints every entry of the inertial blocks is a combination of
     1, cos q2, sin q2 and every entry of the gravity block one of cos q1, sin q1, cos(q1 + q2),

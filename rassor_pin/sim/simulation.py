@@ -7,7 +7,7 @@ Each control period h = 1/rate:
 3. the actuators saturate τ at their limits;
 4. the plant, q̈ = ABA(q, q̇, τ − F_v q̇ − F_s sgn(q̇)), is integrated over h by RK4 in
    ``substeps`` steps. The Coulomb sign is the same function as in the regressors
-   (:func:`rassor_pin.theta.coulomb_sign`, 0 at q̇ = 0: no stiction).
+   (:func:`rassor_pin.params.coulomb_sign`, 0 at q̇ = 0: no stiction).
 
 Divergence (a non-finite or runaway state) raises :class:`SimulationDivergedError` at once.
 """
@@ -22,13 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from . import kernels as _k
-from .controller import Gains, ICLController
-from .exceptions import SimulationDivergedError
-from .model import RobotModel
-from .regressor import Regressor
-from .theta import N_THETA
-from .trajectory import CosineTrajectory
+from ..control.controller import Gains, ICLController
+from ..control.trajectory import CosineTrajectory
+from ..dynamics.regressor import Regressor
+from ..exceptions import SimulationDivergedError
+from ..model.loading import RobotModel
+from ..params import N_THETA
+from . import _plant_kernels as _k
 
 __all__ = [
     "ActuatorModel",

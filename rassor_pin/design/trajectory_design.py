@@ -3,7 +3,7 @@
 Starting on the paper's trajectory, a robot never identifies the regolith mass: along
 q = q_d the drum's absolute angle φ = q1 + q2 + π/2 is a single slow cosine, so its
 acceleration φ̈ — the only signal of p1 + p2 — is proportional to sin φ ≈ φ — the signal of
-G2 — and λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} stays ~1e-9 (:mod:`rassor_pin.excitation`). This module finds
+G2 — and λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} stays ~1e-9 (:mod:`rassor_pin.design.excitation`). This module finds
 "offset + sum of cosines" trajectories that excite every direction of θ while keeping
 
 * the arm angle q1 within ``q1_range`` (§V: 52°–63°, the drum off the ground),
@@ -29,7 +29,7 @@ grid and polished by a bounded scalar search, the coefficients are found by SLSQ
 as a soft minimum −(1/p) log Σ λ_i^{−p} of the eigenvalues.
 
 Velocity reversals: the package's default stack policy leaves out every window in which a
-joint's velocity changes sign (:class:`rassor_pin.icl.StackPolicy`, ``skip_reversals``).
+joint's velocity changes sign (:class:`rassor_pin.control.icl.StackPolicy`, ``skip_reversals``).
 With ``reversals="sync"`` (default) both joints are constrained to reverse together, twice
 per period (at s = 0 and s = π, so q̇_d(0) = 0: starting on the trajectory is starting
 from rest), and the objective counts only the reversal-free windows; only 2Δt per period
@@ -46,7 +46,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from .exceptions import NonPhysicalParameterError
+from ..control.icl import StackPolicy
+from ..control.trajectory import CosineTrajectory, JointCosines
+from ..dynamics.paper import batch_Y1
+from ..exceptions import NonPhysicalParameterError
+from ..model.loading import RobotModel
 from .excitation import (
     Excitation,
     MassErrorPrediction,
@@ -56,10 +60,6 @@ from .excitation import (
     mass_gradient,
     noise_matrix,
 )
-from .icl import StackPolicy
-from .model import RobotModel
-from .paper import batch_Y1
-from .trajectory import CosineTrajectory, JointCosines
 
 __all__ = [
     "REVERSAL_MODES",
@@ -467,9 +467,9 @@ class DesignResult:
             ``"lambda_min"``, log(predicted mass error² [kg²]) for ``"mass"``.
         log_lambda_min: log λ_min{Σ(horizon)} at the design rate (the windows counted by
             the design: reversal-free if ``settings.skip_reversals``).
-        excitation: :func:`rassor_pin.excitation.excitation` at 1 kHz over the horizon
+        excitation: :func:`rassor_pin.design.excitation.excitation` at 1 kHz over the horizon
             (weighted by the ``policy`` given, default 1 per sample, every window).
-        prediction: :func:`rassor_pin.excitation.mass_error_prediction` over the horizon
+        prediction: :func:`rassor_pin.design.excitation.mass_error_prediction` over the horizon
             with the settings' noise levels.
         constraints: The constraints designed for.
         report: :func:`check_constraints` over max(horizon, one period) at 5 kHz.
@@ -679,7 +679,7 @@ class _Problem:
         return self._stack(x)[0]
 
     def _noise(self, q: np.ndarray) -> np.ndarray:
-        """N of :func:`rassor_pin.excitation.noise_matrix` for the kept windows."""
+        """N of :func:`rassor_pin.design.excitation.noise_matrix` for the kept windows."""
         return self.weight * noise_matrix(q, self._count, self.settings.dq_noise_std)
 
     def _soft(self, S: np.ndarray) -> tuple[float, np.ndarray]:

@@ -1,7 +1,7 @@
 """URDF variants of an arm + drum robot: other arm length, masses, drum offset, friction.
 
 A variant is built with yourdfpy from a source URDF (the shipped ``urdf/rassor.urdf`` by
-default, or your robot's), validated with :func:`rassor_pin.model.load_model` and returned
+default, or your robot's), validated with :func:`rassor_pin.model.loading.load_model` and returned
 as URDF text; the source file is never modified. What each setting changes, in the source's
 own frames (the paper's conventions, checked by ``load_model``):
 
@@ -47,9 +47,9 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
-from .exceptions import NonPhysicalParameterError, OutputExistsError, UrdfError, UrdfParseError
-from .model import LUNAR_GRAVITY, REGOLITH_LINK, RobotModel, load_model, urdf_path
-from .theta import THETA_NAMES
+from ..exceptions import NonPhysicalParameterError, OutputExistsError, UrdfError, UrdfParseError
+from ..params import THETA_NAMES
+from .loading import LUNAR_GRAVITY, REGOLITH_LINK, RobotModel, load_model, urdf_path
 
 __all__ = [
     "Variant",
@@ -601,7 +601,7 @@ def _to_text(urdf: yourdfpy.URDF, header: str) -> str:
 def _header(
     path: Path | None, settings: VariantSettings, robot: RobotModel, offset: np.ndarray
 ) -> str:
-    from . import __version__
+    from .. import __version__
 
     c = robot.constants
     th = robot.theta

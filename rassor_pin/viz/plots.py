@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .simulation import SimulationResult
-from .summary import mass_history
-from .theta import THETA_NAMES
+from ..params import THETA_NAMES
+from ..sim.simulation import SimulationResult
+from ..sim.summary import mass_history
 
 __all__ = [
     "PAPER_FIGURES",

@@ -1,0 +1,1 @@
+"""Files: the measured-log CSV format and a run's result files."""

@@ -1,0 +1,1 @@
+"""Figures (matplotlib) and meshcat scenes, viewers and HTML export."""
