@@ -13,7 +13,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -35,7 +35,33 @@ THETA_UNITS: tuple[str, ...] = (
 )
 """SI units of θ's entries, in order."""
 
+
+def column_unit(unit: str) -> str:
+    """A unit of :data:`THETA_UNITS` spelled for a CSV column name: ``"kg*m^2"`` →
+    ``"kg_m2"``, ``"N*m*s/rad"`` → ``"Nm_s_rad"``."""
+    return unit.replace("N*m", "Nm").replace("^", "").replace("*", "_").replace("/", "_")
+
+
 N_THETA = len(THETA_NAMES)
+"""Entries of θ."""
+
+N_JOINTS = 2
+"""Joints of the paper's arm: q1 (arm), q2 (drum relative to the arm)."""
+
+I_P1, I_P2, I_P3, I_G1, I_G2 = range(5)
+"""Indices of p1, p2, p3, G1, G2 in θ."""
+
+P = slice(0, 3)
+"""θ[P] = (p1, p2, p3), the inertia parameters [kg·m²]."""
+G = slice(3, 5)
+"""θ[G] = (G1, G2), the gravity parameters [N·m]."""
+FV = slice(5, 7)
+"""θ[FV] = (f_v1, f_v2), viscous friction per joint [N·m·s/rad]."""
+FS = slice(7, 9)
+"""θ[FS] = (f_s1, f_s2), Coulomb friction per joint [N·m]."""
+
+COULOMB_COLUMNS: tuple[int, ...] = tuple(range(FS.start, FS.stop))
+"""θ column of joint i's Coulomb term f_si sgn(q̇_i) (joint order)."""
 
 
 def theta_to_dict(theta: Sequence[float] | np.ndarray) -> dict[str, float]:
@@ -44,14 +70,6 @@ def theta_to_dict(theta: Sequence[float] | np.ndarray) -> dict[str, float]:
     if values.size != N_THETA:
         raise ValueError(f"θ has {N_THETA} entries {THETA_NAMES}, got {values.size}")
     return {name: float(v) for name, v in zip(THETA_NAMES, values, strict=True)}
-
-
-def theta_from_dict(values: Mapping[str, float]) -> np.ndarray:
-    """Inverse of :func:`theta_to_dict`; every key of :data:`THETA_NAMES` is required."""
-    missing = [n for n in THETA_NAMES if n not in values]
-    if missing:
-        raise KeyError(f"θ is missing {missing}; give all of {THETA_NAMES}")
-    return np.array([float(values[n]) for n in THETA_NAMES])
 
 
 def theta_from_physical(

@@ -101,7 +101,7 @@ def test_paper_policy_runs_and_keeps_every_sample(robot):
     # a point every sample once the first window is full (samples 200 …), no reversal filter;
     # λ_min stays below the threshold in 3 s, so the stack never freezes
     assert r.excitation_time is None
-    assert r.stack_points == len(r.t) - 200, f"{r.stack_points=}"
+    assert r.stack_points == len(r.t) - 201, f"{r.stack_points=}"  # windows ending at t > Δt
     assert np.all(np.isfinite(r.theta_hat))
 
 

@@ -123,20 +123,21 @@ def test_vectorized_windows_equal_integral_window(logs, ship):
     q, dq, tau = log.q[:m], np.array(log.dq[:m]), np.array(log.tau[:m])
     inertial, gravity = RegressorBlocks(ship)(q)
     P, Y4 = regressors(inertial, gravity, dq)
-    calY, calT, rev = window_batch(P, Y4, dq, tau[:-1], n, h, n)
+    calY, calT, rev = window_batch(P, Y4, dq, tau[:-1], n, h)  # windows ending at t > Δt
     window = IntegralWindow(n * h, h)
     reg = Regressor(ship)
     for k in range(m):
         b = reg.basis(q[k])
         out = window.push(b.momentum(dq[k]), b.Y4(dq[k]), dq[k], tau[k - 1] if k else tau[0])
-        if k < n:
-            assert out is None
+        if k <= n:
+            assert out is None, f"{k=}"
             continue
         Y_ref, T_ref = out
         scale = np.abs(Y_ref).max()
-        np.testing.assert_allclose(calY[k - n], Y_ref, rtol=0, atol=RTOL_WINDOW * scale)
-        np.testing.assert_allclose(calT[k - n], T_ref, rtol=RTOL_WINDOW, atol=1e-14)
-        assert tuple(rev[k - n]) == window.reversals_per_joint
+        j = k - n - 1
+        np.testing.assert_allclose(calY[j], Y_ref, rtol=0, atol=RTOL_WINDOW * scale)
+        np.testing.assert_allclose(calT[j], T_ref, rtol=RTOL_WINDOW, atol=1e-14)
+        assert tuple(rev[j]) == window.reversals_per_joint, f"{k=}"
 
 
 # --- round trips --------------------------------------------------------------------------
@@ -348,9 +349,9 @@ def test_cli_reports_log_warnings_on_stderr(tmp_path, capsys):
 
 
 def test_estimate_json_roundtrips_through_file(clean_estimate, tmp_path):
-    from rassor_pin.estimation.log import write_outputs
+    from rassor_pin.io.results import write_estimate
 
-    paths = write_outputs(clean_estimate, tmp_path, figures=False)
+    paths = write_estimate(clean_estimate, tmp_path, figures=False)
     assert [p.name for p in paths] == ["estimate.json"]
     obj = json.loads(Path(paths[0]).read_text())
     assert obj["samples_used"] == clean_estimate.samples_used

@@ -125,16 +125,17 @@ def test_integral_regressors_equal_the_online_window():
     P, Y4 = paper.batch_momentum_regressor(q, dq), paper.batch_Y4(q, dq)
     win = IntegralWindow(window, dt)
     m = win.n
-    assert calY.shape == (len(t) - m, 2, 9)
+    assert calY.shape == (len(t) - m - 1, 2, 9)  # windows ending at t > Δt (eq. 19)
     assert 0 < skip.sum() < len(skip)
     for k in range(len(t)):
         out = win.push(P[k], Y4[k], dq[k], np.zeros(2))
-        if k < m:
-            assert out is None
+        if k <= m:
+            assert out is None, f"{k=}"
             continue
         assert out is not None
-        np.testing.assert_allclose(calY[k - m], out[0], rtol=0, atol=1e-12, err_msg=f"{k=}")
-        assert bool(skip[k - m]) == (win.reversals > 0), k
+        j = k - m - 1
+        np.testing.assert_allclose(calY[j], out[0], rtol=0, atol=1e-12, err_msg=f"{k=}")
+        assert bool(skip[j]) == (win.reversals > 0), f"{k=}"
 
 
 def test_paper_trajectory_barely_excites_along_qd():
@@ -163,7 +164,8 @@ def test_weights_follow_the_stack_policy():
     # Σ is a Riemann sum of a smooth integrand: the same to ~1 % at 200 Hz
     np.testing.assert_allclose(b.S, a.S, rtol=0, atol=0.02 * np.abs(a.S).max())
     c = excitation(traj, horizon=5.0, policy=StackPolicy("cumulative", data_gain=1e5))
-    assert c.skipped > 0 and c.points + c.skipped == a.points
+    # rows of reversing joints are left out: some windows lose a row, some both
+    assert c.skipped > 0 and c.points < a.points and c.points + c.skipped > a.points
     assert c.lambda_min_final <= 100 * a.lambda_min_final * (1 + 1e-9)
 
 

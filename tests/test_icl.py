@@ -67,8 +67,9 @@ def test_window_locates_friction_sign_change():
     h = 1e-3
     win = IntegralWindow(2 * h, h)
     z = np.zeros((2, 9))
-    y4 = [np.zeros((2, 9)) for _ in range(3)]
-    dqs = [np.array([0.3, 0.1]), np.array([-0.1, 0.1]), np.array([-0.1, 0.1])]
+    y4 = [np.zeros((2, 9)) for _ in range(4)]
+    # the first point is the window ending at t_3 > Δt = t_2 (eq. 19): periods t_1→t_2, t_2→t_3
+    dqs = [np.array([0.3, 0.1]), np.array([0.3, 0.1]), np.array([-0.1, 0.1]), np.array([-0.1, 0.1])]
     for Y, dq in zip(y4, dqs, strict=True):
         Y[0, 7], Y[1, 8] = np.sign(dq)
     out = None

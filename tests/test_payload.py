@@ -222,23 +222,6 @@ def test_empty_stack_is_not_identifiable() -> None:
     assert "stack" in est.reason
 
 
-def test_as_stack_forms(rng: np.random.Generator) -> None:
-    Y = synthetic_rows(rng, 50)
-    st = make_stack(Y, Y @ THETA_POINT)
-
-    class Hist:
-        S, b, points = st.S, st.b, 50
-
-    for form in (st, (st.S, st.b, 50), {"S": st.S, "b": st.b, "points": 50}, Hist()):
-        got = payload.as_stack(form)
-        assert got is not None
-        np.testing.assert_array_equal(got.S, st.S)
-        assert got.points == 50
-    assert payload.as_stack(None) is None
-    with pytest.raises(ValueError, match="θ columns"):
-        payload.StackData(np.zeros((10, 10)), np.zeros(10), 1)
-
-
 def test_estimate_all_with_stack_gives_uncertainties(rng: np.random.Generator) -> None:
     Y = synthetic_rows(rng, N_WINDOWS)
     T = Y @ THETA_POINT + rng.normal(0.0, SIGMA_T, (N_WINDOWS, 2))

@@ -7,7 +7,7 @@ import json
 import sys
 from typing import Any
 
-from ..sim.summary import jsonable
+from ..io.results import jsonable
 
 
 def add_robot_options(parser: argparse.ArgumentParser, gravity_default: bool = True) -> None:

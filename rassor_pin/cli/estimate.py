@@ -10,9 +10,10 @@ import warnings
 
 from ..control.controller import Gains
 from ..control.icl import POLICIES, StackPolicy
-from ..estimation.log import estimate_log, write_outputs
+from ..estimation.log import estimate_log
 from ..exceptions import ScenarioError
 from ..io.datalog import LogWarning, read_log
+from ..io.results import write_estimate
 from ..model.loading import LUNAR_GRAVITY, load_model
 from .common import add_robot_options, print_json
 
@@ -153,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
             "--gravity 9.81 for a log recorded on Earth",
         )
         result = dataclasses.replace(result, notes=result.notes + extra)
-    written = write_outputs(result, args.out, figures=not args.no_figures) if args.out else []
+    written = write_estimate(result, args.out, figures=not args.no_figures) if args.out else []
     for w in result.warnings:
         print(f"rassor-pin estimate: warning: {w}", file=sys.stderr)
     if args.json:

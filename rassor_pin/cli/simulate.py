@@ -9,8 +9,9 @@ from pathlib import Path
 
 from ..control.icl import POLICIES
 from ..exceptions import ScenarioError
+from ..io.results import write_json, write_timeseries
 from ..sim.scenario import default_scenario, load_scenario, run_scenario
-from ..sim.summary import summarize, write_timeseries
+from ..sim.summary import summarize
 from .common import print_json
 
 
@@ -102,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        summary.write_json(out / "summary.json")
+        write_json(out / "summary.json", summary.to_dict())
         (out / "scenario.toml").write_text(sc.to_toml())
         write_timeseries(result, out / "timeseries.csv")
         from ..io.datalog import write_log

@@ -1,10 +1,15 @@
 """Integral concurrent learning (paper §III): the integral window, the history stack and the
-update law (26).
+update law (26). The one implementation of the ICL maths; every other module (the offline
+replays of :mod:`rassor_pin.estimation`, the excitation design of :mod:`rassor_pin.design`)
+calls it.
 
 * :class:`IntegralWindow` turns samples into (𝒴, 𝒯) over the last Δt (eqs 19–25) without
-  q̈: 𝒴(t) = Y3(q(t), q̇(t), q(t − Δt), q̇(t − Δt)) + ∫ Y4 dσ, 𝒯(t) = ∫ τ dσ.
+  q̈: 𝒴(t) = Y3(q(t), q̇(t), q(t − Δt), q̇(t − Δt)) + ∫ Y4 dσ, 𝒯(t) = ∫ τ dσ, for t > Δt
+  (eq. 19: 𝒴 = 0 on [0, Δt], so the first point is the window ending one period after Δt).
+  :func:`window_batch` is its vectorized twin for recorded data (tested equal).
 * :class:`HistoryStack` accumulates Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ under a
-  :class:`StackPolicy`, and watches λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ}.
+  :class:`StackPolicy`, and watches λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ}; :meth:`HistoryStack.snapshot` gives the
+  :class:`StackData` the estimators read.
 * :class:`ICLEstimator` integrates θ̂̇ = Γ Y2ᵀ r + k_icl Γ Σ 𝒴ᵢᵀ(𝒯ᵢ − 𝒴ᵢ θ̂) (eq. 26) with
   the linear ICL term implicit (backward Euler), so it is stable for any stack size, data
   rate and duration: as data accumulates k_icl Γ Σ grows without bound and an explicit step
@@ -13,17 +18,23 @@ update law (26).
 Quadrature: τ is held constant over each control period (zero-order hold), so
 ∫ τ = h Σ τ_j is exact. Y4 is integrated by the trapezoidal rule, except the Coulomb columns
 sgn(q̇), which are integrated exactly for a q̇ linear between samples (a sign change inside a
-period is located, instead of being averaged to 0).
+period is located, instead of being averaged to 0): :func:`coulomb_integrals`.
+
+Shapes are general: ``n_joints`` rows (joints) and ``n_params`` columns, with the Coulomb
+column of each joint given (default: the paper's θ, 2 × 9, columns
+:data:`rassor_pin.params.COULOMB_COLUMNS`). The streaming classes work in one preallocated
+:class:`Workspace`: a control step allocates nothing.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import N_THETA
+from ..params import COULOMB_COLUMNS, N_JOINTS, N_THETA
 from . import _icl_kernels as _k
 
 __all__ = [
@@ -31,27 +42,39 @@ __all__ = [
     "HistoryStack",
     "ICLEstimator",
     "IntegralWindow",
+    "StackData",
     "StackPolicy",
+    "Workspace",
+    "coulomb_integrals",
+    "excitation_time",
+    "is_excited",
     "lambda_min",
     "mask_reversals",
+    "sign_changes",
     "window_batch",
+    "window_reversals",
     "window_samples",
 ]
 
 POLICIES = ("paper", "cumulative")
 """Names of the history-stack policies, see :class:`StackPolicy`."""
 
+WINDOW_TOL = 1e-9
+"""Relative tolerance to which Δt must be a whole number of sample periods."""
+
 
 def window_samples(window: float, dt: float) -> int:
     """Periods per window, n = Δt / h.
 
     Raises:
-        ValueError: h <= 0, or Δt not a whole number (>= 1) of periods (to 1e-9 relative).
+        ValueError: h <= 0, or Δt not a whole number (>= 1) of periods (to :data:`WINDOW_TOL`).
     """
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"sample period dt = {dt!r} s must be > 0")
+    if not (window > 0 and math.isfinite(window)):
+        raise ValueError(f"window Δt = {window!r} s must be > 0")
     n = round(window / dt)
-    if n < 1 or abs(n * dt - window) > 1e-9 * max(window, dt):
+    if n < 1 or abs(n * dt - window) > WINDOW_TOL * max(window, dt):
         raise ValueError(
             f"window Δt = {window!r} s must be a whole number (>= 1) of sample periods "
             f"dt = {dt!r} s; choose Δt = {max(n, 1) * dt:g} s or another rate"
@@ -59,14 +82,230 @@ def window_samples(window: float, dt: float) -> int:
     return int(n)
 
 
-def _f64(x: np.ndarray) -> np.ndarray:
-    """x as a float64 array (no copy when it already is one)."""
-    return x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, float)
+# --- the Coulomb sign across a period ----------------------------------------------------------
+
+
+def sign_changes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Where sgn(a) ≠ sgn(b), elementwise: a velocity reversal, start or stop inside the
+    period from a to b (sgn(0) = 0). Vectorized twin of the kernel ``sign_changed``; no
+    product, so no underflow for tiny rates."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return ((a > 0.0) != (b > 0.0)) | ((a < 0.0) != (b < 0.0))
+
+
+def coulomb_integrals(a: np.ndarray, b: np.ndarray, h: float) -> np.ndarray:
+    """∫ sgn(v) over a period h for v linear from a to b, elementwise (exact). Vectorized twin
+    of the kernel ``coulomb_period``."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    out = h * np.sign(a)
+    sw = sign_changes(a, b)
+    if np.any(sw):
+        aa, bb = a[sw], b[sw]
+        fr = np.abs(aa) / (np.abs(aa) + np.abs(bb))
+        out[sw] = h * (fr * np.sign(aa) + (1.0 - fr) * np.sign(bb))
+    return out
+
+
+# --- eigenvalue tests ----------------------------------------------------------------------------
 
 
 def lambda_min(S: np.ndarray) -> float:
     """Smallest eigenvalue of a symmetric matrix."""
     return float(np.linalg.eigvalsh(S)[0])
+
+
+def is_excited(S: np.ndarray, threshold: float) -> bool:
+    """λ_min(S) >= threshold, by a Cholesky factorization of S − threshold·I (the test the
+    stack runs after every point)."""
+    S = np.ascontiguousarray(S, dtype=float)
+    return bool(_k.is_above(S, float(threshold), np.empty_like(S), np.empty_like(S)))
+
+
+def excitation_time(t: np.ndarray, lam: np.ndarray, threshold: float) -> float | None:
+    """First time at which λ_min reaches ``threshold`` (``None`` if never). λ_min of a growing
+    stack never decreases, so this is also the time from which it stays above."""
+    hit = np.flatnonzero(np.asarray(lam) >= threshold)
+    return float(np.asarray(t)[hit[0]]) if hit.size else None
+
+
+# --- the stack policy and the stack's data --------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StackPolicy:
+    """How data enter the history stack.
+
+    Attributes:
+        name: ``"paper"``: a point every controller sample, each of weight 1, until
+            λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} reaches ``lambda_stop``, then frozen (paper §V).
+            ``"cumulative"`` (the default): a point every sample with weight
+            ``data_gain``·h [1/s · s], so Σ is a time integral whose size does not depend on
+            the data rate, and the stack never freezes (more data keeps averaging noise);
+            meant to run with the implicit update.
+        lambda_stop: λ_min threshold (units of Σ) at which the paper policy stops adding data;
+            for the cumulative policy it only marks the excitation time.
+        data_gain: Weight per second of data of the cumulative policy [1/s].
+        skip_reversals: Leave out, from each window, the rows (joints) whose velocity changes
+            sign inside it (the whole window if every row does). Near q̇ = 0 Coulomb friction
+            is set-valued (stiction, or chattering of the sgn(q̇) feed-forward), so samples
+            cannot integrate it, and the unknown friction torque is in that joint's row of
+            𝒯 only: such rows carry errors that a cumulative stack would keep forever, while
+            the other joint's row stays exact (so a joint held still does not starve the
+            stack). ``None``: on for ``"cumulative"``, off for ``"paper"`` (which takes every
+            sample).
+    """
+
+    name: str = "cumulative"
+    lambda_stop: float = 20.0
+    data_gain: float = 1e5
+    skip_reversals: bool | None = None
+
+    def __post_init__(self) -> None:
+        if self.name not in POLICIES:
+            raise ValueError(f"policy {self.name!r} is not one of {POLICIES}")
+        if not (self.lambda_stop > 0 and math.isfinite(self.lambda_stop)):
+            raise ValueError(f"lambda_stop = {self.lambda_stop!r} must be > 0")
+        if not (self.data_gain > 0 and math.isfinite(self.data_gain)):
+            raise ValueError(f"data_gain = {self.data_gain!r} 1/s must be > 0")
+
+    @property
+    def skips_reversals(self) -> bool:
+        """Whether rows containing a velocity reversal are left out."""
+        if self.skip_reversals is None:
+            return self.name != "paper"
+        return self.skip_reversals
+
+    @property
+    def freezes(self) -> bool:
+        """Whether the stack stops taking data once excited (the paper policy)."""
+        return self.name == "paper"
+
+    def weight(self, h: float) -> float:
+        """Weight w of each point at sample period h [s]: 1 (paper) or data_gain·h."""
+        return 1.0 if self.name == "paper" else self.data_gain * h
+
+    def reached(self, lam: float) -> bool:
+        """Whether λ_min = ``lam`` of the weighted stack has reached ``lambda_stop``."""
+        return lam >= self.lambda_stop
+
+
+@dataclass(frozen=True, eq=False)
+class StackData:
+    """The normal equations of the ICL data: S = Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, b = Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
+
+    The first ``n_theta`` columns are the model's parameters (θ's 9 by default); ``extra``
+    names nuisance columns appended after them (e.g. a torque-sensor offset per joint, whose
+    𝒴 column is Δt on its joint's row).
+
+    Attributes:
+        S: Shape (n_theta + k, n_theta + k).
+        b: Shape (n_theta + k,).
+        points: Number of data points (windows) in the sums.
+        extra: Names of the k nuisance columns, SI unit in the name.
+        tss: Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ if known (not needed by the estimators).
+        weight: The weight w of each point.
+    """
+
+    S: np.ndarray
+    b: np.ndarray
+    points: int
+    extra: tuple[str, ...] = ()
+    tss: float | None = None
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        n = self.S.shape[0] if self.S.ndim == 2 else -1
+        if self.S.shape != (n, n) or self.b.shape != (n,) or n <= len(self.extra):
+            raise ValueError(
+                f"stack S {self.S.shape} and b {self.b.shape} do not match a square system "
+                f"with {len(self.extra)} extra columns {self.extra}"
+            )
+
+    @property
+    def n_theta(self) -> int:
+        """Columns of the model's parameters (before the nuisance columns)."""
+        return self.S.shape[0] - len(self.extra)
+
+    def theta_block(self) -> StackData:
+        """The stack without its nuisance columns."""
+        if not self.extra:
+            return self
+        k = self.n_theta
+        return StackData(self.S[:k, :k].copy(), self.b[:k].copy(), self.points, weight=self.weight)
+
+    def lambda_min(self) -> float:
+        """λ_min of the θ block."""
+        k = self.n_theta
+        return lambda_min(self.S[:k, :k])
+
+
+# --- the workspace -------------------------------------------------------------------------------
+
+
+class Workspace:
+    """The preallocated state of a window, a stack and an update law (see
+    :mod:`rassor_pin.control._icl_kernels` for the layout).
+
+    Args:
+        n_joints: Rows of 𝒴.
+        n_params: Columns of 𝒴.
+        n: Periods per window.
+        dt: Sample period h [s].
+        coulomb_columns: Column of each joint's Coulomb term (``-1``: none).
+    """
+
+    def __init__(
+        self, n_joints: int, n_params: int, n: int, dt: float, coulomb_columns: Sequence[int]
+    ) -> None:
+        cols = np.asarray(coulomb_columns, dtype=np.int64).reshape(-1)
+        if cols.size != n_joints or np.any(cols >= n_params) or np.any(cols < -1):
+            raise ValueError(
+                f"coulomb_columns {cols.tolist()} must give one column in [-1, {n_params}) "
+                f"per joint ({n_joints} joints)"
+            )
+        starts = _k.offsets(n_joints, n_params, n)
+        self.f = np.zeros(int(starts[-1]))
+        self.i = np.zeros(_k.O_END + 2 * n_joints, dtype=np.int64)
+        self.i[[_k.H_NJ, _k.H_NP, _k.H_N]] = (n_joints, n_params, n)
+        self.i[_k.O_FIRST : _k.O_END] = starts[:-1]
+        self.i[_k.O_END + n_joints :] = cols
+        self.i[_k.H_CHECK] = 1
+        self.f[_k.F_H] = dt
+        self.shape = (n_joints, n_params)
+        self.n = n
+        self._starts = starts
+
+    def view(self, name: str, *shape: int) -> np.ndarray:
+        """The region ``name`` of the float buffer, as an array of ``shape`` (a view)."""
+        k = _k.REGIONS.index(name)
+        return self.f[self._starts[k] : self._starts[k + 1]].reshape(shape)
+
+    def reversals(self) -> np.ndarray:
+        """Per joint, the periods inside the current window in which q̇ changed sign (a copy)."""
+        nj = self.shape[0]
+        return self.i[_k.O_END : _k.O_END + nj].copy()
+
+    def reset_window(self) -> None:
+        """Empty the integral window (a new log segment); the stack is kept."""
+        n, (nj, npar) = self.n, self.shape
+        for name, shape in (
+            ("P", (n + 1, nj, npar)),
+            ("dY", (n, nj, npar)),
+            ("dT", (n, nj)),
+            ("cross", (n, nj)),
+            ("sumY", (nj, npar)),
+            ("sumT", (nj,)),
+            ("prevY4", (nj, npar)),
+            ("prevdq", (nj,)),
+        ):
+            self.view(name, *shape)[...] = 0.0
+        self.i[[_k.H_COUNT, _k.H_HAS_PREV]] = 0
+        self.i[_k.O_END : _k.O_END + nj] = 0
+
+
+# --- the streaming window -------------------------------------------------------------------------
 
 
 class IntegralWindow:
@@ -77,90 +316,82 @@ class IntegralWindow:
 
     Args:
         window: Δt [s].
-        dt: Sample period h [s]; Δt must be a whole number of periods (to 1e-9 relative).
+        dt: Sample period h [s]; Δt must be a whole number of periods.
+        n_joints, n_params: Shape of 𝒴 (default the paper's 2 × 9).
+        coulomb_columns: Column of each joint's Coulomb term (default θ's f_s1, f_s2).
+        workspace: Share this workspace (an :class:`ICLEstimator`'s); a new one by default.
 
     Raises:
         ValueError: Δt < h or not a multiple of h.
     """
 
-    def __init__(self, window: float, dt: float) -> None:
+    def __init__(
+        self,
+        window: float,
+        dt: float,
+        n_joints: int = N_JOINTS,
+        n_params: int = N_THETA,
+        coulomb_columns: Sequence[int] = COULOMB_COLUMNS,
+        workspace: Workspace | None = None,
+    ) -> None:
         n = window_samples(window, dt)
         self.window = float(window)
         self.dt = float(dt)
         self.n = n
-        self._P = np.zeros((n + 1, 2, N_THETA))  # momentum regressors, ring of n + 1
-        self._dY = np.zeros((n, 2, N_THETA))  # ∫Y4 over each period, ring of n
-        self._dT = np.zeros((n, 2))  # ∫τ over each period
-        self._cross = np.zeros((n, 2), dtype=np.bool_)  # a joint's q̇ changed sign in a period
-        self._sumY = np.zeros((2, N_THETA))
-        self._sumT = np.zeros(2)
-        self._prev_Y4 = np.zeros((2, N_THETA))
-        self._prev_dq = np.zeros(2)
-        self._ints = np.zeros(4, dtype=np.int64)  # count, reversals 1, has_prev, reversals 2
-        self.calY = np.zeros((2, N_THETA))  # the last full window's 𝒴
-        self.calT = np.zeros(2)  # ... and 𝒯
+        self.ws = workspace or Workspace(n_joints, n_params, n, dt, coulomb_columns)
+        nj, npar = self.ws.shape
+        self.calY = self.ws.view("calY", nj, npar)
+        """𝒴 of the last full window (a view, overwritten by the next push)."""
+        self.calT = self.ws.view("calT", nj)
+        """𝒯 of the last full window (a view)."""
 
     @property
     def count(self) -> int:
         """Samples pushed."""
-        return int(self._ints[0])
+        return int(self.ws.i[_k.H_COUNT])
 
     @property
     def reversals(self) -> int:
         """Periods inside the current window in which a joint's q̇ changed sign, summed over
         the joints."""
-        return int(self._ints[1] + self._ints[3])
+        return int(self.ws.reversals().sum())
 
     @property
-    def reversals_per_joint(self) -> tuple[int, int]:
+    def reversals_per_joint(self) -> tuple[int, ...]:
         """The same per joint."""
-        return int(self._ints[1]), int(self._ints[3])
+        return tuple(int(x) for x in self.ws.reversals())
 
     @property
     def full(self) -> bool:
-        """Whether Δt of data is in the window (t > Δt in eq. 19)."""
-        return self.count > self.n
+        """Whether the last push gave a point: more than Δt of data (t > Δt in eq. 19)."""
+        return self.count > self.n + 1
 
     def push_inplace(
         self, momentum: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau_interval: np.ndarray
     ) -> bool:
         """Like :meth:`push`, leaving (𝒴, 𝒯) in :attr:`calY`, :attr:`calT`; returns
-        whether they hold a full window."""
-        return bool(
-            _k.window_push(
-                self._P,
-                self._dY,
-                self._dT,
-                self._cross,
-                self._sumY,
-                self._sumT,
-                self._prev_Y4,
-                self._prev_dq,
-                self._ints,
-                self.dt,
-                momentum,
-                Y4,
-                np.asarray(dq, dtype=float),
-                np.asarray(tau_interval, dtype=float),
-                self.calY,
-                self.calT,
-            )
-        )
+        whether they hold a window."""
+        return bool(_k.window_push(self.ws.f, self.ws.i, momentum, Y4, dq, tau_interval))
 
     def push(
         self, momentum: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau_interval: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Add the sample at t_k; returns (𝒴_k (2, 9), 𝒯_k (2,)) once the window is full.
+        """Add the sample at t_k; returns copies of (𝒴_k, 𝒯_k) once t_k > Δt.
 
         Args:
-            momentum: Regressor of M(q_k) q̇_k, shape (2, 9).
-            Y4: Y4(q_k, q̇_k), shape (2, 9).
+            momentum: Regressor of M(q_k) q̇_k, shape (n_joints, n_params).
+            Y4: Y4(q_k, q̇_k), same shape.
             dq: q̇_k [rad/s] (for locating friction sign changes).
             tau_interval: Torque applied over [t_{k−1}, t_k] [N·m] (ignored for k = 0).
         """
-        if self.push_inplace(momentum, Y4, dq, tau_interval):
+        args = [np.ascontiguousarray(x, dtype=float) for x in (momentum, Y4, dq, tau_interval)]
+        if self.push_inplace(*args):
             return self.calY.copy(), self.calT.copy()
         return None
+
+    def reset(self) -> None:
+        """Empty the window (e.g. at a gap in a log)."""
+        self.ws.reset_window()
 
 
 def window_batch(
@@ -171,164 +402,163 @@ def window_batch(
     n: int,
     h: float,
     first: int | None = None,
+    coulomb_columns: Sequence[int] = COULOMB_COLUMNS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vectorized :class:`IntegralWindow`: (𝒴, 𝒯, reversals) of every full window of a log.
+    """Vectorized :class:`IntegralWindow`: (𝒴, 𝒯, reversals) of every window of a log.
 
     The same arithmetic as :meth:`IntegralWindow.push` (trapezoidal ∫Y4, the Coulomb columns
-    integrated exactly across a sign change of a linearly interpolated q̇, ∫τ = h Σ τ under a
-    zero-order hold), for offline replays of recorded data.
+    by :func:`coulomb_integrals`, ∫τ = h Σ τ under a zero-order hold), for recorded data.
 
     Args:
-        momentum: M(q_k) q̇_k regressors, shape (N, 2, 9).
-        Y4: Y4(q_k, q̇_k), shape (N, 2, 9).
-        dq: q̇_k [rad/s], shape (N, 2).
-        tau_interval: Torque applied over [t_j, t_{j+1}] [N·m], shape (N − 1, 2).
+        momentum: M(q_k) q̇_k regressors, shape (N, n_joints, n_params).
+        Y4: Y4(q_k, q̇_k), same shape.
+        dq: q̇_k [rad/s], shape (N, n_joints).
+        tau_interval: Torque applied over [t_j, t_{j+1}] [N·m], shape (N − 1, n_joints).
         n: Periods per window (:func:`window_samples`).
         h: Sample period [s].
-        first: First sample whose window is returned (default n; must be >= n).
+        first: First sample whose window is returned (default n + 1, the first t > Δt of
+            eq. 19; must be >= n).
+        coulomb_columns: Column of each joint's Coulomb term (``-1``: none).
 
     Returns:
-        𝒴 (m, 2, 9), 𝒯 (m, 2) [N·m·s] and, per joint, the number of periods with a velocity
-        sign change in each window (m, 2), for the windows ending at samples first … N − 1.
+        𝒴 (m, n_joints, n_params), 𝒯 (m, n_joints) [N·m·s] and, per joint, the number of
+        periods with a velocity sign change in each window (m, n_joints), for the windows
+        ending at samples first … N − 1.
     """
-    first = n if first is None else first
+    first = n + 1 if first is None else first
+    if first < n:
+        raise ValueError(f"first = {first} must be >= the window's {n} periods")
+    dq = np.asarray(dq, dtype=float)
     inc = 0.5 * h * (Y4[:-1] + Y4[1:])  # period j → j + 1, stored at j
-    crossed = np.zeros((inc.shape[0], 2), dtype=np.int64)
-    for i in (0, 1):
-        a, c = dq[:-1, i], dq[1:, i]
-        sw = ((a < 0.0) & (c > 0.0)) | ((c < 0.0) & (a > 0.0)) | ((a == 0.0) != (c == 0.0))
-        if np.any(sw):
-            aa, cc = a[sw], c[sw]
-            fr = np.abs(aa) / (np.abs(aa) + np.abs(cc))
-            inc[sw, i, 7 + i] = h * (fr * np.sign(aa) + (1.0 - fr) * np.sign(cc))
-            crossed[:, i] = sw
+    a, c = dq[:-1], dq[1:]
+    crossed = sign_changes(a, c)
+    for r, col in enumerate(coulomb_columns):
+        if col >= 0:
+            sw = crossed[:, r]
+            inc[sw, r, col] = coulomb_integrals(a[sw, r], c[sw, r], h)
     dT = h * np.asarray(tau_interval, dtype=float)
-    cY = np.concatenate([np.zeros((1, 2, N_THETA)), np.cumsum(inc, axis=0)])
-    cT = np.concatenate([np.zeros((1, 2)), np.cumsum(dT, axis=0)])
-    cR = np.concatenate([np.zeros((1, 2), dtype=np.int64), np.cumsum(crossed, axis=0)])
     ks = np.arange(first, momentum.shape[0])
-    calY = momentum[ks] - momentum[ks - n] + (cY[ks] - cY[ks - n])
-    calT = cT[ks] - cT[ks - n]
-    return calY, calT, cR[ks] - cR[ks - n]
+    calY = momentum[ks] - momentum[ks - n] + _window_sums(inc, ks, n)
+    calT = _window_sums(dT, ks, n)
+    return calY, calT, _window_sums(crossed.astype(np.int64), ks, n)
+
+
+def _window_sums(per_period: np.ndarray, ks: np.ndarray, n: int) -> np.ndarray:
+    """Σ of the per-period values (period j: t_j → t_{j+1}, at index j) over the n periods
+    of each window ending at sample k ∈ ks."""
+    c = np.concatenate([np.zeros((1, *per_period.shape[1:]), per_period.dtype), per_period])
+    np.cumsum(c, axis=0, out=c)
+    return c[ks] - c[ks - n]
+
+
+def window_reversals(dq: np.ndarray, n: int, first: int | None = None) -> np.ndarray:
+    """Per joint, the periods with a velocity sign change (:func:`sign_changes`) inside each
+    window ending at samples first … N − 1 (default first = n + 1, as :func:`window_batch`);
+    shape (m, n_joints)."""
+    first = n + 1 if first is None else first
+    dq = np.asarray(dq, dtype=float)
+    crossed = sign_changes(dq[:-1], dq[1:]).astype(np.int64)
+    return _window_sums(crossed, np.arange(first, dq.shape[0]), n)
 
 
 def mask_reversals(
     calY: np.ndarray, calT: np.ndarray, reversals: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Zero the rows of joints that reversed inside their window (``skip_reversals``).
+    """Zero the rows of joints that reversed inside their window (what the stack does under
+    ``skip_reversals``).
 
     Args:
-        calY: 𝒴, shape (m, 2, 9).
-        calT: 𝒯, shape (m, 2).
-        reversals: Per-joint reversal counts from :func:`window_batch`, shape (m, 2).
+        calY: 𝒴, shape (m, n_joints, n_params).
+        calT: 𝒯, shape (m, n_joints).
+        reversals: Per-joint reversal counts from :func:`window_batch`, shape (m, n_joints).
 
     Returns:
-        (𝒴, 𝒯, rows, keep): copies with those rows zeroed; ``rows`` (m, 2) is True for the
-        rows kept, ``keep`` (m,) for the windows with at least one row left.
+        (𝒴, 𝒯, rows, keep): copies with those rows zeroed; ``rows`` (m, n_joints) is True for
+        the rows kept, ``keep`` (m,) for the windows with at least one row left.
     """
     rows = np.asarray(reversals) == 0
     return calY * rows[:, :, None], calT * rows, rows, rows.any(axis=1)
 
 
-@dataclass(frozen=True)
-class StackPolicy:
-    """How data enter the history stack.
-
-    Attributes:
-        skip_reversals: Leave out, from each window, the rows (joints) whose velocity changes
-            sign inside it (the whole window if both do). Near q̇ = 0 Coulomb friction is
-            set-valued (stiction, or chattering of the sgn(q̇) feed-forward), so samples
-            cannot integrate it, and the unknown friction torque is in that joint's row of
-            𝒯 only: such rows carry errors that a cumulative stack would keep forever, while
-            the other joint's row stays exact (so a joint held still does not starve the
-            stack). ``None``: on for ``"cumulative"``, off for ``"paper"`` (which takes every
-            sample).
-        name: ``"paper"``: a point every controller sample, each of weight 1, until
-            λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} reaches ``lambda_stop``, then frozen (paper §V).
-            ``"cumulative"`` (the default): a point every sample with weight
-            ``data_gain``·h [1/s · s], so Σ is a time integral whose size does not depend on
-            the data rate, and the stack never freezes (more data keeps averaging noise);
-            meant to run with the implicit update.
-        lambda_stop: λ_min threshold (units of Σ) at which the paper policy stops adding data;
-            for the cumulative policy it only marks the excitation time.
-        data_gain: Weight per second of data of the cumulative policy [1/s].
-    """
-
-    name: str = "cumulative"
-    lambda_stop: float = 20.0
-    data_gain: float = 1e5
-    skip_reversals: bool | None = None
-
-    @property
-    def skips_reversals(self) -> bool:
-        """Whether windows containing a velocity reversal are left out."""
-        if self.skip_reversals is None:
-            return self.name != "paper"
-        return self.skip_reversals
-
-    def __post_init__(self) -> None:
-        if self.name not in POLICIES:
-            raise ValueError(f"policy {self.name!r} is not one of {POLICIES}")
-        if not (self.lambda_stop > 0 and math.isfinite(self.lambda_stop)):
-            raise ValueError(f"lambda_stop = {self.lambda_stop!r} must be > 0")
-        if not (self.data_gain > 0 and math.isfinite(self.data_gain)):
-            raise ValueError(f"data_gain = {self.data_gain!r} 1/s must be > 0")
+# --- the history stack ----------------------------------------------------------------------------
 
 
 class HistoryStack:
     """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ over the selected data points (eq. 26).
 
-    Every point of a policy has the same weight w, so the unweighted sums are kept and
-    scaled on demand.
+    Every point of a policy has the same weight w (:meth:`StackPolicy.weight`), so the
+    unweighted sums are kept and scaled on demand.
 
     Args:
         policy: Which points enter, with which weight.
         dt: Sample period h [s].
+        n_joints, n_params: Shape of 𝒴 (default the paper's 2 × 9).
+        workspace: Share this workspace (an :class:`ICLEstimator`'s); a new one by default.
     """
 
-    def __init__(self, policy: StackPolicy, dt: float) -> None:
+    def __init__(
+        self,
+        policy: StackPolicy,
+        dt: float,
+        n_joints: int = N_JOINTS,
+        n_params: int = N_THETA,
+        workspace: Workspace | None = None,
+    ) -> None:
         self.policy = policy
         self.dt = dt
-        self.weight = 1.0 if policy.name == "paper" else policy.data_gain * dt
-        self.S_raw = np.zeros((N_THETA, N_THETA))
-        self.b_raw = np.zeros(N_THETA)
-        self.points = 0
-        self.frozen = False
+        self.weight = policy.weight(dt)
+        self.ws = workspace or Workspace(n_joints, n_params, 1, dt, [-1] * n_joints)
+        nj, npar = self.ws.shape
+        self.S_raw = self.ws.view("S", npar, npar)
+        """Unweighted Σ 𝒴ᵢᵀ𝒴ᵢ (a view of the workspace)."""
+        self.b_raw = self.ws.view("b", npar)
+        """Unweighted Σ 𝒴ᵢᵀ𝒯ᵢ (a view)."""
         self.excitation_time: float | None = None
-        self._stop_raw = policy.lambda_stop / self.weight
+        self.ws.f[_k.F_STOP] = policy.lambda_stop / self.weight
+        self.ws.i[_k.H_FREEZE] = int(policy.freezes)
+        self.ws.i[_k.H_SKIP] = int(policy.skips_reversals)
+        self._keep = np.ones(nj, dtype=np.bool_)
+
+    @property
+    def points(self) -> int:
+        """Points added."""
+        return int(self.ws.i[_k.H_POINTS])
+
+    @property
+    def frozen(self) -> bool:
+        """Whether the stack takes no more data (the paper policy, once excited)."""
+        return bool(self.ws.i[_k.H_FROZEN])
 
     @property
     def S(self) -> np.ndarray:
-        """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, shape (9, 9)."""
+        """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, shape (n_params, n_params)."""
         return self.weight * self.S_raw
 
     @property
     def b(self) -> np.ndarray:
-        """Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ, shape (9,)."""
+        """Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ, shape (n_params,)."""
         return self.weight * self.b_raw
 
-    def add(self, calY: np.ndarray, calT: np.ndarray, t: float) -> bool:
+    def add(
+        self, calY: np.ndarray, calT: np.ndarray, t: float, rows: np.ndarray | None = None
+    ) -> bool:
         """Offer the point (𝒴, 𝒯) taken at time t [s]; returns whether it was added.
 
-        The excitation time is the first t at which λ_min(S) >= lambda_stop (tested by a
-        Cholesky factorization of S − λ_stop I); the paper policy freezes there.
+        ``rows`` (bool per joint) keeps only those rows. The excitation time is the first t
+        at which λ_min(S) >= lambda_stop (tested by a Cholesky factorization of S − λ_stop I,
+        :func:`is_excited`); the paper policy freezes there.
         """
-        if self.frozen:
-            return False
-        reached = _k.stack_add(
-            self.S_raw,
-            self.b_raw,
-            calY,
-            calT,
-            self.excitation_time is None,
-            self._stop_raw,
-        )
-        self.points += 1
-        if reached:
+        keep = self._keep if rows is None else np.asarray(rows, dtype=np.bool_)
+        calY = np.ascontiguousarray(calY, dtype=float)
+        calT = np.ascontiguousarray(calT, dtype=float)
+        added = bool(_k.stack_add(self.ws.f, self.ws.i, calY, calT, keep))
+        self.note_time(t)
+        return added
+
+    def note_time(self, t: float) -> None:
+        """Record t as the excitation time if the last point reached the threshold."""
+        if self.ws.i[_k.H_REACHED]:
             self.excitation_time = t
-            if self.policy.name == "paper":
-                self.frozen = True
-        return True
 
     def lambda_min(self) -> float:
         """λ_min{Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ}."""
@@ -338,19 +568,28 @@ class HistoryStack:
         """Σ wᵢ 𝒴ᵢᵀ(𝒯ᵢ − 𝒴ᵢ θ) = b − S θ (the ICL term of eq. 26 before k_icl Γ)."""
         return self.weight * (self.b_raw - self.S_raw @ theta)
 
+    def snapshot(self) -> StackData:
+        """The weighted normal equations now, as :class:`StackData` (copies)."""
+        return StackData(self.S, self.b, self.points, weight=self.weight)
+
+
+# --- the update law -------------------------------------------------------------------------------
+
 
 class ICLEstimator:
-    """θ̂ under the update law (26), one control period at a time.
+    """θ̂ under the update law (26), one control period at a time, in one workspace.
 
     Args:
-        gamma: Γ, positive definite, shape (9, 9).
+        gamma: Γ, positive definite, shape (n_params, n_params).
         k_icl: k_icl > 0.
         window: Δt [s].
         dt: Control period h [s].
         policy: History-stack policy.
-        theta0: θ̂(0), shape (9,).
+        theta0: θ̂(0), shape (n_params,).
         implicit: Integrate the ICL term implicitly (default). ``False`` gives explicit
             (forward) Euler, kept for comparison: it diverges once the stack is large.
+        n_joints: Rows of 𝒴 (default 2).
+        coulomb_columns: Column of each joint's Coulomb term (default θ's f_s1, f_s2).
     """
 
     def __init__(
@@ -362,22 +601,27 @@ class ICLEstimator:
         policy: StackPolicy,
         theta0: np.ndarray,
         implicit: bool = True,
+        n_joints: int = N_JOINTS,
+        coulomb_columns: Sequence[int] = COULOMB_COLUMNS,
     ) -> None:
-        self.gamma = np.asarray(gamma, dtype=float)
+        gamma = np.asarray(gamma, dtype=float)
+        npar = gamma.shape[0]
         self.k_icl = float(k_icl)
         self.dt = float(dt)
-        self.window = IntegralWindow(window, dt)
-        self.stack = HistoryStack(policy, dt)
-        self.theta_hat = np.array(theta0, dtype=float)
         self.implicit = implicit
-        self._skip_reversals = policy.skips_reversals
-        # Implicit step, written symmetric positive definite for a Cholesky solve:
-        # (Γ⁻¹ + h k_icl S) θ̂⁺ = Γ⁻¹ θ̂ + h (Y2ᵀ r + k_icl b).
-        self._Ginv = np.linalg.inv(self.gamma)
-        self._Ginv = 0.5 * (self._Ginv + self._Ginv.T)
-        self._hkw = self.dt * self.k_icl * self.stack.weight
-        self._L = np.zeros((N_THETA, N_THETA))  # Cholesky factor while S is unchanged
-        self._factored = False
+        ws = Workspace(n_joints, npar, window_samples(window, dt), dt, coulomb_columns)
+        self.ws = ws
+        self.window = IntegralWindow(window, dt, workspace=ws)
+        self.stack = HistoryStack(policy, dt, workspace=ws)
+        self.gamma = ws.view("G", npar, npar)
+        self.gamma[...] = gamma
+        Ginv = np.linalg.inv(gamma)
+        ws.view("Ginv", npar, npar)[...] = 0.5 * (Ginv + Ginv.T)
+        self.theta_hat = ws.view("theta", npar)
+        """θ̂ (a view of the workspace, updated in place by :meth:`update`)."""
+        self.theta_hat[...] = np.asarray(theta0, dtype=float)
+        ws.f[_k.F_HKW] = self.dt * self.k_icl * self.stack.weight
+        ws.i[_k.H_IMPLICIT] = int(implicit)
 
     def update(
         self,
@@ -388,54 +632,29 @@ class ICLEstimator:
         tau_interval: np.ndarray,
         gradient: np.ndarray,
     ) -> np.ndarray:
-        """Add the sample at t [s] and advance θ̂ over one period; returns θ̂(t + h).
+        """Add the sample at t [s] and advance θ̂ over one period; returns θ̂(t + h) (the
+        estimator's own array, updated in place: copy it to keep it).
+
+        All arrays must be contiguous float64 (the controller's workspace is).
 
         Args:
             t: Sample time [s].
-            momentum: M(q) q̇ regressor at t, shape (2, 9).
-            Y4: Y4(q, q̇) at t, shape (2, 9).
+            momentum: M(q) q̇ regressor at t, shape (n_joints, n_params).
+            Y4: Y4(q, q̇) at t, same shape.
             dq: Measured q̇ at t [rad/s].
             tau_interval: Torque applied over the previous period [N·m].
-            gradient: Y2ᵀ r at t, shape (9,) (the tracking-error term of eq. 26).
+            gradient: Y2ᵀ r at t, shape (n_params,) (the tracking-error term of eq. 26).
+
+        Raises:
+            numpy.linalg.LinAlgError: Γ⁻¹ + h k_icl S is not positive definite.
         """
-        win = self.window
-        changed = False
-        if win.push_inplace(momentum, Y4, dq, tau_interval):
-            if self._skip_reversals and win.reversals > 0:
-                r1, r2 = win.reversals_per_joint
-                if not (r1 and r2):  # keep the row of the joint that did not reverse
-                    calY, calT = win.calY.copy(), win.calT.copy()
-                    i = 0 if r1 else 1
-                    calY[i] = 0.0
-                    calT[i] = 0.0
-                    changed = self.stack.add(calY, calT, t)
-            else:
-                changed = self.stack.add(win.calY, win.calT, t)
-        stack = self.stack
-        th = self.theta_hat
-        h = self.dt
-        if self.implicit:
-            th_new = np.empty(N_THETA)
-            refactor = changed or not self._factored
-            if not _k.implicit_step(
-                self._Ginv,
-                stack.S_raw,
-                stack.b_raw,
-                th,
-                gradient,
-                h,
-                self._hkw,
-                refactor,
-                self._L,
-                th_new,
-            ):
-                raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")
-            self._factored = True
-        else:
-            th_new = (
-                th
-                + h * (self.gamma @ gradient)
-                + self._hkw * (self.gamma @ (stack.b_raw - stack.S_raw @ th))
-            )
-        self.theta_hat = th_new
-        return th_new
+        ws = self.ws
+        if not _k.icl_step(ws.f, ws.i, momentum, Y4, dq, tau_interval, gradient):
+            raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")
+        if ws.i[_k.H_REACHED]:
+            self.stack.excitation_time = t
+        return self.theta_hat
+
+    def reset_window(self) -> None:
+        """Empty the integral window (a gap in the data); stack and θ̂ are kept."""
+        self.ws.reset_window()

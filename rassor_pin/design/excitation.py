@@ -34,10 +34,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control.icl import StackPolicy, window_samples
+from ..control.icl import (
+    StackPolicy,
+    excitation_time,
+    mask_reversals,
+    window_batch,
+    window_reversals,
+    window_samples,
+)
 from ..control.trajectory import CosineTrajectory
 from ..dynamics.paper import batch_momentum_regressor, batch_Y4
-from ..params import N_THETA, THETA_NAMES
+from ..params import I_G2, I_P2, N_THETA, THETA_NAMES
 
 __all__ = [
     "REFERENCE_RATE",
@@ -60,69 +67,59 @@ def stack_weight(rate: float, policy: StackPolicy | None = None) -> float:
     """Weight w of each stack point at ``rate`` [Hz].
 
     ``None``: 1 per sample at :data:`REFERENCE_RATE` (w = 1000/rate), i.e. the paper's stack
-    at 1 kHz, whatever the rate used to evaluate it. A policy: as
-    :class:`rassor_pin.control.icl.HistoryStack` does (``"paper"``: 1 per sample, ``"cumulative"``:
-    data_gain / rate).
+    at 1 kHz, whatever the rate used to evaluate it. A policy: its own
+    :meth:`~rassor_pin.control.icl.StackPolicy.weight`.
     """
     if policy is None:
         return REFERENCE_RATE / rate
-    if policy.name == "paper":
-        return 1.0
-    return float(policy.data_gain) / rate
+    return policy.weight(1.0 / rate)
 
 
-def _skips(policy: StackPolicy | None) -> bool:
-    return bool(policy is not None and getattr(policy, "skips_reversals", False))
-
-
-def integral_regressors(q: np.ndarray, dq: np.ndarray, dt: float, window: float) -> np.ndarray:
-    """𝒴_k of eq. (25) at every sample with a full window.
-
-    Args:
-        q, dq: Joint angles [rad] and rates [rad/s] at t_k = k·dt, shape (n, 2).
-        dt: Sample period [s].
-        window: Δt [s], a whole number m of periods.
-
-    Returns:
-        𝒴 at t_m, ..., t_{n−1}, shape (n − m, 2, 9) (empty if n <= m).
-    """
-    m = window_samples(window, dt)
+def _trajectory_data(
+    q: np.ndarray, dq: np.ndarray, dt: float, window: float, first: int | None
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """(𝒴, per-joint reversals, n) of the windows along (q, q̇) = (q_d, q̇_d)."""
+    n = window_samples(window, dt)
     q = np.asarray(q, dtype=float).reshape(-1, 2)
     dq = np.asarray(dq, dtype=float).reshape(-1, 2)
-    n = q.shape[0]
-    if n <= m:
-        return np.zeros((0, 2, N_THETA))
-    P = batch_momentum_regressor(q, dq)
-    Y4 = batch_Y4(q, dq)
-    inc = 0.5 * dt * (Y4[1:] + Y4[:-1])
-    v0, v1 = dq[:-1], dq[1:]
-    cross = (v0 * v1 < 0.0) | ((v0 == 0.0) != (v1 == 0.0))
-    if cross.any():
-        with np.errstate(invalid="ignore", divide="ignore"):
-            f = np.abs(v0) / (np.abs(v0) + np.abs(v1))
-        exact = dt * (f * np.sign(v0) + (1.0 - f) * np.sign(v1))
-        for i in (0, 1):
-            rows = cross[:, i]
-            inc[rows, i, 7 + i] = exact[rows, i]
-    C = np.zeros_like(P)
-    np.cumsum(inc, axis=0, out=C[1:])
-    return P[m:] - P[:-m] + C[m:] - C[:-m]
+    start = n + 1 if first is None else first
+    if q.shape[0] <= start:
+        return np.zeros((0, 2, N_THETA)), np.zeros((0, 2), dtype=np.int64), n
+    P, Y4 = batch_momentum_regressor(q, dq), batch_Y4(q, dq)
+    no_torque = np.zeros((q.shape[0] - 1, 2))
+    calY, _, rev = window_batch(P, Y4, dq, no_torque, n, dt, first)
+    return calY, rev, n
 
 
-def reversal_windows(dq: np.ndarray, dt: float, window: float) -> np.ndarray:
-    """Whether the window ending at each of t_m, ..., t_{n−1} contains a velocity reversal.
+def integral_regressors(
+    q: np.ndarray, dq: np.ndarray, dt: float, window: float, first: int | None = None
+) -> np.ndarray:
+    """𝒴_k of eq. (25) along (q, q̇): :func:`rassor_pin.control.icl.window_batch` on the
+    closed-form batch regressors.
 
-    A reversal is an interval [t_{k−1}, t_k] in which a joint's q̇ changes sign (or starts or
-    stops exactly), as :class:`rassor_pin.control.icl.IntegralWindow` counts them; shape (n − m,).
+    Args:
+        q, dq: Joint angles [rad] and rates [rad/s] at t_k = k·dt, shape (N, 2).
+        dt: Sample period [s].
+        window: Δt [s], a whole number n of periods.
+        first: First window end (default n + 1: t > Δt, as the history stack).
+
+    Returns:
+        𝒴 of the windows ending at t_first, ..., t_{N−1}, shape (N − first, 2, 9).
     """
-    m = window_samples(window, dt)
+    return _trajectory_data(q, dq, dt, window, first)[0]
+
+
+def reversal_windows(
+    dq: np.ndarray, dt: float, window: float, first: int | None = None
+) -> np.ndarray:
+    """Whether a joint's velocity changes sign (or starts or stops) inside the window ending
+    at each of t_first, ..., t_{N−1} (:func:`rassor_pin.control.icl.window_reversals`, any
+    joint); shape (N − first,)."""
+    n = window_samples(window, dt)
     dq = np.asarray(dq, dtype=float).reshape(-1, 2)
-    v0, v1 = dq[:-1], dq[1:]
-    cross = ((v0 < 0.0) & (v1 > 0.0)) | ((v1 < 0.0) & (v0 > 0.0)) | ((v0 == 0.0) != (v1 == 0.0))
-    c = np.concatenate([[0], np.cumsum(cross.any(axis=1).astype(np.int64))])
-    if c.size <= m:
+    if dq.shape[0] <= (n + 1 if first is None else first):
         return np.zeros(0, dtype=bool)
-    return (c[m:] - c[:-m]) > 0
+    return np.asarray(window_reversals(dq, n, first).any(axis=1), dtype=bool)
 
 
 def _normalized(S: np.ndarray) -> np.ndarray:
@@ -150,7 +147,9 @@ class Excitation:
         window: Δt [s].
         weight: Weight w of each stack point.
         points: Stack points at the horizon.
-        skipped: Windows left out because they contain a velocity reversal.
+        skipped: Windows with at least one row (joint) left out because that joint's velocity
+            reverses inside it (the stack's ``skip_reversals``); ``points`` counts the windows
+            with at least one row kept.
     """
 
     t: np.ndarray
@@ -257,26 +256,18 @@ def excitation(
     if not (threshold > 0 and math.isfinite(threshold)):
         raise ValueError(f"threshold = {threshold!r} must be > 0")
     dt = 1.0 / rate
-    m = window_samples(window, dt)
     n = int(math.floor(horizon * rate + 1e-9)) + 1
     t_all = np.arange(n) * dt
     q, dq, _ = trajectory.evaluate(t_all)
-    calY = integral_regressors(q, dq, dt, window)
+    calY, rev, m = _trajectory_data(q, dq, dt, window, None)
     w = stack_weight(rate, policy)
-    skip = reversal_windows(dq, dt, window) if _skips(policy) else np.zeros(len(calY), dtype=bool)
-    keep = ~skip
-    Yw = calY.copy()
-    Yw[skip] = 0.0
-    t_pts = t_all[m:]
-    npts = len(t_pts)
-    # Σ at the end of each block of `every` points (memory O(points / every), not O(points)).
-    nb = -(-npts // every)
-    pad = np.zeros((nb * every, 2, N_THETA))
-    pad[:npts] = Yw
-    blocks = pad.reshape(nb, 2 * every, N_THETA)
-    S_sel = np.cumsum(np.einsum("bki,bkj->bij", blocks, blocks), axis=0) * w
-    idx = np.minimum(np.arange(1, nb + 1) * every - 1, npts - 1)
-    S_sel = 0.5 * (S_sel + np.swapaxes(S_sel, 1, 2))
+    if policy is not None and policy.skips_reversals:
+        Yw, _, rows, keep = mask_reversals(calY, np.zeros(rev.shape), rev)
+    else:
+        Yw, rows, keep = calY, np.ones(rev.shape, bool), np.ones(len(calY), bool)
+    skip = ~rows.all(axis=1)
+    t_pts = t_all[m + 1 :]
+    S_sel, idx = _block_sums(Yw, w, every)
     eig = np.linalg.eigvalsh(S_sel)
     lam = eig[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -287,20 +278,7 @@ def excitation(
     v = vecs[:, 0]
     if v[np.argmax(np.abs(v))] < 0:
         v = -v
-    # First crossing, at full resolution inside the first block that reaches the threshold.
-    t_hit: float | None = None
-    above = np.flatnonzero(lam >= threshold)
-    if above.size:
-        j = int(above[0])
-        lo = j * every
-        hi = int(idx[j])
-        S0 = S_sel[j - 1] if j > 0 else np.zeros((N_THETA, N_THETA))
-        cand = S0 + w * np.cumsum(np.einsum("kri,krj->kij", Yw[lo : hi + 1], Yw[lo : hi + 1]), 0)
-        lam_c = np.linalg.eigvalsh(0.5 * (cand + np.swapaxes(cand, 1, 2)))[:, 0]
-        first = (
-            int(np.flatnonzero(lam_c >= threshold)[0]) if (lam_c >= threshold).any() else hi - lo
-        )
-        t_hit = float(t_pts[lo + first])
+    t_hit = _first_crossing(Yw, w, S_sel, lam, idx, every, t_pts, threshold)
     return Excitation(
         t=t_pts[idx],
         lambda_min=lam,
@@ -317,6 +295,44 @@ def excitation(
         points=int(keep.sum()),
         skipped=int(skip.sum()),
     )
+
+
+def _block_sums(Yw: np.ndarray, w: float, every: int) -> tuple[np.ndarray, np.ndarray]:
+    """Σ(t) at the end of each block of ``every`` points (memory O(points / every)), and the
+    index of each block's last point."""
+    npts = Yw.shape[0]
+    nb = -(-npts // every)
+    pad = np.zeros((nb * every, *Yw.shape[1:]))
+    pad[:npts] = Yw
+    blocks = pad.reshape(nb, every * Yw.shape[1], Yw.shape[2])
+    S_sel = np.cumsum(np.einsum("bki,bkj->bij", blocks, blocks), axis=0) * w
+    idx = np.minimum(np.arange(1, nb + 1) * every - 1, npts - 1)
+    return 0.5 * (S_sel + np.swapaxes(S_sel, 1, 2)), idx
+
+
+def _first_crossing(
+    Yw: np.ndarray,
+    w: float,
+    S_sel: np.ndarray,
+    lam: np.ndarray,
+    idx: np.ndarray,
+    every: int,
+    t_pts: np.ndarray,
+    threshold: float,
+) -> float | None:
+    """First time λ_min reaches the threshold, at full resolution inside the first block that
+    reaches it (:func:`rassor_pin.control.icl.excitation_time` on that block's points)."""
+    above = np.flatnonzero(lam >= threshold)
+    if not above.size:
+        return None
+    j = int(above[0])
+    lo, hi = j * every, int(idx[j])
+    S0 = S_sel[j - 1] if j > 0 else np.zeros(S_sel.shape[1:])
+    Y = Yw[lo : hi + 1]
+    cand = S0 + w * np.cumsum(np.einsum("kri,krj->kij", Y, Y), 0)
+    lam_c = np.linalg.eigvalsh(0.5 * (cand + np.swapaxes(cand, 1, 2)))[:, 0]
+    hit = excitation_time(t_pts[lo : hi + 1], lam_c, threshold)
+    return float(t_pts[hi]) if hit is None else hit
 
 
 @dataclass(frozen=True)
@@ -359,10 +375,10 @@ def noise_matrix(q: np.ndarray, counts: np.ndarray, dq_noise_std: float) -> np.n
 
 def mass_gradient(theta: np.ndarray, g: float) -> np.ndarray:
     """∇θ of eq. (17), m̂_reg = Ĝ2² / (p̂2 g²) − m_ex, at θ; shape (9,)."""
-    p2, G2 = float(theta[1]), float(theta[4])
+    p2, G2 = float(theta[I_P2]), float(theta[I_G2])
     out = np.zeros(N_THETA)
-    out[1] = -(G2**2) / (p2**2 * g**2)
-    out[4] = 2 * G2 / (p2 * g**2)
+    out[I_P2] = -(G2**2) / (p2**2 * g**2)
+    out[I_G2] = 2 * G2 / (p2 * g**2)
     return out
 
 
@@ -397,18 +413,17 @@ def mass_error_prediction(
         skip_reversals: Leave out windows with a velocity reversal (the default stack).
     """
     dt = 1.0 / rate
-    m = window_samples(window, dt)
     n = int(math.floor(horizon * rate + 1e-9)) + 1
     t = np.arange(n) * dt
     q, dq, _ = trajectory.evaluate(t)
-    calY = integral_regressors(q, dq, dt, window)
-    keep = ~reversal_windows(dq, dt, window) if skip_reversals else np.ones(len(calY), bool)
+    calY, rev, m = _trajectory_data(q, dq, dt, window, None)
+    keep = ~rev.any(axis=1) if skip_reversals else np.ones(len(calY), bool)
     Y = calY[keep].reshape(-1, N_THETA)
     S = Y.T @ Y
     counts = np.zeros(n)
-    kept = np.flatnonzero(keep)
-    np.add.at(counts, kept + m, 1.0)
+    kept = np.flatnonzero(keep) + m + 1  # window ends (the first at t_{m+1} > Δt)
     np.add.at(counts, kept, 1.0)
+    np.add.at(counts, kept - m, 1.0)
     N = noise_matrix(q, counts, dq_noise_std)
     th = np.asarray(theta, dtype=float)
     gm = mass_gradient(th, g)

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
-from ..control.icl import StackPolicy
+from ..control.icl import StackPolicy, sign_changes
 from ..control.trajectory import CosineTrajectory, JointCosines
 from ..dynamics.paper import batch_Y1
 from ..exceptions import NonPhysicalParameterError
@@ -670,7 +670,9 @@ class _Problem:
     # -- objective ---------------------------------------------------------------------------
     def _stack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         q, dq = self.states(x, self.Bt, self.dBt)
-        calY = integral_regressors(q, dq, self.dt, self.settings.window)
+        # windows from t_m = Δt on (the adjoint below is written for that indexing)
+        m = round(self.settings.window / self.dt)
+        calY = integral_regressors(q, dq, self.dt, self.settings.window, first=m)
         calY[~self.keep] = 0.0
         Y = calY.reshape(-1, calY.shape[-1])
         return self.weight * (Y.T @ Y), calY, q, dq
@@ -785,7 +787,7 @@ class _Problem:
         g_v = [g_v1, g_v2]
         for i in (0, 1):
             a0, b0 = np.abs(dq[:-1, i]), np.abs(dq[1:, i])
-            cross = dq[:-1, i] * dq[1:, i] < 0.0
+            cross = sign_changes(dq[:-1, i], dq[1:, i]) & (a0 > 0) & (b0 > 0)
             if cross.any():
                 wgt = Om[:, i, 7 + i] * cross * 2 * h / np.where(cross, (a0 + b0) ** 2, 1.0)
                 g_v[i][:-1] += wgt * b0

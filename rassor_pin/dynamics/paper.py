@@ -170,7 +170,7 @@ def Y4(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return Y
 
 
-# --- vectorized batches (appended for rassor_pin.design.excitation) --------------------------------
+# --- vectorized batches (appended for rassor_pin.design.excitation) -------------------------------
 #
 # The same closed forms as :func:`momentum_regressor`, :func:`Y4` and :func:`Y1`, evaluated on
 # n samples at once: q, q̇, q̈ of shape (n, 2) in, regressors of shape (n, 2, 9) out. They

@@ -51,50 +51,36 @@ windows, and widens the bar when a systematic error (errors in variables, a sens
 breaks the physical structure; with two degrees of freedom it is itself uncertain by ~70 %.
 θ̂-only estimators propagate ``theta_cov`` (or s² S⁻¹ from the stack) to first order.
 
-Default. ``physical`` (:data:`DEFAULT_ESTIMATOR`), chosen on this evidence: final error after
-30 s of the paper's trajectory and gains, 3 kg regolith, 5 seeds, mean / worst [g]
-(``python benchmarks/bench_robustness.py``; full table and discussion in docs/robustness.md).
-``physical`` is given the stack rebuilt with offset and drift columns:
-
-=============================  ============  ==========  ============  ================
-condition                      eq17          g1          physical      physical_nooffset
-=============================  ============  ==========  ============  ================
-no noise                       −0.09 / 0.09  0.00 / 0.00  0.00 / 0.00  0.00 / 0.00
-white noise (σ_q 1e-4 rad,     +286 / 406    +0.43 / 0.8  −0.30 / 1.3  +0.29 / 0.7
-σ_q̇ 1e-3 rad/s, σ_τ 0.01 N·m)
-noise + 0.05 N·m bias          n/i           +183 / 184  −0.36 / 1.5   +182 / 182
-+ 0.002 N·m/s drift            n/i           +302 / 302  −0.33 / 1.6   +298 / 298
-drum URDF, no noise            −7380         0.00 / 0.00  0.00 / 0.00  0.00 / 0.00
-drum URDF, noise               −7360         +0.37 / 0.7  +0.58 / 1.5  +0.31 / 0.7
-=============================  ============  ==========  ============  ================
-
-eq17 is high under noise (EIV bias on p̂2) and meaningless on a real drum; ``g1`` and
-``physical_nooffset`` are as good as ``physical`` under white noise but take a torque offset at
-face value; only ``physical`` on the augmented stack stays within 2 g in every row. With a
-12-bit encoder and a 50 Hz differentiated velocity no estimator works (see docs).
+Default. ``physical`` (:data:`DEFAULT_ESTIMATOR`): given the stack rebuilt with offset and
+drift columns it is the only estimator that stays within a few grams under white noise, a
+torque-sensor bias and drift, and on a real drum; eq17 reads high under noise (errors-in-
+variables bias on p̂2) and is meaningless on a real drum; ``g1`` and ``physical_nooffset`` take
+a torque offset at face value. The measured evidence (one table, re-measured by
+``python benchmarks/bench_robustness.py``) is in docs/robustness.md and the README.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
+from ..control.icl import StackData
 from ..model.loading import KnownConstants
-from ..params import N_THETA
+from ..params import FV, I_G1, I_G2, I_P1, I_P2, I_P3, N_THETA
 
 __all__ = [
     "DEFAULT_ESTIMATOR",
     "ESTIMATORS",
     "N_PHYSICAL",
     "PHYSICAL_NAMES",
+    "Estimator",
     "MassEstimate",
     "PhysicalFit",
     "StackData",
-    "as_stack",
     "eq17",
     "eq17_p3",
     "eq17_series",
@@ -165,73 +151,6 @@ def _fail(name: str, reason: str) -> MassEstimate:
     return MassEstimate(name, math.nan, math.nan, False, reason)
 
 
-# --- the history stack -----------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class StackData:
-    """The normal equations of the ICL data: S = Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, b = Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
-
-    The first 9 columns are θ's; ``extra`` names nuisance columns appended after them (e.g. a
-    torque-sensor offset per joint, whose 𝒴 column is Δt on its joint's row).
-
-    Attributes:
-        S: Shape (9 + k, 9 + k).
-        b: Shape (9 + k,).
-        points: Number of data points (windows) in the sums.
-        extra: Names of the k nuisance columns, SI unit in the name.
-        tss: Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ if known (not needed by the estimators).
-    """
-
-    S: np.ndarray
-    b: np.ndarray
-    points: int
-    extra: tuple[str, ...] = ()
-    tss: float | None = None
-
-    def __post_init__(self) -> None:
-        n = N_THETA + len(self.extra)
-        if self.S.shape != (n, n) or self.b.shape != (n,):
-            raise ValueError(
-                f"stack S {self.S.shape} and b {self.b.shape} do not match 9 θ columns + "
-                f"{len(self.extra)} extra {self.extra}"
-            )
-
-    def theta_block(self) -> StackData:
-        """The stack without its nuisance columns."""
-        if not self.extra:
-            return self
-        k = N_THETA
-        return StackData(self.S[:k, :k].copy(), self.b[:k].copy(), self.points)
-
-
-def as_stack(obj: Any) -> StackData | None:
-    """A :class:`StackData` from anything that carries S, b (and a point count).
-
-    Accepts a :class:`StackData`, an :class:`~rassor_pin.control.icl.HistoryStack` (``S``, ``b``,
-    ``points``), a :class:`~rassor_pin.sim.simulation.SimulationResult` (``S``, ``b``,
-    ``stack_points``), a mapping with keys ``S``, ``b`` (``points``), a tuple ``(S, b[, points])``
-    or ``None``.
-    """
-    if obj is None or isinstance(obj, StackData):
-        return obj
-    if isinstance(obj, Mapping):
-        S, b = obj["S"], obj["b"]
-        points = obj.get("points", obj.get("stack_points", 0))
-        extra = tuple(obj.get("extra", ()))
-    elif isinstance(obj, tuple | list):
-        S, b = obj[0], obj[1]
-        points = obj[2] if len(obj) > 2 else 0
-        extra = ()
-    else:
-        S, b = obj.S, obj.b
-        points = getattr(obj, "points", getattr(obj, "stack_points", 0))
-        extra = tuple(getattr(obj, "extra", ()))
-    return StackData(
-        np.array(S, dtype=float), np.array(b, dtype=float).reshape(-1), int(points), extra
-    )
-
-
 # --- the physical parameterization -----------------------------------------------------------
 
 
@@ -243,12 +162,13 @@ def physical_map(constants: KnownConstants) -> tuple[np.ndarray, np.ndarray]:
     a1, g = constants.a1, constants.g
     A = np.zeros((N_THETA, N_PHYSICAL))
     c = np.zeros(N_THETA)
-    A[0, 0], A[0, 2], c[0] = a1 * a1, 1.0, constants.I1
-    A[1, 2] = 1.0
-    A[2, 1] = a1
-    A[3, 0], c[3] = g * a1, g * constants.m1_lc1
-    A[4, 1] = g
-    A[5:, 3:] = np.eye(4)
+    m2, h2, i2 = 0, 1, 2  # columns of φ
+    A[I_P1, m2], A[I_P1, i2], c[I_P1] = a1 * a1, 1.0, constants.I1
+    A[I_P2, i2] = 1.0
+    A[I_P3, h2] = a1
+    A[I_G1, m2], c[I_G1] = g * a1, g * constants.m1_lc1
+    A[I_G2, h2] = g
+    A[FV.start :, 3:] = np.eye(4)  # friction: φ's last four entries are θ's
     return A, c
 
 
@@ -372,13 +292,13 @@ def _fit_separable(
     return fit, stack
 
 
-def theta_covariance(stack: Any, constants: KnownConstants) -> np.ndarray | None:
+def theta_covariance(stack: StackData | None, constants: KnownConstants) -> np.ndarray | None:
     """Cov(θ̂) ≈ s² S⁻¹ (θ block, nuisance columns marginalized) with s² from the constraint
     violation of the stack's unconstrained solution (see the module docstring).
 
     Returns ``None`` when the stack is missing or singular.
     """
-    st = as_stack(stack)
+    st = stack
     if st is None:
         return None
     fit, st = _fit_separable(st, constants)
@@ -432,7 +352,7 @@ def _eq17_guard(p2: float, G2: float, c: KnownConstants) -> str:
 
 
 def _cov_for(
-    theta_cov: np.ndarray | None, stack: Any, constants: KnownConstants
+    theta_cov: np.ndarray | None, stack: StackData | None, constants: KnownConstants
 ) -> np.ndarray | None:
     if theta_cov is not None:
         return np.asarray(theta_cov, dtype=float)
@@ -444,7 +364,7 @@ def eq17(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """Paper eq. (17): m̂_reg = Ĝ2² / (p̂2 g²) − m_ex.
 
@@ -454,15 +374,15 @@ def eq17(
         theta_cov: Covariance of θ̂ (9×9), for a first-order uncertainty; optional.
         stack: History stack, for the uncertainty when ``theta_cov`` is not given; optional.
     """
-    p2, G2 = float(theta_hat[1]), float(theta_hat[4])
+    p2, G2 = float(theta_hat[I_P2]), float(theta_hat[I_G2])
     reason = _eq17_guard(p2, G2, constants)
     if reason:
         return _fail("eq17", reason)
     g2 = constants.g**2
     kg = G2 * G2 / (p2 * g2) - constants.m_ex
     J = np.zeros(N_THETA)
-    J[1] = -G2 * G2 / (p2 * p2 * g2)
-    J[4] = 2 * G2 / (p2 * g2)
+    J[I_P2] = -G2 * G2 / (p2 * p2 * g2)
+    J[I_G2] = 2 * G2 / (p2 * g2)
     std = _std(J, _cov_for(theta_cov, stack, constants))
     return MassEstimate("eq17", kg, std, True, details={"a2_m": constants.g * p2 / G2})
 
@@ -472,10 +392,10 @@ def eq17_p3(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """eq. (17) with h2 = p̂3 / a1: m̂_reg = p̂3² / (a1² p̂2) − m_ex (point-mass drum; no g)."""
-    p2, p3, a1 = float(theta_hat[1]), float(theta_hat[2]), constants.a1
+    p2, p3, a1 = float(theta_hat[I_P2]), float(theta_hat[I_P3]), constants.a1
     if not (math.isfinite(p2) and math.isfinite(p3)):
         return _fail("eq17_p3", "θ̂ is not finite")
     if p2 <= 0 or p3 <= 0:
@@ -488,8 +408,8 @@ def eq17_p3(
         return _fail("eq17_p3", f"implied a2 = a1 p̂2/p̂3 = {a2:.3g} m is not physical")
     kg = p3 * p3 / (a1 * a1 * p2) - constants.m_ex
     J = np.zeros(N_THETA)
-    J[1] = -p3 * p3 / (a1 * a1 * p2 * p2)
-    J[2] = 2 * p3 / (a1 * a1 * p2)
+    J[I_P2] = -p3 * p3 / (a1 * a1 * p2 * p2)
+    J[I_P3] = 2 * p3 / (a1 * a1 * p2)
     std = _std(J, _cov_for(theta_cov, stack, constants))
     return MassEstimate("eq17_p3", kg, std, True, details={"a2_m": a2})
 
@@ -499,7 +419,7 @@ def point_regolith(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """Known empty drum + point-mass regolith: m_reg = (Ĝ2/g − h_ex)² / (p̂2 − I_ex).
 
@@ -508,7 +428,7 @@ def point_regolith(
     centre at a_reg from the axis reads low by the factor a_reg² / (a_reg² + k²).
     """
     name = "point_regolith"
-    p2, G2, g = float(theta_hat[1]), float(theta_hat[4]), constants.g
+    p2, G2, g = float(theta_hat[I_P2]), float(theta_hat[I_G2]), constants.g
     if not (math.isfinite(p2) and math.isfinite(G2)):
         return _fail(name, "θ̂ is not finite")
     h_reg = G2 / g - constants.drum_first_moment
@@ -524,8 +444,8 @@ def point_regolith(
     if h_reg <= 0 or a_reg > A2_MAX_FRACTION * constants.a1:
         return _fail(name, f"regolith first moment Ĝ2/g − h_ex = {h_reg:.3g} kg·m is not > 0")
     J = np.zeros(N_THETA)
-    J[1] = -kg / I_reg
-    J[4] = 2 * h_reg / (g * I_reg)
+    J[I_P2] = -kg / I_reg
+    J[I_G2] = 2 * h_reg / (g * I_reg)
     std = _std(J, _cov_for(theta_cov, stack, constants))
     return MassEstimate(name, kg, std, True, details={"a_reg_m": a_reg})
 
@@ -535,17 +455,17 @@ def g1(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """From G1 = g (m1_lc1 + m2 a1): m̂_reg = (Ĝ1 / g − m1_lc1) / a1 − m_ex (any drum)."""
-    G1 = float(theta_hat[3])
+    G1 = float(theta_hat[I_G1])
     c = constants
     m2 = (G1 / c.g - c.m1_lc1) / c.a1
     bad = _m2_guard("g1", m2, c)
     if bad is not None:
         return bad
     J = np.zeros(N_THETA)
-    J[3] = 1.0 / (c.g * c.a1)
+    J[I_G1] = 1.0 / (c.g * c.a1)
     std = _std(J, _cov_for(theta_cov, stack, c))
     return MassEstimate("g1", m2 - c.m_ex, std, True)
 
@@ -555,16 +475,16 @@ def inertia(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """From p1 − p2 = I1 + m2 a1²: m̂_reg = (p̂1 − p̂2 − I1) / a1² − m_ex (any drum; no g)."""
     c = constants
-    m2 = (float(theta_hat[0]) - float(theta_hat[1]) - c.I1) / (c.a1 * c.a1)
+    m2 = (float(theta_hat[I_P1]) - float(theta_hat[I_P2]) - c.I1) / (c.a1 * c.a1)
     bad = _m2_guard("inertia", m2, c)
     if bad is not None:
         return bad
     J = np.zeros(N_THETA)
-    J[0], J[1] = 1.0 / c.a1**2, -1.0 / c.a1**2
+    J[I_P1], J[I_P2] = 1.0 / c.a1**2, -1.0 / c.a1**2
     std = _std(J, _cov_for(theta_cov, stack, c))
     return MassEstimate("inertia", m2 - c.m_ex, std, True)
 
@@ -574,10 +494,10 @@ def _physical(
     theta_hat: np.ndarray | None,
     constants: KnownConstants,
     theta_cov: np.ndarray | None,
-    stack: Any,
+    stack: StackData | None,
     use_extra: bool,
 ) -> MassEstimate:
-    st = as_stack(stack)
+    st = stack
     if st is not None:
         if not use_extra:
             st = st.theta_block()
@@ -629,7 +549,7 @@ def physical(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """The physically constrained least squares on the history stack (see the module doc).
 
@@ -645,13 +565,24 @@ def physical_nooffset(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> MassEstimate:
     """:func:`physical` on the stack's θ columns only (nuisance columns ignored)."""
     return _physical("physical_nooffset", theta_hat, constants, theta_cov, stack, use_extra=False)
 
 
-Estimator = Callable[..., MassEstimate]
+class Estimator(Protocol):
+    """A mass estimator: θ̂ (and optionally its covariance and the history stack) → m̂_reg."""
+
+    def __call__(
+        self,
+        theta_hat: np.ndarray,
+        constants: KnownConstants,
+        theta_cov: np.ndarray | None = None,
+        *,
+        stack: StackData | None = None,
+    ) -> MassEstimate: ...
+
 
 ESTIMATORS: dict[str, Estimator] = {
     "eq17": eq17,
@@ -673,7 +604,7 @@ def estimate_all(
     constants: KnownConstants,
     theta_cov: np.ndarray | None = None,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> dict[str, MassEstimate]:
     """Every estimator of :data:`ESTIMATORS` on one θ̂ (and, optionally, the history stack).
 
@@ -681,9 +612,9 @@ def estimate_all(
         theta_hat: θ̂, shape (9,).
         constants: The known constants.
         theta_cov: Covariance of θ̂; if omitted and a stack is given, s² S⁻¹ is used.
-        stack: Anything :func:`as_stack` accepts (HistoryStack, SimulationResult, StackData).
+        stack: The history stack (e.g. :meth:`HistoryStack.snapshot`, or a rebuilt one).
     """
-    st = as_stack(stack)
+    st = stack
     cov = theta_cov
     if cov is None and st is not None:
         cov = theta_covariance(st, constants)
@@ -696,7 +627,7 @@ def estimate_all(
 def eq17_series(theta_hat: np.ndarray, constants: KnownConstants) -> np.ndarray:
     """eq. (17) along a history θ̂(t) of shape (n, 9) [kg]; NaN where not identifiable."""
     th = np.asarray(theta_hat, dtype=float)
-    p2, G2 = th[:, 1], th[:, 4]
+    p2, G2 = th[:, I_P2], th[:, I_G2]
     with np.errstate(divide="ignore", invalid="ignore"):
         a2 = constants.g * p2 / G2
         m = G2 * G2 / (p2 * constants.g**2) - constants.m_ex
@@ -715,7 +646,7 @@ def series(
     theta_hat_history: np.ndarray | Sequence[Sequence[float]],
     constants: KnownConstants,
     *,
-    stack: Any = None,
+    stack: StackData | None = None,
 ) -> np.ndarray:
     """One estimator along a history θ̂(t) of shape (n, 9) → m̂_reg(t) [kg], NaN where not
     identifiable (for plotting).
@@ -734,7 +665,7 @@ def series(
     if name == "eq17":
         return eq17_series(th, constants)
     if name.startswith("physical"):
-        st = as_stack(stack)
+        st = stack
         W = st.theta_block().S if st is not None else np.eye(N_THETA)
         A, c = physical_map(constants)
         H = A.T @ W @ A

@@ -5,26 +5,60 @@ A constant torque-sensor offset β_j on joint j enters 𝒯 = ∫ τ_meas as β_
 as d_j ∫ σ dσ: 𝒯ᵢ = 𝒴ᵢ θ + [Δt e_j] β + [∫σ dσ e_j] d. The controller's own stack holds only
 S = Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and b = Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ, which cannot be augmented afterwards (the cross sums
 Σ wᵢ 𝒴ᵢ are missing), so :func:`rebuild_stack` replays the measured log (q_meas, q̇_meas,
-τ_meas) with the arithmetic of :class:`~rassor_pin.control.icl.IntegralWindow` and the run's stack
-policy and returns the augmented normal equations as a :class:`~rassor_pin.estimation.payload.StackData`.
-Its θ block equals the controller's S, b (same points, same weights; to rounding).
+τ_meas) with :func:`~rassor_pin.control.icl.window_batch` (the vectorized twin of the
+controller's window) and the run's stack policy, and returns the augmented normal equations
+as a :class:`~rassor_pin.control.icl.StackData`. Its θ block equals the controller's S, b (same
+points, same weights; to rounding).
 
-The replay is vectorized (:class:`~rassor_pin.dynamics.regressor.RegressorBlocks`, the same blocks as
-:meth:`rassor_pin.dynamics.regressor.Regressor.basis`), the rest in numpy (~1 s for a 30 s run at 1 kHz).
+The replay is vectorized (:class:`~rassor_pin.dynamics.regressor.RegressorBlocks`, the same
+blocks as :meth:`rassor_pin.dynamics.regressor.Regressor.basis`), the rest in numpy.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Protocol
 
 import numpy as np
 
-from ..control.icl import mask_reversals, window_batch
+from ..control.icl import StackData, StackPolicy, is_excited, mask_reversals, window_batch
 from ..dynamics.regressor import RegressorBlocks, batch_regressors
-from ..params import N_THETA
-from .payload import StackData
+from ..model.loading import RobotModel
 
-__all__ = ["DRIFT_COLUMNS", "OFFSET_COLUMNS", "rebuild_stack", "window_data"]
+__all__ = [
+    "DRIFT_COLUMNS",
+    "OFFSET_COLUMNS",
+    "MeasuredRun",
+    "rebuild_stack",
+    "window_data",
+]
+
+
+class _StackGains(Protocol):
+    @property
+    def window(self) -> float: ...
+    @property
+    def policy(self) -> StackPolicy: ...
+
+
+class MeasuredRun(Protocol):
+    """What a replay needs of a run: the robot, the ICL window and policy, and the measured
+    log (a :class:`~rassor_pin.sim.simulation.SimulationResult` is one)."""
+
+    @property
+    def robot(self) -> RobotModel: ...
+    @property
+    def gains(self) -> _StackGains: ...
+    @property
+    def rate(self) -> float: ...
+    @property
+    def t(self) -> np.ndarray: ...
+    @property
+    def q_meas(self) -> np.ndarray: ...
+    @property
+    def dq_meas(self) -> np.ndarray: ...
+    @property
+    def tau_meas(self) -> np.ndarray: ...
+
 
 OFFSET_COLUMNS = ("tau_offset1_Nm", "tau_offset2_Nm")
 """Names of the torque-offset nuisance columns [N·m]."""
@@ -32,13 +66,13 @@ DRIFT_COLUMNS = ("tau_drift1_Nm_per_s", "tau_drift2_Nm_per_s")
 """Names of the torque-drift nuisance columns [N·m/s]."""
 
 
-def window_data(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def window_data(result: MeasuredRun) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every ICL data point (𝒴_k, 𝒯_k) of a run's measured log, as the controller formed it.
 
     Returns:
         (k, calY, calT, reversals): sample indices (m,), 𝒴 (m, 2, 9), 𝒯 (m, 2) [N·m·s] and,
         per joint, the number of intervals in each window with a velocity sign change (m, 2),
-        for every sample k >= n_window (before any policy selection).
+        for every sample k > n_window (t_k > Δt, eq. 19; before any policy selection).
     """
     h = 1.0 / float(result.rate)
     nw = round(result.gains.window / h)
@@ -49,13 +83,13 @@ def window_data(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     n = q.shape[0]
     inertial, gravity = RegressorBlocks(result.robot)(q)
     P, Y4 = batch_regressors(inertial, gravity, v)
-    ks = np.arange(nw, n)
+    ks = np.arange(nw + 1, n)
     # τ_meas[j] is the torque measured over [t_{j−1}, t_j]: the interval torques are τ_meas[1:]
     calY, calT, rev = window_batch(P, Y4, v, tau[1:], nw, h)
     return ks, calY, calT, rev
 
 
-def rebuild_stack(result: Any, *, offsets: bool = True, drift: bool = False) -> StackData:
+def rebuild_stack(result: MeasuredRun, *, offsets: bool = True, drift: bool = False) -> StackData:
     """The history stack of a run, rebuilt from its measured log, with nuisance columns.
 
     Args:
@@ -75,29 +109,16 @@ def rebuild_stack(result: Any, *, offsets: bool = True, drift: bool = False) -> 
     if policy.skips_reversals:
         calY, calT, rows, keep = mask_reversals(calY, calT, rev)
         ks, calY, calT, rows = ks[keep], calY[keep], calT[keep], rows[keep]
-    weight = 1.0 if policy.name == "paper" else policy.data_gain * h
-    if policy.name == "paper" and ks.size:
-        # the stack freezes at the first point where λ_min(S) >= lambda_stop (monotone in k)
-        cS = np.cumsum(np.einsum("pri,prj->pij", calY, calY), axis=0)
-        shift = np.eye(N_THETA) * policy.lambda_stop
-
-        def reached(i: int) -> bool:
-            try:
-                np.linalg.cholesky(cS[i] - shift)
-            except np.linalg.LinAlgError:
-                return False
-            return True
-
-        if reached(ks.size - 1):
-            lo, hi = 0, ks.size - 1
-            while lo < hi:
-                mid = (lo + hi) // 2
-                if reached(mid):
-                    hi = mid
-                else:
-                    lo = mid + 1
-            ks, calY, calT = ks[: lo + 1], calY[: lo + 1], calT[: lo + 1]
-            rows = rows[: lo + 1]
+    weight = policy.weight(h)
+    if policy.freezes and ks.size:
+        last = _freeze_index(calY, weight, policy.lambda_stop)
+        if last is not None:
+            ks, calY, calT, rows = (
+                ks[: last + 1],
+                calY[: last + 1],
+                calT[: last + 1],
+                rows[: last + 1],
+            )
     extra: tuple[str, ...] = ()
     cols = [calY]
     m = ks.size
@@ -116,4 +137,20 @@ def rebuild_stack(result: Any, *, offsets: bool = True, drift: bool = False) -> 
     S = weight * np.einsum("pri,prj->ij", Ya, Ya)
     b = weight * np.einsum("pri,pr->i", Ya, calT)
     tss = weight * float(np.einsum("pr,pr->", calT, calT))
-    return StackData(S, b, int(m), extra, tss)
+    return StackData(S, b, int(m), extra, tss, weight)
+
+
+def _freeze_index(calY: np.ndarray, weight: float, stop: float) -> int | None:
+    """Index of the point at which a freezing stack reaches λ_min >= stop (λ_min of a growing
+    stack never decreases, so a bisection finds it), or ``None`` if it never does."""
+    cS = weight * np.cumsum(np.einsum("pri,prj->pij", calY, calY), axis=0)
+    if not is_excited(cS[-1], stop):
+        return None
+    lo, hi = 0, cS.shape[0] - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if is_excited(cS[mid], stop):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo

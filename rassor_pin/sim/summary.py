@@ -6,15 +6,13 @@ and the times after which the error stays below 1 % and 0.1 % of m_reg.
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..control.icl import StackData
 from ..estimation import payload
 from ..params import THETA_NAMES, theta_to_dict
 from .simulation import SimulationResult
@@ -22,11 +20,9 @@ from .simulation import SimulationResult
 __all__ = [
     "RunSummary",
     "final_stack",
-    "jsonable",
     "mass_history",
     "settle_time",
     "summarize",
-    "write_timeseries",
 ]
 
 RMS_FROM_S = 7.0
@@ -95,10 +91,6 @@ class RunSummary:
                 out[key] = value
         return out
 
-    def write_json(self, path: str | Path) -> None:
-        """Write summary.json."""
-        Path(path).write_text(json.dumps(jsonable(self.to_dict()), indent=2) + "\n")
-
     def text(self) -> str:
         """A human summary."""
 
@@ -132,21 +124,6 @@ class RunSummary:
             hat, true = self.theta_hat_final[name], self.theta_true[name]
             lines.append(f"  {name:4s} {hat:+.8f}  (true {true:+.8f})")
         return "\n".join(lines)
-
-
-def jsonable(value: Any) -> Any:
-    """Plain JSON types: numpy → Python, non-finite floats → ``None`` (for every JSON output)."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def summarize(result: SimulationResult) -> RunSummary:
@@ -196,60 +173,14 @@ def summarize(result: SimulationResult) -> RunSummary:
     )
 
 
-def final_stack(result: SimulationResult) -> Any:
+def final_stack(result: SimulationResult) -> StackData:
     """The run's history stack for the final estimates: rebuilt from the measured log with
     torque-offset and drift columns (so the ``physical`` estimator can absorb a torque-sensor
-    bias and drift, see :mod:`rassor_pin.estimation.restack`), or the controller's own stack if the run is
-    too short for that."""
+    bias and drift, see :mod:`rassor_pin.estimation.restack`), or the controller's own stack
+    if the run is too short for that."""
     from ..estimation.restack import rebuild_stack
 
     try:
         return rebuild_stack(result, offsets=True, drift=True)
     except (ValueError, np.linalg.LinAlgError):
-        return result
-
-
-def write_timeseries(result: SimulationResult, path: str | Path) -> None:
-    """Write every signal, one row per control period, units in the column names."""
-    m_hat = mass_history(result)
-    lam = (
-        np.interp(result.t, result.t_lambda, result.lambda_min)
-        if result.t_lambda.size
-        else (np.zeros_like(result.t))
-    )
-    cols: list[tuple[str, np.ndarray]] = [("t_s", result.t)]
-    for i in (1, 2):
-        j = i - 1
-        cols += [
-            (f"q{i}_rad", result.q[:, j]),
-            (f"dq{i}_rad_s", result.dq[:, j]),
-            (f"qd{i}_rad", result.qd[:, j]),
-            (f"dqd{i}_rad_s", result.dqd[:, j]),
-            (f"e{i}_rad", result.e[:, j]),
-            (f"q{i}_meas_rad", result.q_meas[:, j]),
-            (f"dq{i}_meas_rad_s", result.dq_meas[:, j]),
-            (f"tau{i}_cmd_Nm", result.tau_cmd[:, j]),
-            (f"tau{i}_Nm", result.tau[:, j]),
-            (f"tau{i}_meas_Nm", result.tau_meas[:, j]),
-        ]
-    units = {
-        "p1": "kg_m2",
-        "p2": "kg_m2",
-        "p3": "kg_m2",
-        "G1": "Nm",
-        "G2": "Nm",
-        "fv1": "Nm_s_rad",
-        "fv2": "Nm_s_rad",
-        "fs1": "Nm",
-        "fs2": "Nm",
-    }
-    for k, name in enumerate(THETA_NAMES):
-        cols.append((f"theta_hat_{name}_{units[name]}", result.theta_hat[:, k]))
-    cols.append(("lambda_min", lam))
-    cols.append(("m_reg_hat_kg", m_hat))
-    data = np.column_stack([c[1] for c in cols])
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow([c[0] for c in cols])
-        for row in data:
-            writer.writerow(["" if not math.isfinite(x) else f"{x:.10g}" for x in row])
+        return StackData(np.array(result.S), np.array(result.b), int(result.stack_points))
