@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -124,3 +125,13 @@ def coulomb_sign(dq: np.ndarray) -> np.ndarray:
     feels no Coulomb torque (the paper's sgn with sgn(0) = 0).
     """
     return np.sign(dq)
+
+
+def format_with_std(value: float, std: float, unit: str) -> str:
+    """``value ± std unit`` in one unit, σ to two significant digits and the value to the
+    same decimal place (e.g. ``3.0000120 ± 0.0000052 kg``); the value alone when σ is not
+    finite or zero."""
+    if not (math.isfinite(std) and std > 0):
+        return f"{value:.6g} {unit}"
+    decimals = max(0, 1 - math.floor(math.log10(std)))
+    return f"{value:.{decimals}f} ± {std:.{decimals}f} {unit}"

@@ -55,16 +55,23 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from ..control.controller import Gains
-from ..control.icl import ICLEstimator, StackPolicy, mask_reversals, window_batch
+from ..control.icl import (
+    ICLEstimator,
+    StackData,
+    StackPolicy,
+    excitation_time,
+    is_excited,
+    mask_reversals,
+    window_batch,
+)
 from ..dynamics.regressor import RegressorBlocks, batch_regressors
-from ..io.datalog import RobotLog
-from ..model.loading import RobotModel
-from ..params import N_THETA, THETA_NAMES, THETA_UNITS, theta_to_dict
+from ..model.loading import KnownConstants, RobotModel
+from ..params import N_THETA, THETA_NAMES, THETA_UNITS, format_with_std, theta_to_dict
 from . import payload
 from .restack import OFFSET_COLUMNS
 
@@ -73,6 +80,7 @@ __all__ = [
     "OFFSET_COLUMNS",
     "LogEstimate",
     "RegressorBlocks",
+    "SampledLog",
     "estimate_log",
 ]
 
@@ -109,6 +117,32 @@ PAPER_MOTION = (
     "e.g. the paper's trajectory q_d = [1 + 0.1 cos t, −π/2 − (1 + 0.1 cos t) + 0.1 cos 0.3t] "
     "rad excites all nine parameters within about 10 s"
 )
+
+
+class SampledLog(Protocol):
+    """What an estimate needs of a log: uniformly sampled segments in SI units (a
+    :class:`rassor_pin.io.datalog.RobotLog` is one)."""
+
+    @property
+    def path(self) -> Path | None: ...
+    @property
+    def t(self) -> np.ndarray: ...  # sample times [s], (n,)
+    @property
+    def q(self) -> np.ndarray: ...  # joint angles [rad], (n, 2)
+    @property
+    def dq(self) -> np.ndarray: ...  # joint rates [rad/s], (n, 2)
+    @property
+    def tau(self) -> np.ndarray: ...  # torque applied over [t_k, t_{k+1}) [N·m], (n, 2)
+    @property
+    def dt(self) -> float: ...  # sample period [s]
+    @property
+    def segments(self) -> tuple[tuple[int, int], ...]: ...  # [start, stop) rows
+    @property
+    def duration(self) -> float: ...  # time covered by the segments [s]
+    @property
+    def notes(self) -> tuple[str, ...]: ...
+    @property
+    def warnings(self) -> tuple[str, ...]: ...
 
 
 class _StreamLS:
@@ -244,7 +278,7 @@ class LogEstimate:
     dt: float
     duration: float
     gains: Gains
-    stack: payload.StackData
+    stack: StackData
     history: dict[str, np.ndarray] = field(repr=False)
     residuals: dict[str, np.ndarray] = field(repr=False)
     notes: tuple[str, ...] = ()
@@ -308,16 +342,15 @@ class LogEstimate:
         m = self.mass
         lines = [f"log: {self.log_path}  ({self.duration:.4g} s at {1 / self.dt:.6g} Hz)"]
         if self.identifiable and m.identifiable:
-            std = f" ± {m.std_kg * 1e3:.3g} g" if math.isfinite(m.std_kg) else ""
-            lines.append(f"regolith mass ({self.default_estimator}): {m.kg:.6g} kg{std} (1σ)")
+            value = format_with_std(m.kg, m.std_kg, "kg")
+            lines.append(f"regolith mass ({self.default_estimator}): {value} (1σ)")
         else:
             lines.append(f"regolith mass: NOT IDENTIFIABLE ({m.reason or 'weak excitation'})")
         if self.advice:
             lines.append(f"advice: {self.advice}")
         for name, est in self.masses.items():
             if est.identifiable:
-                std = f" ± {est.std_kg:.3g}" if math.isfinite(est.std_kg) else ""
-                lines.append(f"  {name:18s} {est.kg:.6g}{std} kg")
+                lines.append(f"  {name:18s} {format_with_std(est.kg, est.std_kg, 'kg')}")
             else:
                 lines.append(f"  {name:18s} not identifiable: {est.reason}")
         icl = self.masses_icl.get(self.default_estimator)
@@ -345,7 +378,7 @@ class LogEstimate:
 
 
 def estimate_log(
-    log: RobotLog,
+    log: SampledLog,
     robot: RobotModel,
     *,
     window: float | None = None,
@@ -356,8 +389,13 @@ def estimate_log(
 ) -> LogEstimate:
     """Replay the ICL estimator and solve the batch least squares on a log.
 
+    A pipeline of named steps: :func:`_setup` (window, weight, regressor blocks, limit
+    checks), :class:`_Accumulator` (the windows of every segment, chunk by chunk, into the
+    streaming least squares, the covariance batches, the histories and the ICL replay) and
+    :func:`_finish` (covariance, conditioning, identifiability, masses, notes).
+
     Args:
-        log: The log (from :func:`rassor_pin.io.datalog.read_log`).
+        log: The log (e.g. from :func:`rassor_pin.io.datalog.read_log`).
         robot: The robot's model (its URDF, gravity and ``q_offset``).
         window: Δt [s] (default: ``gains.window``, the paper's 0.2 s); rounded to a whole
             number of sample periods.
@@ -373,7 +411,36 @@ def estimate_log(
         The estimate.
     """
     gains = gains or Gains()
-    policy: StackPolicy = gains.policy
+    setup = _setup(log, robot, gains, window)
+    acc = _Accumulator(setup, gains, log, run_icl, tau_offsets)
+    done = 0
+    for seg, (a, b) in enumerate(log.segments):
+        acc.start_segment()
+        for c0 in range(a, b, CHUNK):
+            c1 = min(b, c0 + CHUNK)
+            acc.chunk(seg, a, c0, c1)
+            done += c1 - c0
+            if progress is not None:
+                progress(done)
+    return _finish(log, robot, gains, setup, acc, tau_offsets)
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """The fixed quantities of a log estimate."""
+
+    n: int  # periods per window
+    win: float  # Δt [s]
+    h: float  # sample period [s]
+    weight: float  # weight of each stack point
+    policy: StackPolicy
+    blocks: RegressorBlocks
+    notes: list[str]
+    warns: list[str]
+
+
+def _setup(log: SampledLog, robot: RobotModel, gains: Gains, window: float | None) -> _Setup:
+    """Window length, point weight, regressor blocks; notes on rounding, speed, limits."""
     h = float(log.dt)
     want = float(gains.window if window is None else window)
     if not (want > 0 and math.isfinite(want)):
@@ -381,11 +448,8 @@ def estimate_log(
     n = max(1, int(round(want / h)))
     win = n * h
     notes: list[str] = list(log.notes)
-    warns: list[str] = list(log.warnings)
     if abs(win - want) > 1e-9 * want:
         notes.append(f"window Δt = {want:g} s rounded to {n} samples = {win:.6g} s")
-    weight = 1.0 if policy.name == "paper" else policy.data_gain * h
-    skip = policy.skips_reversals
     blocks = RegressorBlocks(robot)
     if not blocks.vectorized:
         notes.append(
@@ -393,155 +457,169 @@ def estimate_log(
             f"(fit error {blocks.fit_error:.2g}): evaluated by Pinocchio sample by sample (slow)"
         )
     _check_limits(log, robot, notes)
-
-    n_extra = 2 if tau_offsets else 0
-    ls = _StreamLS(n_extra)
-    batches: dict[tuple[int, int], list[Any]] = {}  # (segment, batch) → [Σ u, Σ A]
-    batch_len = BATCH_WINDOWS * n
-    n_indep = 0
-    extra_block = np.eye(2) * win  # 𝒴 columns of a constant torque offset: Δt on its row
-    est = None
-    if run_icl:
-        est = ICLEstimator(
-            gains.gamma_matrix(), gains.k_icl, win, h, policy, np.zeros(N_THETA), implicit=True
-        )
-    zero9 = np.zeros(N_THETA)
-    zero2 = np.zeros(2)
-    # history records (and QR updates) every BLOCK_S, or coarser for long logs
-    block = max(1, int(round(max(BLOCK_S, log.duration / MAX_HISTORY) / h)))
-    plot_stride = max(1, n // 10)  # residual figure: windows every Δt/10
-    if n % plot_stride:
-        plot_stride = 1
-    hist = _Thinned(MAX_HISTORY)
-    resid = _Thinned(MAX_RESIDUALS)
-    skipped = 0
-    excitation: float | None = None
-    stop = policy.lambda_stop
-    S_theta = np.zeros((N_THETA, N_THETA))  # unweighted Σ 𝒴ᵀ𝒴 of the windows used
-    done = 0
-    t_all, q_all, dq_all, tau_all = log.t, log.q, log.dq, log.tau
-
-    for seg, (a, b) in enumerate(log.segments):
-        if est is not None:
-            est.reset_window()
-        for c0 in range(a, b, CHUNK):
-            c1 = min(b, c0 + CHUNK)
-            lo = max(a, c0 - n)
-            inertial, gravity = blocks(q_all[lo:c1])
-            P, Y4 = batch_regressors(inertial, gravity, dq_all[lo:c1])
-            first = max(c0, a + n)  # first sample (global) whose window is complete
-            if first < c1:
-                calY, calT, rev = window_batch(
-                    P, Y4, dq_all[lo:c1], tau_all[lo : c1 - 1], n, h, first - lo
-                )
-                if skip:
-                    calY, calT, rows, sel = mask_reversals(calY, calT, rev)
-                else:
-                    rows = np.ones((ks_n := calY.shape[0], 2), dtype=bool)
-                    sel = np.ones(ks_n, dtype=bool)
-                ks = np.arange(first, c1)
-            else:
-                calY = np.zeros((0, 2, N_THETA))
-                calT = np.zeros((0, 2))
-                rows = np.zeros((0, 2), dtype=bool)
-                sel = np.zeros(0, dtype=bool)
-                ks = np.zeros(0, dtype=np.int64)
-            indep = sel & ((ks - a - n) % n == 0)
-            shown = sel & ((ks - a - n) % plot_stride == 0)
-            skipped += int(ks.size - sel.sum())
-            for s0 in range(c0, c1, block):
-                s1 = min(c1, s0 + block)
-                m = (ks >= s0) & (ks < s1)
-                ms = m & sel
-                Yb, Tb = calY[ms], calT[ms]
-                if Yb.shape[0]:
-                    ex = extra_block[None] * rows[ms][:, :, None] if n_extra else None
-                    ls.add(Yb, Tb, ex)
-                    G = np.einsum("pri,prj->pij", Yb, Yb)
-                    u = np.einsum("pri,pr->pi", Yb, Tb)
-                    bid = (ks[ms] - a - n) // batch_len
-                    for j in np.unique(bid):
-                        sel_b = bid == j
-                        acc = batches.setdefault((seg, int(j)), [np.zeros(N_THETA), 0.0])
-                        acc[0] = acc[0] + u[sel_b].sum(axis=0)
-                        acc[1] = acc[1] + G[sel_b].sum(axis=0)
-                    if excitation is None:
-                        cum = S_theta + np.cumsum(G, axis=0)
-                        if _reached(weight * cum[-1], stop):
-                            lam = np.linalg.eigvalsh(weight * cum)[:, 0]
-                            i = int(np.argmax(lam >= stop))
-                            excitation = float(t_all[ks[ms][i]])
-                    S_theta += G.sum(axis=0)
-                n_indep += int(np.count_nonzero(m & indep))
-                mp = m & shown
-                for k, Yi, Ti, ind in zip(ks[mp], calY[mp], calT[mp], indep[mp], strict=True):
-                    resid.offer((float(t_all[k]), Yi.copy(), Ti.copy(), bool(ind)))
-                if est is not None:
-                    # writable, contiguous copies: the compiled ICL kernels are specialized on
-                    # array types (a read-only view would compile a new specialization)
-                    upd = est.update
-                    dq_c = np.array(dq_all[s0:s1], dtype=float)
-                    tau_c = np.array(tau_all[max(s0 - 1, 0) : s1], dtype=float)
-                    off = 1 if s0 > 0 else 0
-                    for k in range(s0, s1):
-                        j = k - lo
-                        upd(
-                            float(t_all[k]),
-                            P[j],
-                            Y4[j],
-                            dq_c[k - s0],
-                            tau_c[k - s0 - 1 + off] if k > a else zero2,
-                            zero9,
-                        )
-
-                def record(s1: int = s1, S_theta: np.ndarray = S_theta) -> tuple[Any, ...]:
-                    return (
-                        float(t_all[s1 - 1]),
-                        ls.solve()[0] if ls.points >= N_THETA else np.full(N_THETA, np.nan),
-                        None if est is None else est.theta_hat.copy(),
-                        weight * float(np.linalg.eigvalsh(S_theta)[0]),
-                        (ls.S.copy(), ls.b.copy(), ls.points),
-                    )
-
-                hist.offer_lazy(record)
-            done += c1 - c0
-            if progress is not None:
-                progress(done)
-
-    return _finish(
-        log=log,
-        robot=robot,
-        gains=gains,
-        ls=ls,
-        batches=batches,
-        n_indep=n_indep,
-        est=est,
-        hist=hist,
-        resid=resid,
-        n=n,
-        win=win,
-        h=h,
-        weight=weight,
-        S_theta=S_theta,
-        skipped=skipped,
-        excitation=excitation,
-        notes=notes,
-        warns=warns,
-        tau_offsets=tau_offsets,
-    )
+    policy = gains.policy
+    return _Setup(n, win, h, policy.weight(h), policy, blocks, notes, list(log.warnings))
 
 
-def _reached(S: np.ndarray, stop: float) -> bool:
-    if S.trace() < N_THETA * stop:
-        return False
-    try:
-        np.linalg.cholesky(S - stop * np.eye(N_THETA))
-    except np.linalg.LinAlgError:
-        return False
-    return True
+@dataclass
+class _Windows:
+    """The windows of one chunk: sample index of each window end, 𝒴, 𝒯, rows kept and
+    windows with a row kept (the stack policy's reversal filter)."""
+
+    ks: np.ndarray
+    calY: np.ndarray
+    calT: np.ndarray
+    rows: np.ndarray
+    sel: np.ndarray
 
 
-def _check_limits(log: RobotLog, robot: RobotModel, notes: list[str]) -> None:
+class _Accumulator:
+    """Everything accumulated over the windows of a log (see :func:`estimate_log`)."""
+
+    def __init__(
+        self, setup: _Setup, gains: Gains, log: SampledLog, run_icl: bool, tau_offsets: bool
+    ) -> None:
+        self.setup = setup
+        self.log = log
+        self.n_extra = 2 if tau_offsets else 0
+        self.ls = _StreamLS(self.n_extra)
+        self.batches: dict[tuple[int, int], list[Any]] = {}  # (segment, batch) → [Σ u, Σ A]
+        self.n_indep = 0
+        self.skipped = 0
+        self.excitation: float | None = None
+        self.S_theta = np.zeros((N_THETA, N_THETA))  # unweighted Σ 𝒴ᵀ𝒴 of the windows used
+        self.est: ICLEstimator | None = None
+        if run_icl:
+            self.est = ICLEstimator(
+                gains.gamma_matrix(),
+                gains.k_icl,
+                setup.win,
+                setup.h,
+                setup.policy,
+                np.zeros(N_THETA),
+                implicit=True,
+            )
+        n = setup.n
+        # history records (and QR updates) every BLOCK_S, or coarser for long logs
+        self.block = max(1, int(round(max(BLOCK_S, log.duration / MAX_HISTORY) / setup.h)))
+        stride = max(1, n // 10)  # residual figure: windows every Δt/10
+        self.plot_stride = stride if n % stride == 0 else 1
+        self.hist = _Thinned(MAX_HISTORY)
+        self.resid = _Thinned(MAX_RESIDUALS)
+        self._zero_grad = np.zeros(N_THETA)
+        self._zero_tau = np.zeros(2)
+
+    def start_segment(self) -> None:
+        """A new contiguous segment: the ICL replay's window starts empty."""
+        if self.est is not None:
+            self.est.reset_window()
+
+    def chunk(self, seg: int, a: int, c0: int, c1: int) -> None:
+        """Samples c0 … c1 − 1 of the segment starting at row a."""
+        n = self.setup.n
+        lo = max(a, c0 - n)
+        log = self.log
+        inertial, gravity = self.setup.blocks(log.q[lo:c1])
+        P, Y4 = batch_regressors(inertial, gravity, log.dq[lo:c1])
+        w = self._windows(P, Y4, lo, a, c0, c1)
+        indep = w.sel & ((w.ks - a - n) % n == 0)
+        shown = w.sel & ((w.ks - a - n) % self.plot_stride == 0)
+        self.skipped += int(w.ks.size - w.sel.sum())
+        for s0 in range(c0, c1, self.block):
+            s1 = min(c1, s0 + self.block)
+            m = (w.ks >= s0) & (w.ks < s1)
+            self._fit_block(w, m & w.sel, seg, a)
+            self.n_indep += int(np.count_nonzero(m & indep))
+            self._keep_residuals(w, m & shown, indep)
+            if self.est is not None:
+                self._replay(P, Y4, lo, a, s0, s1)
+            self.hist.offer_lazy(self._record_maker(s1))
+
+    def _windows(
+        self, P: np.ndarray, Y4: np.ndarray, lo: int, a: int, c0: int, c1: int
+    ) -> _Windows:
+        """The chunk's windows ending at t > Δt after the segment's start (eq. 19)."""
+        n, h = self.setup.n, self.setup.h
+        first = max(c0, a + n + 1)  # first sample (global) whose window lies in the segment
+        if first >= c1:
+            e2 = np.zeros((0, 2), dtype=bool)
+            return _Windows(
+                np.zeros(0, np.int64), np.zeros((0, 2, N_THETA)), e2 * 0.0, e2, e2[:, 0]
+            )
+        log = self.log
+        calY, calT, rev = window_batch(P, Y4, log.dq[lo:c1], log.tau[lo : c1 - 1], n, h, first - lo)
+        if self.setup.policy.skips_reversals:
+            calY, calT, rows, sel = mask_reversals(calY, calT, rev)
+        else:
+            rows = np.ones(calT.shape, dtype=bool)
+            sel = np.ones(calT.shape[0], dtype=bool)
+        return _Windows(np.arange(first, c1), calY, calT, rows, sel)
+
+    def _fit_block(self, w: _Windows, ms: np.ndarray, seg: int, a: int) -> None:
+        """Add the block's selected windows to the least squares, the covariance batches and
+        the stack's excitation watch."""
+        Yb, Tb = w.calY[ms], w.calT[ms]
+        if not Yb.shape[0]:
+            return
+        s = self.setup
+        ex = None
+        if self.n_extra:  # 𝒴 columns of a constant torque offset: Δt on its row
+            ex = (np.eye(2) * s.win)[None] * w.rows[ms][:, :, None]
+        self.ls.add(Yb, Tb, ex)
+        G = np.einsum("pri,prj->pij", Yb, Yb)
+        u = np.einsum("pri,pr->pi", Yb, Tb)
+        bid = (w.ks[ms] - a - s.n) // (BATCH_WINDOWS * s.n)
+        for j in np.unique(bid):
+            sel_b = bid == j
+            acc = self.batches.setdefault((seg, int(j)), [np.zeros(N_THETA), 0.0])
+            acc[0] = acc[0] + u[sel_b].sum(axis=0)
+            acc[1] = acc[1] + G[sel_b].sum(axis=0)
+        if self.excitation is None:
+            cum = self.S_theta + np.cumsum(G, axis=0)
+            if is_excited(s.weight * cum[-1], s.policy.lambda_stop):
+                lam = np.linalg.eigvalsh(s.weight * cum)[:, 0]
+                hit = excitation_time(self.log.t[w.ks[ms]], lam, s.policy.lambda_stop)
+                self.excitation = hit
+        self.S_theta += G.sum(axis=0)
+
+    def _keep_residuals(self, w: _Windows, mp: np.ndarray, indep: np.ndarray) -> None:
+        t = self.log.t
+        for k, Yi, Ti, ind in zip(w.ks[mp], w.calY[mp], w.calT[mp], indep[mp], strict=True):
+            self.resid.offer((float(t[k]), Yi.copy(), Ti.copy(), bool(ind)))
+
+    def _replay(self, P: np.ndarray, Y4: np.ndarray, lo: int, a: int, s0: int, s1: int) -> None:
+        """The ICL update law (26), sample by sample, without its tracking term."""
+        assert self.est is not None
+        log = self.log
+        # writable, contiguous copies: the compiled ICL kernels are specialized on array
+        # types (a read-only view would compile a new specialization)
+        dq_c = np.array(log.dq[s0:s1], dtype=float)
+        tau_c = np.array(log.tau[max(s0 - 1, 0) : s1], dtype=float)
+        off = 1 if s0 > 0 else 0
+        upd = self.est.update
+        for k in range(s0, s1):
+            j = k - lo
+            tau_prev = tau_c[k - s0 - 1 + off] if k > a else self._zero_tau
+            upd(float(log.t[k]), P[j], Y4[j], dq_c[k - s0], tau_prev, self._zero_grad)
+
+    def _record_maker(self, s1: int) -> Callable[[], tuple[Any, ...]]:
+        """A history record at sample s1 − 1, built only if the thinning keeps it."""
+        S_theta = self.S_theta.copy()
+        ls, est, weight = self.ls, self.est, self.setup.weight
+
+        def record() -> tuple[Any, ...]:
+            return (
+                float(self.log.t[s1 - 1]),
+                ls.solve()[0] if ls.points >= N_THETA else np.full(N_THETA, np.nan),
+                None if est is None else est.theta_hat.copy(),
+                weight * float(np.linalg.eigvalsh(S_theta)[0]),
+                (ls.S.copy(), ls.b.copy(), ls.points),
+            )
+
+        return record
+
+
+def _check_limits(log: SampledLog, robot: RobotModel, notes: list[str]) -> None:
     lower, upper = robot.position_limits
     margin = 0.05  # rad
     for j in (0, 1):
@@ -561,39 +639,29 @@ def _check_limits(log: RobotLog, robot: RobotModel, notes: list[str]) -> None:
             )
 
 
-def _finish(
-    *,
-    log: RobotLog,
-    robot: RobotModel,
-    gains: Gains,
-    ls: _StreamLS,
-    batches: dict[tuple[int, int], list[Any]],
-    n_indep: int,
-    est: ICLEstimator | None,
-    hist: _Thinned,
-    resid: _Thinned,
-    n: int,
-    win: float,
-    h: float,
-    weight: float,
-    S_theta: np.ndarray,
-    skipped: int,
-    excitation: float | None,
-    notes: list[str],
-    warns: list[str],
-    tau_offsets: bool,
-) -> LogEstimate:
-    constants = robot.constants
+# --- finishing: covariance, conditioning, masses, notes ------------------------------------
+
+
+@dataclass(frozen=True)
+class _Covariance:
+    theta: np.ndarray
+    cov: np.ndarray
+    cov_naive: np.ndarray
+    method: str
+    batches: int
+    ok: bool
+
+
+def _covariance(ls: _StreamLS, batches: dict[tuple[int, int], list[Any]], n: int) -> _Covariance:
+    """θ_LS and its covariance: n σ² S⁻¹ for windows overlapping n-fold, or batch means when
+    those are larger (module docstring)."""
     N = ls.points
     theta, RtR_inv, rss, ok = ls.solve()
-    nan9 = np.full((N_THETA, N_THETA), np.nan)
-    cov_naive = nan9
+    cov_naive = np.full((N_THETA, N_THETA), np.nan)
     if ok and 2 * N > N_THETA:
         cov_naive = rss / (2 * N - N_THETA) * RtR_inv
     G_b = len(batches)
-    cov = cov_naive * n
-    method = "overlap"
-    r_rms = (math.nan, math.nan)
+    cov, method = cov_naive * n, "overlap"
     if ok and G_b >= MIN_BATCHES:
         S_all = sum(v[1] for v in batches.values())
         scores = np.array([v[0] - v[1] @ theta for v in batches.values()])
@@ -603,24 +671,33 @@ def _finish(
         cov_b = 0.5 * (cov_b + cov_b.T)
         if np.trace(cov_b @ S_all) > np.trace(cov @ S_all):
             cov, method = cov_b, "batch"
-    # conditioning and advice
+    return _Covariance(theta, cov, cov_naive, method, G_b, bool(ok))
+
+
+def _conditioning(ls: _StreamLS) -> tuple[float, float, list[str]]:
+    """Condition number of the stacked 𝒴 (columns scaled; raw) and the weakest parameters."""
     cond = cond_raw = math.inf
-    advice = reason = ""
     weakest: list[str] = []
-    if ls.R.shape[0] >= N_THETA:
-        R9 = ls.R[:N_THETA, :N_THETA]
-        sv = np.linalg.svd(R9, compute_uv=False)
-        cond_raw = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-        d = np.linalg.norm(R9, axis=0)  # column norms of the stacked 𝒴
-        dead = d <= 1e-9 * max(float(d.max()), 1e-300)
-        if dead.any():  # columns the motion does not excite at all
-            weakest = [THETA_NAMES[i] for i in np.flatnonzero(dead)]
-        else:
-            _, svs, Vt = np.linalg.svd(R9 / d)
-            cond = float(svs[0] / svs[-1]) if svs[-1] > 0 else math.inf
-            v = Vt[-1]
-            weakest = [THETA_NAMES[i] for i in np.argsort(-np.abs(v)) if abs(v[i]) > 0.3]
-    identifiable = bool(ok and N >= MIN_WINDOWS and cond <= COND_MAX)
+    if ls.R.shape[0] < N_THETA:
+        return cond, cond_raw, weakest
+    R9 = ls.R[:N_THETA, :N_THETA]
+    sv = np.linalg.svd(R9, compute_uv=False)
+    cond_raw = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    d = np.linalg.norm(R9, axis=0)  # column norms of the stacked 𝒴
+    dead = d <= 1e-9 * max(float(d.max()), 1e-300)
+    if dead.any():  # columns the motion does not excite at all
+        return cond, cond_raw, [THETA_NAMES[i] for i in np.flatnonzero(dead)]
+    _, svs, Vt = np.linalg.svd(R9 / d)
+    cond = float(svs[0] / svs[-1]) if svs[-1] > 0 else math.inf
+    v = Vt[-1]
+    weakest = [THETA_NAMES[i] for i in np.argsort(-np.abs(v)) if abs(v[i]) > 0.3]
+    return cond, cond_raw, weakest
+
+
+def _advice(
+    log: SampledLog, N: int, win: float, identifiable: bool, cond: float, weakest: list[str]
+) -> tuple[str, str]:
+    """(reason, advice) when the log is not (or weakly) identifying θ; empty otherwise."""
     if N == 0:
         reason = f"no complete window of Δt = {win:g} s in the log"
         advice = (
@@ -628,18 +705,27 @@ def _finish(
             f"long, in {len(log.segments)} segment(s)): record at least tens of seconds of "
             f"motion of both joints; {PAPER_MOTION}"
         )
-    elif not identifiable or cond > COND_WEAK:
-        what = "; ".join(dict.fromkeys(ADVICE[w] for w in weakest[:4])) or "move both joints"
-        level = "not identifiable" if not identifiable else "weakly excited"
-        reason = (
-            f"the log does not excite {', '.join(weakest[:4]) or 'θ'} (condition number {cond:.3g})"
-        )
-        advice = f"{level}: {reason}: {what}; {PAPER_MOTION}"
-    if not identifiable:
-        theta = np.full(N_THETA, np.nan) if not ok else theta
-    # stack for the payload estimators
-    extra = OFFSET_COLUMNS if tau_offsets else ()
-    stack = payload.StackData(ls.S.copy(), ls.b.copy(), N, extra, ls.tss)
+        return reason, advice
+    if identifiable and cond <= COND_WEAK:
+        return "", ""
+    what = "; ".join(dict.fromkeys(ADVICE[w] for w in weakest[:4])) or "move both joints"
+    level = "not identifiable" if not identifiable else "weakly excited"
+    reason = (
+        f"the log does not excite {', '.join(weakest[:4]) or 'θ'} (condition number {cond:.3g})"
+    )
+    return reason, f"{level}: {reason}: {what}; {PAPER_MOTION}"
+
+
+def _masses(
+    theta: np.ndarray,
+    cov: np.ndarray,
+    stack: StackData,
+    est: ICLEstimator | None,
+    constants: KnownConstants,
+    identifiable: bool,
+    reason: str,
+) -> tuple[dict[str, payload.MassEstimate], dict[str, payload.MassEstimate]]:
+    """Every estimator on θ_LS (with the stack) and on the ICL replay's final θ̂."""
     if identifiable:
         masses = payload.estimate_all(theta, constants, cov, stack=stack)
     else:
@@ -647,103 +733,147 @@ def _finish(
             name: payload.MassEstimate(name, math.nan, math.nan, False, reason or "?")
             for name in payload.ESTIMATORS
         }
-    theta_icl = None if est is None else est.theta_hat.copy()
     masses_icl: dict[str, payload.MassEstimate] = {}
-    if theta_icl is not None and identifiable:
-        masses_icl = {name: f(theta_icl, constants) for name, f in payload.ESTIMATORS.items()}
-    default = payload.DEFAULT_ESTIMATOR
-    # histories
-    hist_t = np.array([x[0] for x in hist.items]) if hist.items else np.zeros(0)
+    if est is not None and identifiable:
+        th = est.theta_hat.copy()
+        masses_icl = {name: f(th, constants) for name, f in payload.ESTIMATORS.items()}
+    return masses, masses_icl
+
+
+def _histories(
+    acc: _Accumulator, stack: StackData, constants: KnownConstants
+) -> dict[str, np.ndarray]:
+    """m̂_reg(t) of the default estimator on the batch LS and on the ICL replay, λ_min(t)."""
+    items = acc.hist.items
+    hist_t = np.array([x[0] for x in items]) if items else np.zeros(0)
     m_ls = np.full(hist_t.size, np.nan)
     m_icl = np.full(hist_t.size, np.nan)
-    lam = np.array([x[3] for x in hist.items]) if hist.items else np.zeros(0)
+    lam = np.array([x[3] for x in items]) if items else np.zeros(0)
+    default = payload.DEFAULT_ESTIMATOR
     f_default = payload.ESTIMATORS[default]
-    for i, (_, th_i, _, _, (S_i, b_i, p_i)) in enumerate(hist.items):
+    for i, (_, th_i, _, _, (S_i, b_i, p_i)) in enumerate(items):
         if p_i < MIN_WINDOWS or not np.all(np.isfinite(th_i)):
             continue
-        e = f_default(th_i, constants, stack=payload.StackData(S_i, b_i, p_i, extra))
+        e = f_default(th_i, constants, stack=StackData(S_i, b_i, p_i, stack.extra))
         m_ls[i] = e.kg if e.identifiable else np.nan
-    if est is not None and hist.items:
-        th_icl_hist = np.array([x[2] for x in hist.items])
+    if acc.est is not None and items:
+        th_icl_hist = np.array([x[2] for x in items])
         m_icl = np.asarray(payload.series(default, th_icl_hist, constants, stack=stack), float)
-    # residuals on the independent windows
-    if resid.items and np.all(np.isfinite(theta)):
-        rt = np.array([x[0] for x in resid.items])
-        r = np.array([x[2] - x[1] @ theta for x in resid.items])
-        ind = np.array([x[3] for x in resid.items])
-        ri = r[ind] if ind.any() else r
-        r_rms = (
-            float(np.sqrt(np.mean(ri[:, 0] ** 2)) / win),
-            float(np.sqrt(np.mean(ri[:, 1] ** 2)) / win),
-        )
+    return {"t": hist_t, "m_ls": m_ls, "m_icl": m_icl, "lambda_min": lam}
+
+
+def _residuals(
+    acc: _Accumulator, theta: np.ndarray, win: float
+) -> tuple[dict[str, np.ndarray], tuple[float, float]]:
+    """(𝒯 − 𝒴θ_LS) on the kept windows, and its RMS / Δt on the independent ones [N·m]."""
+    items = acc.resid.items
+    if not (items and np.all(np.isfinite(theta))):
+        e = np.zeros(0)
+        return {"t": e, "r1": e, "r2": e}, (math.nan, math.nan)
+    rt = np.array([x[0] for x in items])
+    r = np.array([x[2] - x[1] @ theta for x in items])
+    ind = np.array([x[3] for x in items])
+    ri = r[ind] if ind.any() else r
+    rms = (
+        float(np.sqrt(np.mean(ri[:, 0] ** 2)) / win),
+        float(np.sqrt(np.mean(ri[:, 1] ** 2)) / win),
+    )
+    return {"t": rt, "r1": r[:, 0], "r2": r[:, 1]}, rms
+
+
+def _method_notes(
+    setup: _Setup, acc: _Accumulator, cv: _Covariance, gains: Gains, tau_offsets: bool
+) -> list[str]:
+    """What the estimate did, for the notes."""
+    n, win, G_b = setup.n, setup.win, cv.batches
+    if cv.method == "batch":
+        how = f"batch means over {G_b} batches of {BATCH_WINDOWS * win:g} s, larger than n σ² S⁻¹"
+    elif G_b >= MIN_BATCHES:
+        how = f"n σ² S⁻¹ with n = {n}, not smaller than a batch-means estimate"
     else:
-        rt = np.zeros(0)
-        r = np.zeros((0, 2))
-    notes.append(
-        f"batch least squares over {N} windows of Δt = {win:.6g} s"
-        + (
-            f" ({skipped} windows with a velocity reversal left out by the stack policy)"
-            if skipped
+        how = f"n σ² S⁻¹ with n = {n}; too few batches ({G_b}) for a batch-means check"
+    skipped = (
+        f" ({acc.skipped} windows with a velocity reversal left out by the stack policy)"
+        if acc.skipped
+        else ""
+    )
+    notes = [
+        f"batch least squares over {acc.ls.points} windows of Δt = {win:.6g} s{skipped}; θ's "
+        f"covariance corrected for the overlap of the windows ({how}; see "
+        "rassor_pin.estimation.log)"
+    ]
+    if acc.est is not None:
+        froze = (
+            " (the paper policy froze its stack at the excitation time; the batch LS uses "
+            "every window)"
+            if gains.policy.freezes
             else ""
         )
-        + "; θ's covariance corrected for the overlap of the windows ("
-        + (
-            f"batch means over {G_b} batches of {BATCH_WINDOWS * win:g} s, larger than n σ² S⁻¹"
-            if method == "batch"
-            else f"n σ² S⁻¹ with n = {n}, not smaller than a batch-means estimate"
-            if G_b >= MIN_BATCHES
-            else f"n σ² S⁻¹ with n = {n}; too few batches ({G_b}) for a batch-means check"
-        )
-        + "; see rassor_pin.estimation.log)"
-    )
-    if est is not None:
         notes.append(
             "ICL replay: the update law (26) without its tracking term Γ Y2ᵀ r (a log has no "
             "desired trajectory): gradient = 0, θ̂(0) = 0, Γ and k_icl of the gains, stack "
-            f"policy {gains.policy.name!r}"
-            + (
-                " (the paper policy froze its stack at the excitation time; the batch LS uses "
-                "every window)"
-                if gains.policy.name == "paper"
-                else ""
-            )
+            f"policy {gains.policy.name!r}{froze}"
         )
     if tau_offsets:
         notes.append(
             "the stack-based estimators (physical) also fit a constant torque offset per joint "
             "(see their details)"
         )
+    return notes
+
+
+def _finish(
+    log: SampledLog,
+    robot: RobotModel,
+    gains: Gains,
+    setup: _Setup,
+    acc: _Accumulator,
+    tau_offsets: bool,
+) -> LogEstimate:
+    """The estimate from everything accumulated."""
+    constants = robot.constants
+    N = acc.ls.points
+    cv = _covariance(acc.ls, acc.batches, setup.n)
+    cond, cond_raw, weakest = _conditioning(acc.ls)
+    identifiable = bool(cv.ok and N >= MIN_WINDOWS and cond <= COND_MAX)
+    reason, advice = _advice(log, N, setup.win, identifiable, cond, weakest)
+    theta = cv.theta if cv.ok else np.full(N_THETA, np.nan)
+    extra = OFFSET_COLUMNS if tau_offsets else ()
+    stack = StackData(acc.ls.S.copy(), acc.ls.b.copy(), N, extra, acc.ls.tss)
+    masses, masses_icl = _masses(theta, cv.cov, stack, acc.est, constants, identifiable, reason)
+    residuals, r_rms = _residuals(acc, theta, setup.win)
+    notes = setup.notes + _method_notes(setup, acc, cv, gains, tau_offsets)
     return LogEstimate(
         theta_ls=theta,
-        theta_cov=cov,
-        theta_cov_naive=cov_naive,
-        theta_icl=theta_icl,
+        theta_cov=cv.cov,
+        theta_cov_naive=cv.cov_naive,
+        theta_icl=None if acc.est is None else acc.est.theta_hat.copy(),
         masses=masses,
         masses_icl=masses_icl,
-        default_estimator=default,
+        default_estimator=payload.DEFAULT_ESTIMATOR,
         identifiable=identifiable,
         advice=advice,
-        lambda_min=weight * float(np.linalg.eigvalsh(S_theta)[0]),
-        lambda_min_icl_stack=None if est is None else float(est.stack.lambda_min()),
-        excitation_time=excitation,
+        lambda_min=setup.weight * float(np.linalg.eigvalsh(acc.S_theta)[0]),
+        lambda_min_icl_stack=None if acc.est is None else float(acc.est.stack.lambda_min()),
+        excitation_time=acc.excitation,
         condition_number=cond,
         condition_number_raw=cond_raw,
         samples_used=int(sum(b - a for a, b in log.segments)),
         windows_used=N,
-        windows_skipped=skipped,
-        windows_independent=n_indep,
-        batches=G_b,
-        covariance_method=method,
+        windows_skipped=acc.skipped,
+        windows_independent=acc.n_indep,
+        batches=cv.batches,
+        covariance_method=cv.method,
         residual_rms_Nm=r_rms,
-        window=win,
-        dt=h,
+        window=setup.win,
+        dt=setup.h,
         duration=log.duration,
         gains=gains,
         stack=stack,
-        history={"t": hist_t, "m_ls": m_ls, "m_icl": m_icl, "lambda_min": lam},
-        residuals={"t": rt, "r1": r[:, 0], "r2": r[:, 1]},
+        history=_histories(acc, stack, constants),
+        residuals=residuals,
         notes=tuple(notes),
-        warnings=tuple(warns),
+        warnings=tuple(setup.warns),
         log_path=log.path,
         urdf=robot.urdf_path,
         gravity=robot.gravity,
