@@ -23,6 +23,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "excite",
     "sweep",
     "view",
+    "base_params",
 )
 
 
