@@ -24,10 +24,11 @@ from rassor_pin.model.loading import EARTH_GRAVITY, LUNAR_GRAVITY, load_model, u
 
 from random_robots import random_urdf
 
-TOL_TORQUE = 1e-13
-"""Relative |Y_π π − Y_b K π| on fresh states (measured ≤ 4e-15)."""
-TOL_MAP = 1e-13
-"""Absolute error of the θ ↔ θ_b map entries (coefficients O(1); measured ~5e-16)."""
+TOL_TORQUE = 3e-14
+"""Relative |Y_π π − Y_b K π| on fresh states (measured ≤ 4.4e-15)."""
+TOL_MAP = 5e-15
+"""Absolute error of the θ ↔ θ_b map and of combination coefficients (coefficients O(1);
+measured ≤ 8.4e-16)."""
 ROUNDING_FLOOR = 1e-14
 """|R_jj| / |R_00| of a dependent column (measured ≤ 1.5e-15)."""
 
@@ -151,7 +152,7 @@ def test_paper_theta_is_a_map_of_the_base_parameters(name: str) -> None:
     assert base.names[:6] == ("arm.mx", "arm.mz", "arm.Iyy", "drum.mx", "drum.mz", "drum.Iyy")
     err = np.abs(paper.K - T @ base.K).max()
     assert err < TOL_MAP * g, f"{err=}"
-    np.testing.assert_allclose(paper.theta[:5], T @ base.theta[:6], rtol=1e-13)
+    np.testing.assert_allclose(paper.theta[:5], T @ base.theta[:6], rtol=1e-14)
     np.testing.assert_allclose(paper.theta[5:], base.theta[6:], rtol=0)
 
 
