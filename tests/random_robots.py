@@ -12,6 +12,10 @@ from collections.abc import Sequence
 import numpy as np
 
 
+def _v(x: np.ndarray) -> str:
+    return " ".join(f"{c:.17g}" for c in x)
+
+
 def _inertial(rng: np.random.Generator) -> str:
     mass = rng.uniform(0.5, 5.0)
     a, b = rng.uniform(0.02, 0.2, 2)
@@ -22,10 +26,10 @@ def _inertial(rng: np.random.Generator) -> str:
     xyz = rng.uniform(-0.3, 0.3, 3)
     i = inertia
     return (
-        f'<inertial><origin xyz="{xyz[0]:.17g} {xyz[1]:.17g} {xyz[2]:.17g}" rpy="0 0 0"/>'
+        f'<inertial><origin xyz="{_v(xyz)}" rpy="0 0 0"/>'
         f'<mass value="{mass:.17g}"/>'
-        f'<inertia ixx="{i[0, 0]:.17g}" ixy="{i[0, 1]:.17g}" ixz="{i[0, 2]:.17g}" iyy="{i[1, 1]:.17g}" '
-        f'iyz="{i[1, 2]:.17g}" izz="{i[2, 2]:.17g}"/></inertial>'
+        f'<inertia ixx="{i[0, 0]:.17g}" ixy="{i[0, 1]:.17g}" ixz="{i[0, 2]:.17g}" '
+        f'iyy="{i[1, 1]:.17g}" iyz="{i[1, 2]:.17g}" izz="{i[2, 2]:.17g}"/></inertial>'
     )
 
 
@@ -56,11 +60,12 @@ def random_urdf(
         parts.append(
             f'<joint name="j{k}" type="{kind}"><parent link="body{parent}"/>'
             f'<child link="body{k}"/>'
-            f'<origin xyz="{xyz[0]:.17g} {xyz[1]:.17g} {xyz[2]:.17g}" '
-            f'rpy="{rpy[0]:.17g} {rpy[1]:.17g} {rpy[2]:.17g}"/>'
-            f'<axis xyz="{axis[0]:.17g} {axis[1]:.17g} {axis[2]:.17g}"/>'
+            f'<origin xyz="{_v(xyz)}" '
+            f'rpy="{_v(rpy)}"/>'
+            f'<axis xyz="{_v(axis)}"/>'
             f'<limit lower="{lo}" upper="{hi}" effort="100" velocity="3"/>'
-            f'<dynamics damping="{rng.uniform(0.1, 2):.17g}" friction="{rng.uniform(0.1, 1):.17g}"/>'
+            f'<dynamics damping="{rng.uniform(0.1, 2):.17g}" '
+            f'friction="{rng.uniform(0.1, 1):.17g}"/>'
             "</joint>"
         )
         parts.append(f'<link name="body{k}">{_inertial(rng)}</link>')
@@ -70,8 +75,8 @@ def random_urdf(
             parts.append(
                 f'<joint name="payload{k}_joint" type="fixed"><parent link="body{k}"/>'
                 f'<child link="payload{k}"/>'
-                f'<origin xyz="{xyz[0]:.17g} {xyz[1]:.17g} {xyz[2]:.17g}" '
-                f'rpy="{rpy[0]:.17g} {rpy[1]:.17g} {rpy[2]:.17g}"/></joint>'
+                f'<origin xyz="{_v(xyz)}" '
+                f'rpy="{_v(rpy)}"/></joint>'
             )
             parts.append(f'<link name="payload{k}">{_inertial(rng)}</link>')
     parts.append("</robot>")

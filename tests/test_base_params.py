@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
+from random_robots import random_urdf
 
 from rassor_pin.cli import main
 from rassor_pin.dynamics.base_params import (
@@ -21,8 +22,6 @@ from rassor_pin.dynamics.base_params import (
 )
 from rassor_pin.exceptions import JointStructureError, NonPhysicalParameterError, UrdfError
 from rassor_pin.model.loading import EARTH_GRAVITY, LUNAR_GRAVITY, load_model, urdf_path
-
-from random_robots import random_urdf
 
 TOL_TORQUE = 3e-14
 """Relative |Y_π π − Y_b K π| on fresh states (measured ≤ 4.4e-15)."""
@@ -202,7 +201,7 @@ def test_link_inertials_add_up_to_pinocchio_bodies() -> None:
         urdf_string=random_urdf((0, 1, 2), 4, payload_on=(2, 3)), gravity=EARTH_GRAVITY
     )
     total = np.zeros_like(robot.pi)
-    for link in list(robot.body_links) + ["payload2", "payload3"]:
+    for link in [*robot.body_links, "payload2", "payload3"]:
         body, placement = robot.link_frame(link)
         total[10 * body : 10 * body + 10] += transform_parameters(
             placement, robot.link_inertials[link]
@@ -229,12 +228,12 @@ izz="1"/></inertial></link></robot>"""
 
 
 def test_continuous_joint_is_refused_clearly() -> None:
-    with pytest.raises(JointStructureError, match="continuous.*nq = 2.*revolute"):
+    with pytest.raises(JointStructureError, match=r"continuous.*nq = 2.*revolute"):
         load_urdf(urdf_string=_ONE_JOINT.format(kind="continuous"))
 
 
 def test_floating_joint_is_refused_clearly() -> None:
-    with pytest.raises(JointStructureError, match="'floating'.*fixed-base"):
+    with pytest.raises(JointStructureError, match=r"'floating'.*fixed-base"):
         load_urdf(urdf_string=_ONE_JOINT.format(kind="floating"))
 
 
@@ -246,7 +245,7 @@ def test_bad_gravity(g) -> None:
 
 def test_unknown_link_names_the_links() -> None:
     robot = load_urdf(urdf_path("rassor.urdf"))
-    with pytest.raises(UrdfError, match="no link named 'bucket'.*regolith"):
+    with pytest.raises(UrdfError, match=r"no link named 'bucket'.*regolith"):
         robot.link_frame("bucket")
     with pytest.raises(UrdfError, match="fixed to the world"):
         robot.link_frame("base_link")

@@ -87,7 +87,7 @@ def test_pinocchio_coriolis_is_the_christoffel_form(setup) -> None:
 def test_y2_matches_pinocchio_terms(setup) -> None:
     robot, base, G = setup
     m, d = robot.model, robot.model.createData()
-    q, v, a, rng = _states(robot)
+    q, v, _, rng = _states(robot)
     alpha = 2.5
     for k in range(len(q)):
         qd, dqd, ddqd = (rng.uniform(-1, 1, robot.nv) for _ in range(3))

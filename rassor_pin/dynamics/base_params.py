@@ -270,7 +270,9 @@ def load_urdf(
     names = tuple(str(model.names[j]) for j in range(1, model.njoints))
     types = tuple(joints[n][0] for n in names)
     bodies = tuple(joints[n][1] for n in names)
-    pi = np.concatenate([parameters_from_inertia(model.inertias[j]) for j in range(1, model.njoints)])
+    pi = np.concatenate(
+        [parameters_from_inertia(model.inertias[j]) for j in range(1, model.njoints)]
+    )
     return UrdfRobot(
         model=model,
         gravity=g,
@@ -330,7 +332,7 @@ def _check_joints(root: ET.Element, path: Path | None) -> dict[str, tuple[str, s
             raise JointStructureError(
                 f"joint {name!r} is `continuous`: Pinocchio gives it nq = 2 (cos, sin) and "
                 'nv = 1; make it type="revolute" with <limit lower="-3.1416" upper="3.1416" '
-                'effort=... velocity=...> (or wider limits)',
+                "effort=... velocity=...> (or wider limits)",
                 path,
                 (name,),
             )
@@ -352,48 +354,53 @@ def _check_joints(root: ET.Element, path: Path | None) -> dict[str, tuple[str, s
 
 def _link_inertials(root: ET.Element, path: Path | None) -> dict[str, np.ndarray]:
     """Every link's ``<inertial>`` as 10 parameters in the link's frame (zeros without one)."""
-    out: dict[str, np.ndarray] = {}
-    for link in root.iter("link"):
-        name = link.get("name", "?")
-        inertial = link.find("inertial")
-        if inertial is None:
-            out[name] = np.zeros(10)
-            continue
+    return {
+        link.get("name", "?"): _inertial_params(link.get("name", "?"), link.find("inertial"), path)
+        for link in root.iter("link")
+    }
 
-        def num(el: ET.Element | None, key: str, default: float = 0.0) -> float:
-            raw = el.get(key) if el is not None else None
-            if raw is None:
-                return default
-            try:
-                return float(raw)
-            except ValueError:
-                raise NonPhysicalParameterError(
-                    f"{path or '<string>'}: link {name!r}: {key}={raw!r} is not a number",
-                    f"{name}.{key}",
-                    raw,
-                ) from None
 
-        mass = num(inertial.find("mass"), "value")
-        if not math.isfinite(mass) or mass < 0:
-            raise NonPhysicalParameterError(
-                f"{path or '<string>'}: link {name!r}: mass {mass} kg must be >= 0 and finite",
-                f"{name}.mass",
-                mass,
-            )
-        origin = inertial.find("origin")
-        xyz = [float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
-        rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-        el = inertial.find("inertia")
-        ixx, ixy, ixz, iyy, iyz, izz = (
-            num(el, k) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+def _number(el: ET.Element | None, key: str, link: str, path: Path | None) -> float:
+    raw = el.get(key) if el is not None else None
+    if raw is None:
+        return 0.0
+    try:
+        return float(raw)
+    except ValueError:
+        raise NonPhysicalParameterError(
+            f"{path or '<string>'}: link {link!r}: {key}={raw!r} is not a number",
+            f"{link}.{key}",
+            raw,
+        ) from None
+
+
+def _inertial_params(link: str, inertial: ET.Element | None, path: Path | None) -> np.ndarray:
+    if inertial is None:
+        return np.zeros(10)
+    mass = _number(inertial.find("mass"), "value", link, path)
+    if not math.isfinite(mass) or mass < 0:
+        raise NonPhysicalParameterError(
+            f"{path or '<string>'}: link {link!r}: mass {mass} kg must be >= 0 and finite",
+            f"{link}.mass",
+            mass,
         )
-        Ic = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        R = pin.rpy.rpyToMatrix(*rpy)
-        com = np.zeros(10)
-        com[0] = mass
-        com[4:] = parameters_from_inertia(pin.Inertia(1.0, np.zeros(3), R @ Ic @ R.T))[4:]
-        out[name] = transform_parameters(pin.SE3(np.eye(3), np.array(xyz)), com)
-    return out
+    origin = inertial.find("origin")
+    xyz = [
+        float(v) for v in ((origin.get("xyz") if origin is not None else None) or "0 0 0").split()
+    ]
+    rpy = [
+        float(v) for v in ((origin.get("rpy") if origin is not None else None) or "0 0 0").split()
+    ]
+    el = inertial.find("inertia")
+    ixx, ixy, ixz, iyy, iyz, izz = (
+        _number(el, k, link, path) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    )
+    Ic = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    R = pin.rpy.rpyToMatrix(*rpy)
+    com = np.zeros(10)
+    com[0] = mass
+    com[4:] = parameters_from_inertia(pin.Inertia(1.0, np.zeros(3), R @ Ic @ R.T))[4:]
+    return transform_parameters(pin.SE3(np.eye(3), np.array(xyz)), com)
 
 
 # --- base parameters ---------------------------------------------------------------------------
@@ -446,7 +453,10 @@ class BaseParameters:
         (friction entries: [(joint's child link, "fv" or "fs", 1.0)])."""
         r = self.n_base_rigid
         if i < r:
-            return [(*self.standard_name(k), float(self.K[i, k])) for k in np.flatnonzero(self.K[i])]
+            return [
+                (*self.standard_name(int(k)), float(self.K[i, k]))
+                for k in np.flatnonzero(self.K[i])
+            ]
         j = (i - r) % self.robot.nv
         kind = "fv" if i - r < self.robot.nv else "fs"
         return [(self.robot.body_links[j], kind, 1.0)]
@@ -527,7 +537,9 @@ def regressor_stack(robot: UrdfRobot, n_samples: int | None = None, seed: int = 
     )
 
 
-def base_parameters(robot: UrdfRobot, *, seed: int = 0, n_samples: int | None = None) -> BaseParameters:
+def base_parameters(
+    robot: UrdfRobot, *, seed: int = 0, n_samples: int | None = None
+) -> BaseParameters:
     """The base parameters of ``robot`` (see the module doc for the method)."""
     import scipy.linalg as sla
 
@@ -546,8 +558,11 @@ def base_parameters(robot: UrdfRobot, *, seed: int = 0, n_samples: int | None = 
         keep_local = np.sort(perm[:r])
     independent = nonzero[keep_local]
     dependent = np.setdiff1d(np.arange(W.shape[1]), independent)
-    beta_s = np.linalg.lstsq(Ws[:, keep_local], W[:, dependent] / np.where(
-        norms[dependent] > 0, norms[dependent], 1.0), rcond=None)[0]
+    beta_s = np.linalg.lstsq(
+        Ws[:, keep_local],
+        W[:, dependent] / np.where(norms[dependent] > 0, norms[dependent], 1.0),
+        rcond=None,
+    )[0]
     beta_s[np.abs(beta_s) < BETA_ZERO] = 0.0
     scale_dep = np.where(norms[dependent] > 0, norms[dependent], 0.0)
     beta = beta_s / norms[independent][:, None] * scale_dep[None, :]
@@ -564,7 +579,11 @@ def base_parameters(robot: UrdfRobot, *, seed: int = 0, n_samples: int | None = 
         + [f"fs{i + 1}" for i in range(N)]
     )
     theta = np.concatenate(
-        [K @ robot.pi, np.asarray(robot.model.damping, float), np.asarray(robot.model.friction, float)]
+        [
+            K @ robot.pi,
+            np.asarray(robot.model.damping, float),
+            np.asarray(robot.model.friction, float),
+        ]
     )
     return BaseParameters(
         robot=robot,

@@ -38,7 +38,8 @@ class GeneralRegressor:
     """Y1, Y2, the momentum regressor and Y4 of any robot, in base-parameter coordinates.
 
     Args:
-        base: The robot's base parameters (:func:`~rassor_pin.dynamics.base_params.base_parameters`).
+        base: The robot's base parameters
+            (:func:`~rassor_pin.dynamics.base_params.base_parameters`).
 
     Attributes:
         n: Number of joints N.
@@ -68,7 +69,9 @@ class GeneralRegressor:
 
     # --- building blocks --------------------------------------------------------------------
 
-    def _rigid(self, model0: bool, q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
+    def _rigid(
+        self, model0: bool, q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray
+    ) -> None:
         """out (N, r) ← Y_π(q, v, a) on the base columns (gravity off if ``model0``)."""
         if model0:
             Y = pin.computeJointTorqueRegressor(self._model0, self._data0, q, v, a)
@@ -179,6 +182,6 @@ class GeneralRegressor:
 
     def friction(self, dq: np.ndarray) -> np.ndarray:
         """F_v q̇ + F_s sgn(q̇) from the URDF's ``<dynamics damping friction>``."""
-        return np.asarray(self._model.damping) * dq + np.asarray(self._model.friction) * coulomb_sign(
-            np.asarray(dq)
-        )
+        return np.asarray(self._model.damping) * dq + np.asarray(
+            self._model.friction
+        ) * coulomb_sign(np.asarray(dq))

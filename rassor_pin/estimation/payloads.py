@@ -332,7 +332,9 @@ def fit_payloads(model: PayloadModel, stack: Any) -> PayloadFit:
                 f"the data ({st.points} points) do not determine the mass of {link!r} "
                 f"({outside:.2g} of its direction is unexcited); excite the joints it loads"
             )
-            est = PayloadEstimate(link, math.nan, math.nan, False, why, x[i : i + 10].copy(), nominal)
+            est = PayloadEstimate(
+                link, math.nan, math.nan, False, why, x[i : i + 10].copy(), nominal
+            )
         payloads[link] = est
     return PayloadFit(payloads, x, theta, cov, s2, constrained, int(lam.size))
 
