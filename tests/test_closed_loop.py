@@ -23,8 +23,14 @@ ENVELOPE_FACTOR = 1.5
 """Once r ≈ 0, ė = −α e (eq. 11): ‖e(t)‖ ≤ factor·‖e(0)‖·exp(−α t) from 3 s on."""
 ATOL_TRACKING_END = 1e-4
 """Tracking error ‖e‖ [rad] at 10 s."""
-ATOL_MASS_G = 1.0
-"""Final regolith-mass error [g] after 10 s (issue 3 target ≤ 1 g RMS after 7 s)."""
+ATOL_MASS_G = 1e-3
+"""Regolith-mass error [g] of the default estimator after 10 s of the paper's run, final and
+RMS after 7 s (measured: 2.4e-5 g final, 8.5e-5 g RMS; 6.5e-5 g with the drum held still)."""
+EQ17_MAX_KG = 250.0
+"""Largest |eq. (17)| [kg] where its guard lets it through in the paper's run (measured:
+106 kg at t ≈ 1.05 s, the first sample with p̂2 past the guard; ±1e6 kg without one)."""
+EQ17_GUARD_CHECK_STRIDE = 10
+"""Every this many samples, eq17_series is compared with the pointwise eq17 guard."""
 
 
 @pytest.fixture(scope="module")
@@ -48,13 +54,18 @@ def test_tracks_and_identifies_theta(paper_run):
 def test_mass_estimate_converges(paper_run, robot):
     s = summarize(paper_run)
     assert s.m_reg_true_kg == pytest.approx(3.0)
-    assert s.mass_abs_error_final_g is not None and s.mass_abs_error_final_g <= ATOL_MASS_G
-    assert s.mass_rms_after_7s_g is not None and s.mass_rms_after_7s_g <= ATOL_MASS_G
-    assert s.time_to_1pct_s is not None and s.time_to_1pct_s < 7.0
+    assert s.mass_abs_error_final_g is not None, s
+    assert s.mass_abs_error_final_g <= ATOL_MASS_G, f"{s.mass_abs_error_final_g=}"
+    assert s.mass_rms_after_7s_g is not None, s
+    assert s.mass_rms_after_7s_g <= ATOL_MASS_G, f"{s.mass_rms_after_7s_g=}"
+    assert s.time_to_1pct_s is not None and s.time_to_1pct_s < 7.0, f"{s.time_to_1pct_s=}"
     m = eq17_series(paper_run.theta_hat, robot.constants)
     # before the window has any data θ̂ = 0: eq. (17) is flagged, never ±1e6 kg
     assert np.isnan(m[0])
-    assert np.nanmax(np.abs(m)) < 1e3
+    for i in range(0, len(m), EQ17_GUARD_CHECK_STRIDE):
+        est = eq17(paper_run.theta_hat[i], robot.constants)
+        assert est.identifiable == np.isfinite(m[i]), f"{i=} {m[i]=} {est.reason=}"
+    assert np.isfinite(m[-1]) and np.nanmax(np.abs(m)) < EQ17_MAX_KG, f"{np.nanmax(np.abs(m))=}"
 
 
 def test_controller_sees_only_measurements(robot):
@@ -114,7 +125,8 @@ def test_a_joint_held_still_does_not_starve_the_stack(robot):
     windows = len(r.t) - 200
     assert r.stack_points >= 0.9 * windows, f"{r.stack_points=} of {windows}"
     s = summarize(r)
-    assert s.mass_abs_error_final_g is not None and s.mass_abs_error_final_g <= ATOL_MASS_G
+    assert s.mass_abs_error_final_g is not None, s
+    assert s.mass_abs_error_final_g <= ATOL_MASS_G, f"{s.mass_abs_error_final_g=}"
 
 
 def test_mask_reversals_keeps_the_other_row():

@@ -26,9 +26,18 @@ from rassor_pin.sim.simulation import SensorModel, simulate
 
 DURATION_S = 10.0
 """Simulated time of the round trips [s]: the paper's trajectory excites θ by ~7.5 s."""
-MASS_TOL_NOISE_FREE_KG = 1e-3
-"""Noise-free round trip: the regolith mass within 1 g (measured: ~1e-6 kg with the rates
-logged, ~2e-5 kg with q̇ from Savitzky–Golay)."""
+MASS_TOL_NOISE_FREE_KG = 1e-5
+"""Noise-free round trip, rates logged: the default estimator's regolith mass [kg] (measured
+1.2e-6 kg on the paper's 10 s run, also with a gap, a torque offset, a variant, via the CLI;
+2.4e-8 kg from the replayed ICL θ̂; g1 and physical_nooffset 5e-8 kg)."""
+MASS_TOL_EQ17_NOISE_FREE_KG = 1e-4
+"""Eq. (17) on the same stack [kg] (measured 9.5e-6 kg: it divides by the small p̂2)."""
+MASS_TOL_SAVGOL_KG = 1e-4
+"""Noise-free round trip with q̇ from Savitzky–Golay [kg] (measured 1.6e-5 kg)."""
+RTOL_THETA_NOISE_FREE = 1e-5
+"""θ̂ of the noise-free round trip, relative (measured 1.2e-6)."""
+ATOL_TAU_OFFSET_NM = 3e-6
+"""Estimated torque-sensor offsets [N·m] (measured 2.9e-7 N·m on joint 1, 5.6e-8 on joint 2)."""
 NOISY = SensorModel(q_noise_std=1e-4, dq_noise_std=1e-3, tau_noise_std=0.01, seed=7)
 """Sensor noise of the noisy round trip."""
 NOISY_SIGMAS = 4.0
@@ -148,9 +157,11 @@ def test_noise_free_round_trip_recovers_the_mass(clean_estimate, ship):
     assert abs(e.mass.kg - ship.m_reg) < MASS_TOL_NOISE_FREE_KG
     icl = e.masses_icl[DEFAULT_ESTIMATOR]
     assert icl.identifiable and abs(icl.kg - ship.m_reg) < MASS_TOL_NOISE_FREE_KG
-    for name in ("eq17", "g1", "physical_nooffset"):
+    for name in ("g1", "physical_nooffset"):
         assert abs(e.masses[name].kg - ship.m_reg) < MASS_TOL_NOISE_FREE_KG, name
-    np.testing.assert_allclose(e.theta_ls, ship.theta, rtol=1e-4, atol=1e-5)
+    eq17 = e.masses["eq17"].kg
+    assert abs(eq17 - ship.m_reg) < MASS_TOL_EQ17_NOISE_FREE_KG, f"{eq17=}"
+    np.testing.assert_allclose(e.theta_ls, ship.theta, rtol=RTOL_THETA_NOISE_FREE, atol=0)
     assert e.excitation_time is not None and 0 < e.excitation_time < DURATION_S
     assert e.lambda_min >= e.gains.policy.lambda_stop
     assert e.condition_number < 1e3 and e.advice == ""
@@ -177,7 +188,7 @@ def test_noise_free_round_trip_with_estimated_rates(logs, ship):
     assert log.velocity_source == "savgol"
     e = estimate_log(log, ship, run_icl=False)
     assert e.identifiable
-    assert abs(e.mass.kg - ship.m_reg) < MASS_TOL_NOISE_FREE_KG
+    assert abs(e.mass.kg - ship.m_reg) < MASS_TOL_SAVGOL_KG, f"{e.mass.kg=}"
     assert e.theta_icl is None and e.masses_icl == {}
 
 
@@ -201,8 +212,8 @@ def test_a_torque_sensor_offset_is_estimated_not_weighed(ship, tmp_path):
     e = estimate_log(log, ship, run_icl=False)
     assert abs(e.mass.kg - ship.m_reg) < MASS_TOL_NOISE_FREE_KG
     d = e.mass.details
-    assert d["tau_offset1_Nm"] == pytest.approx(TAU_BIAS[0], rel=1e-3)
-    assert d["tau_offset2_Nm"] == pytest.approx(TAU_BIAS[1], rel=1e-3)
+    assert d["tau_offset1_Nm"] == pytest.approx(TAU_BIAS[0], abs=ATOL_TAU_OFFSET_NM)
+    assert d["tau_offset2_Nm"] == pytest.approx(TAU_BIAS[1], abs=ATOL_TAU_OFFSET_NM)
     plain = estimate_log(log, ship, run_icl=False, tau_offsets=False)
     assert abs(plain.mass.kg - ship.m_reg) > 0.1  # the offset read as ~170 g of regolith
 

@@ -16,6 +16,10 @@ ATOL_DYNAMICS = 1e-10
 """Absolute tolerance on M [kg·m²], V_m [kg·m²/s], G, torques [N·m], q̈ [rad/s²] (all O(1–10)):
 both sides are exact closed forms evaluated in float64."""
 
+ATOL_SYMMETRY = 1e-14
+"""Entries of M(q) [kg·m²] built by rnea column by column vs their transposes, vs the closed
+form and vs crba's upper triangle (measured ≤ 3e-15 on both robots: rounding of O(1) sums)."""
+
 H_FD = 1e-5
 """Time step of the central finite differences of crba along a trajectory [s]."""
 ATOL_FD = 1e-8
@@ -140,6 +144,16 @@ def test_forward_dynamics_vs_aba(exact_robot, states, rng):
         )
 
 
+def inertia_from_rnea(r, q):
+    """M(q) column by column, M e_j = rnea(q, 0, e_j) − rnea(q, 0, 0): every entry computed,
+    no triangle copied onto the other, so its symmetry is a property and not a construction."""
+    data = r.create_data()
+    qp = r.to_pinocchio(q)
+    zero = np.zeros(r.model.nv)
+    g = np.array(pin.rnea(r.model, data, qp, zero, zero))
+    return np.column_stack([np.array(pin.rnea(r.model, data, qp, zero, e)) - g for e in np.eye(2)])
+
+
 def test_property2_inertia_symmetric_positive_definite(exact_robot, states, rng):
     th = exact_robot.theta
     # Closed-form bounds of eq. (8) over all q: eigenvalues of M(q) for cos q2 in [-1, 1].
@@ -148,15 +162,34 @@ def test_property2_inertia_symmetric_positive_definite(exact_robot, states, rng)
     lam_max = max(np.linalg.eigvalsh(M)[-1] for M in grid)
     assert lam_min > 0, f"M(q) not positive definite for θ={th}"
     for q, _, _ in states:
-        for M, who in ((paper.inertia_matrix(th, q), "paper"), (crba(exact_robot, q), "crba")):
-            np.testing.assert_array_equal(M, M.T, err_msg=f"{who} M(q) not symmetric: {q=}")
-            eig = np.linalg.eigvalsh(M)
-            assert eig[0] > 0, f"{who} M(q) not positive definite: {q=} {eig=}"
+        M_ref = inertia_from_rnea(exact_robot, q)
+        np.testing.assert_allclose(
+            M_ref, M_ref.T, rtol=0, atol=ATOL_SYMMETRY, err_msg=f"rnea M(q) not symmetric: {q=}"
+        )
+        M_paper = paper.inertia_matrix(th, q)
+        np.testing.assert_allclose(
+            M_paper, M_ref, rtol=0, atol=ATOL_SYMMETRY, err_msg=f"paper M(q) vs rnea: {q=}"
+        )
+        M_crba = np.array(
+            pin.crba(exact_robot.model, exact_robot.create_data(), exact_robot.to_pinocchio(q))
+        )
+        np.testing.assert_allclose(
+            np.triu(M_crba), np.triu(M_ref), rtol=0, atol=ATOL_SYMMETRY, err_msg=f"crba: {q=}"
+        )
+        for M, who in ((M_paper, "paper"), (M_ref, "rnea")):
+            # eigvals reads the whole matrix (eigvalsh would read one triangle only)
+            eig = np.linalg.eigvals(M)
+            assert np.all(np.abs(eig.imag) <= ATOL_SYMMETRY), f"{who}: {q=} {eig=}"
+            assert np.all(eig.real > 0), f"{who} M(q) not positive definite: {q=} {eig=}"
+            assert lam_min - ATOL_SYMMETRY <= eig.real.min(), f"eq. (8): {who} {q=} {eig=}"
+            assert eig.real.max() <= lam_max + ATOL_SYMMETRY, f"eq. (8): {who} {q=} {eig=}"
             xi = rng.normal(size=2)
             quad = xi @ M @ xi
             assert (
-                lam_min * (xi @ xi) - ATOL_DYNAMICS <= quad <= lam_max * (xi @ xi) + ATOL_DYNAMICS
-            ), f"eq. (8) bounds violated: {q=} {xi=} {quad=} {lam_min=} {lam_max=}"
+                (lam_min - ATOL_SYMMETRY) * (xi @ xi)
+                <= quad
+                <= (lam_max + ATOL_SYMMETRY) * (xi @ xi)
+            ), f"eq. (8) bounds violated: {who} {q=} {xi=} {quad=} {lam_min=} {lam_max=}"
 
 
 def test_property3_skew_symmetry_along_trajectory(exact_robot, rng):

@@ -11,7 +11,7 @@ import pytest
 
 from rassor_pin.estimation import payload
 from rassor_pin.model.loading import KnownConstants
-from rassor_pin.params import theta_from_physical
+from rassor_pin.params import N_THETA, theta_from_physical
 
 TOL_EXACT_KG = 1e-9
 """Exact θ in → mass out to rounding [kg]."""
@@ -146,6 +146,16 @@ def test_physical_map_reproduces_theta() -> None:
 N_WINDOWS = 400
 SIGMA_T = 1e-3
 """White noise on each 𝒯ᵢ entry [N·m·s] of the synthetic stacks."""
+STD_RATIO_BOUNDS = (0.5, 2.0)
+"""Reported σ / σ from the known noise SIGMA_T, on one seeded stack (measured 0.88 for every
+estimator, 0.83 with offset columns; s² comes from a χ²(2) constraint violation, so σ
+scatters by ~±50 % from seed to seed)."""
+N_SIGMA = 5.0
+"""A noisy estimate lies within this many of its own (bounded) σ."""
+TOL_SERIES_KG = 1e-13
+"""``series("physical")`` vs a weighted least squares written out here (measured 7e-15 kg)."""
+H_GRADIENT = 1e-7
+"""Step of the central differences of an estimator in θ, for its σ by the delta method."""
 
 
 def synthetic_rows(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -156,6 +166,37 @@ def synthetic_rows(rng: np.random.Generator, n: int) -> np.ndarray:
     Y[:, 0, 6] = Y[:, 0, 8] = 0.0  # joint 2's friction only in its row
     Y[:, 1, 5] = Y[:, 1, 7] = 0.0
     return Y
+
+
+def known_noise_std(
+    name: str, constants: KnownConstants, stack: payload.StackData, theta: np.ndarray
+) -> float:
+    """σ [kg] of an estimator on ``stack`` from the known noise SIGMA_T on 𝒯: the physical
+    fit's from (Aₐᵀ S Aₐ)⁻¹ (nuisance columns free), the others' by the delta method on
+    Cov θ̂ = SIGMA_T² (S⁻¹)_θθ with a central-difference gradient at ``theta``."""
+    k = len(stack.extra)
+    n = N_THETA
+    if name.startswith("physical"):
+        A, _ = payload.physical_map(constants)
+        Aa = np.zeros((n + k, A.shape[1] + k))
+        Aa[:n, : A.shape[1]] = A
+        Aa[n:, A.shape[1] :] = np.eye(k)
+        return SIGMA_T * math.sqrt(np.linalg.inv(Aa.T @ stack.S @ Aa)[0, 0])
+    f = payload.ESTIMATORS[name]
+    h = H_GRADIENT
+    grad = np.array(
+        [
+            (f(theta + h * u, constants).kg - f(theta - h * u, constants).kg) / (2 * h)
+            for u in np.eye(n)
+        ]
+    )
+    return SIGMA_T * math.sqrt(grad @ np.linalg.inv(stack.S)[:n, :n] @ grad)
+
+
+def assert_std_bounded(name: str, std: float, expected: float) -> None:
+    ratio = std / expected
+    lo, hi = STD_RATIO_BOUNDS
+    assert lo < ratio < hi, f"{name}: {std=} {expected=} {ratio=}"
 
 
 def make_stack(Y: np.ndarray, T: np.ndarray, extra: tuple[str, ...] = (), cols=None):  # type: ignore[no-untyped-def]
@@ -208,7 +249,10 @@ def test_physical_with_offset_columns(rng: np.random.Generator) -> None:
     T = Y @ real_theta() + dt_window * beta + rng.normal(0.0, SIGMA_T, (N_WINDOWS, 2))
     stack = make_stack(Y, T, ("tau_offset1_Nm", "tau_offset2_Nm"), cols)
     est = payload.physical(None, REAL, stack=stack)
-    assert est.kg == pytest.approx(3.0, abs=5 * est.std_kg)
+    assert_std_bounded(
+        "physical", est.std_kg, known_noise_std("physical", REAL, stack, real_theta())
+    )
+    assert est.kg == pytest.approx(3.0, abs=N_SIGMA * est.std_kg)
     assert est.details["tau_offset1_Nm"] == pytest.approx(beta[0], abs=0.01)
     assert est.details["tau_offset2_Nm"] == pytest.approx(beta[1], abs=0.01)
     plain = payload.physical_nooffset(None, REAL, stack=stack)
@@ -247,8 +291,8 @@ def test_estimate_all_with_stack_gives_uncertainties(rng: np.random.Generator) -
     out = payload.estimate_all(theta_ls, POINT, stack=stack)
     for name, est in out.items():
         assert est.identifiable, name
-        assert math.isfinite(est.std_kg) and est.std_kg > 0, name
-        assert abs(est.kg - M_REG) < 5 * est.std_kg + 1e-6, name
+        assert_std_bounded(name, est.std_kg, known_noise_std(name, POINT, stack, theta_ls))
+        assert abs(est.kg - M_REG) < N_SIGMA * est.std_kg, f"{name}: {est.kg=} {est.std_kg=}"
 
 
 # --- series --------------------------------------------------------------------------------
@@ -274,7 +318,15 @@ def test_series_physical_in_stack_metric(rng: np.random.Generator) -> None:
     stack = make_stack(Y, Y @ THETA_POINT)
     hist = np.vstack([THETA_POINT, THETA_POINT + 1e-4])
     s = payload.series("physical", hist, POINT, stack=stack)
-    assert s[0] == pytest.approx(M_REG, abs=1e-9)
+    # φ = argmin ‖Lᵀ(A φ + c − θ)‖ with S = L Lᵀ, m_reg = φ₀ − m_ex
+    A, c = payload.physical_map(POINT)
+    L = np.linalg.cholesky(stack.S)
+    ref = [np.linalg.lstsq(L.T @ A, L.T @ (th - c), rcond=None)[0][0] - POINT.m_ex for th in hist]
+    np.testing.assert_allclose(s, ref, rtol=0, atol=TOL_SERIES_KG)
+    assert s[0] == pytest.approx(M_REG, abs=TOL_SERIES_KG)
+    # the metric matters: the identity metric projects the perturbed θ elsewhere (1e-5 kg)
+    plain = payload.series("physical", hist, POINT)
+    assert abs(plain[1] - s[1]) > 1e3 * TOL_SERIES_KG, f"{plain[1] - s[1]=}"
     with pytest.raises(KeyError):
         payload.series("nope", hist, POINT)
     with pytest.raises(ValueError):
