@@ -1,7 +1,8 @@
-"""Excitation along q = q_d and the trajectory designer (issue 7).
+"""Excitation along q = q_d and the trajectory designer.
 
 * the vectorized closed-form regressors of rassor_pin.dynamics.paper equal Pinocchio's row by row;
-* the stack built from them equals what rassor_pin.control.icl.IntegralWindow builds sample by sample;
+* the stack built from them equals what rassor_pin.control.icl.IntegralWindow builds sample
+  by sample;
 * the paper's trajectory is (almost) not exciting along q = q_d: an independent
   re-implementation found λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} ≈ 1e-9 after 30 s, weakest direction ≈ (p1 + p2)/√2
   with a little G2 (the drum stays near vertical, so φ̈ ∝ sin φ); we find 4.5e-9 at 30 s
@@ -27,6 +28,7 @@ from rassor_pin.design.excitation import (
     excitation,
     integral_regressors,
     mass_error_prediction,
+    mass_gradient,
     reversal_windows,
     stack_weight,
 )
@@ -66,7 +68,26 @@ FINE_RATE = 20_000.0
 """Constraint check: samples per second [Hz] (the designer samples 64 per period)."""
 
 TARGET_FACTOR = 1e4
-"""The optimised λ_min at 20 s must exceed the paper's by this factor (issue 7)."""
+"""The optimised λ_min at 20 s must exceed the paper's by this factor (the design target)."""
+
+PREDICTION_HORIZON = 20.0
+"""Data [s] of the mass-error predictions (mass_error_prediction's default)."""
+PREDICTION_RATE = 1000.0
+"""Sample rate [Hz] of the predictions' stack."""
+PREDICTION_WINDOW = 0.2
+"""Δt [s] of the predictions' windows."""
+RTOL_STD_PREDICTION = 0.3
+"""Predicted σ of eq. (17) from torque noise, (Δt σ_τ)² ∇mᵀΣ⁻¹∇m, vs the exact linear
+propagation of per-sample noise through the overlapping windows (measured: 8.7 % high on the
+designed trajectory, 2.9 % on the paper's; a 600-trial Monte Carlo confirmed the exact value)."""
+BIAS_DQ_NOISE_STD = 0.03
+"""q̇ noise [rad/s] of the bias Monte Carlo: large enough that the errors-in-variables bias
+(0.41 kg on θ's mass direction) is ~30 Monte-Carlo standard errors."""
+N_MONTE_CARLO = 40
+"""Trials of the bias Monte Carlo."""
+Z_MAX = 4.0
+"""|MC mean − predicted bias| / MC standard error, per θ component and on the mass
+(measured ≤ 1.7 per component, 0.9 on the mass)."""
 
 
 # --- vectorized regressors ---------------------------------------------------------------------
@@ -216,16 +237,72 @@ def test_design_beats_the_paper_by_the_target_factor(design):
     )
 
 
+def along_qd(traj):
+    """q, q̇ of q = q_d on the predictions' grid, 𝒴 and the mask of reversal-free windows."""
+    dt = 1.0 / PREDICTION_RATE
+    t = np.arange(round(PREDICTION_HORIZON * PREDICTION_RATE) + 1) * dt
+    q, dq, _ = traj.evaluate(t)
+    calY = integral_regressors(q, dq, dt, PREDICTION_WINDOW)
+    return q, dq, calY, ~reversal_windows(dq, dt, PREDICTION_WINDOW)
+
+
+def exact_torque_noise_std(traj, r, tau_noise_std):
+    """σ [kg] of ∇mᵀθ̂ for the least-squares θ̂ of the kept windows under white torque noise,
+    propagated exactly: 𝒯ᵢ = h Σ_{j∈i} τⱼ, so θ̂ − θ = S⁻¹ Σⱼ h Zⱼᵀεⱼ with Zⱼ the sum of the
+    kept 𝒴ᵢ whose window holds sample j."""
+    h = 1.0 / PREDICTION_RATE
+    m = round(PREDICTION_WINDOW * PREDICTION_RATE)
+    q, _, calY, keep = along_qd(traj)
+    Y = calY * keep[:, None, None]
+    S = np.einsum("irk,irl->kl", Y, Y)
+    C = np.zeros((len(Y) + 1, 2, 9))
+    np.cumsum(Y, axis=0, out=C[1:])
+    j = np.arange(len(q) - 1)
+    Z = C[np.clip(j + 1, 0, len(Y))] - C[np.clip(j - m + 1, 0, len(Y))]
+    S_inv = np.linalg.inv(S)
+    cov = (h * tau_noise_std) ** 2 * S_inv @ np.einsum("jrk,jrl->kl", Z, Z) @ S_inv
+    grad = mass_gradient(r.theta, r.constants.g)
+    return math.sqrt(grad @ cov @ grad)
+
+
 def test_design_predicts_a_small_mass_error(design):
     r, res = design
     pred = res.prediction
     assert abs(pred.bias_kg) < 0.01 * r.m_reg and pred.std_kg < 0.02 * r.m_reg, pred
     paper_pred = mass_error_prediction(paper_trajectory(), r.theta, r.constants.g)
     assert paper_pred.rms_kg > 100 * pred.rms_kg
-    clean = mass_error_prediction(
-        res.trajectory, r.theta, r.constants.g, dq_noise_std=0.0, tau_noise_std=0.0
+    for traj in (res.trajectory, paper_trajectory()):
+        tau_only = mass_error_prediction(traj, r.theta, r.constants.g, dq_noise_std=0.0)
+        assert tau_only.bias_kg == 0.0, tau_only
+        exact = exact_torque_noise_std(traj, r, 0.01)
+        assert tau_only.std_kg == pytest.approx(exact, rel=RTOL_STD_PREDICTION), f"{exact=}"
+
+
+def test_predicted_bias_matches_a_monte_carlo(design):
+    """Noise on q̇ in the momentum regressor (the part the prediction models) biases θ̂ by
+    b = −(Σ + N)⁻¹ N θ on average: a seeded Monte Carlo of the least squares agrees."""
+    r, res = design
+    pred = mass_error_prediction(
+        res.trajectory, r.theta, r.constants.g, dq_noise_std=BIAS_DQ_NOISE_STD, tau_noise_std=0.0
     )
-    assert clean.bias_kg == 0.0 and clean.std_kg == 0.0
+    q, dq, calY, keep = along_qd(res.trajectory)
+    m = round(PREDICTION_WINDOW * PREDICTION_RATE)
+    P0 = paper.batch_momentum_regressor(q, dq)
+    T = (calY @ r.theta)[keep].reshape(-1)
+    rng = np.random.default_rng(11)
+    err = np.empty((N_MONTE_CARLO, 9))
+    for i in range(N_MONTE_CARLO):
+        dP = paper.batch_momentum_regressor(q, dq + rng.normal(0.0, BIAS_DQ_NOISE_STD, dq.shape))
+        Y = (calY + (dP - P0)[m:] - (dP - P0)[:-m])[keep].reshape(-1, 9)
+        err[i] = np.linalg.solve(Y.T @ Y, Y.T @ T) - r.theta
+    mean, sem = err.mean(axis=0), err.std(axis=0, ddof=1) / math.sqrt(N_MONTE_CARLO)
+    z = (mean - pred.theta_bias) / sem
+    assert np.all(np.abs(z) < Z_MAX), dict(zip(THETA_NAMES, z.round(2), strict=True))
+    grad = mass_gradient(r.theta, r.constants.g)
+    mass_err = err @ grad
+    mass_sem = mass_err.std(ddof=1) / math.sqrt(N_MONTE_CARLO)
+    assert abs(pred.bias_kg) > 10 * mass_sem, f"{pred.bias_kg=} {mass_sem=}"
+    assert abs(mass_err.mean() - pred.bias_kg) < Z_MAX * mass_sem, f"{mass_err.mean()=} {pred=}"
 
 
 def test_design_is_deterministic(design):
