@@ -21,6 +21,15 @@ RTOL_WINDOW = 1e-6
 """Trapezoidal ∫Y4 over Δt = 0.2 s at h = 1 ms on the paper trajectory: O(h²) relative."""
 ATOL_TAU_INTEGRAL = 1e-12
 """∫τ of a zero-order-held torque is exact."""
+RATES = (1000.0, 2000.0)
+"""Sample rates [Hz] of the rate-independence check."""
+RATE_CHECK_S = 3.0
+"""Duration [s] of the rate-independence check."""
+RTOL_RATE = 1e-3
+"""Σ and Σ𝒴ᵀ𝒯 at the two rates, relative to their largest entry: sums over windows every h
+of a time integral differ by O(h) (measured 1.8e-4)."""
+NEVER_FREEZE = 1e30
+"""A λ_min threshold no 3 s stack reaches."""
 RTOL_IMPLICIT_VS_EXPLICIT = 2e-3
 """Backward vs forward Euler where h·k_icl·λ_max(ΓΣ) ≪ 1: they differ by O(h) relative."""
 
@@ -101,18 +110,43 @@ def test_paper_policy_freezes_at_threshold():
     assert stack.points == n
 
 
-def test_cumulative_policy_is_rate_independent():
-    """Same time-integral of data at two rates → same Σ (weight data_gain·h)."""
-    rng = np.random.default_rng(1)
-    Y = rng.normal(size=(2, 9))
-    s1 = HistoryStack(StackPolicy("cumulative", data_gain=100.0), 1e-3)
-    s2 = HistoryStack(StackPolicy("cumulative", data_gain=100.0), 5e-4)
-    for _ in range(1000):
-        s1.add(Y, np.ones(2), 0.0)
-    for _ in range(2000):
-        s2.add(Y, np.ones(2), 0.0)
-    np.testing.assert_allclose(s1.S, s2.S, rtol=1e-12)
-    assert not s1.frozen
+def stack_along_paper_trajectory(robot, rate: float, policy: StackPolicy) -> HistoryStack:
+    """The stack of RATE_CHECK_S of the paper's trajectory sampled at ``rate`` [Hz]: q = q_d,
+    τ the exact inverse dynamics, zero-order held, every full window offered."""
+    reg = Regressor(robot)
+    h = 1.0 / rate
+    window = IntegralWindow(0.2, h)
+    stack = HistoryStack(policy, h)
+    t = np.arange(round(RATE_CHECK_S * rate) + 1) * h
+    q, dq, ddq = paper_trajectory().evaluate(t)
+    tau = np.array([paper.Y1(*x) @ robot.theta for x in zip(q, dq, ddq, strict=True)])
+    for k in range(len(t)):
+        b = reg.basis(q[k])
+        out = window.push(b.momentum(dq[k]), b.Y4(dq[k]), dq[k], tau[k - 1] if k else tau[0])
+        if out is not None:
+            stack.add(out[0], out[1], t[k])
+    return stack
+
+
+def test_cumulative_policy_is_rate_independent(robot):
+    """The same 3 s of trajectory at 1 kHz and 2 kHz: twice the points, the same Σ and Σ𝒴ᵀ𝒯
+    (weight data_gain·h); the paper's policy (weight 1) doubles them."""
+    stacks = {
+        (name, rate): stack_along_paper_trajectory(
+            robot, rate, StackPolicy(name, lambda_stop=NEVER_FREEZE, data_gain=100.0)
+        )
+        for name in ("cumulative", "paper")
+        for rate in RATES
+    }
+    slow, fast = stacks["cumulative", RATES[0]], stacks["cumulative", RATES[1]]
+    assert fast.points == 2 * slow.points - 1, f"{slow.points=} {fast.points=}"  # t = 0.2 … 3 s
+    np.testing.assert_allclose(fast.S, slow.S, rtol=0, atol=RTOL_RATE * np.abs(slow.S).max())
+    np.testing.assert_allclose(fast.b, slow.b, rtol=0, atol=RTOL_RATE * np.abs(slow.b).max())
+    p_slow, p_fast = stacks["paper", RATES[0]], stacks["paper", RATES[1]]
+    np.testing.assert_allclose(
+        p_fast.S, 2 * p_slow.S, rtol=0, atol=RTOL_RATE * np.abs(p_fast.S).max()
+    )
+    assert not slow.frozen and not p_fast.frozen
 
 
 def _run_estimator(
