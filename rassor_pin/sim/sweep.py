@@ -422,44 +422,83 @@ def error_names(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return [c[: -len("_error_g")] for c in columns(rows) if c.endswith("_error_g")]
 
 
+def _sweep_settings(rows: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[tuple[Any, ...]]]:
+    """The swept-field columns whose values differ between rows, and each row's setting."""
+    cols = [c for c in columns(rows) if "." in c]
+    cols = [c for c in cols if len({repr(r.get(c)) for r in rows}) > 1]
+    return cols, [tuple(r.get(c) for c in cols) for r in rows]
+
+
+def _setting_label(cols: Sequence[str], values: Sequence[Any]) -> str:
+    """``"tau_noise_std = 0.01 Nm, regolith_mass = 3 kg"`` for one grid setting."""
+    units = {column_name(k): (k, u) for k, u in FIELD_UNITS.items()}
+    parts = []
+    for c, v in zip(cols, values, strict=True):
+        key, unit = units.get(c, (c, ""))
+        unit = unit.replace("_", "/").replace("Nm", "N·m").replace("m/s2", "m/s²")
+        parts.append(f"{key.split('.')[-1]} = {v} {unit}".rstrip())
+    return ", ".join(parts) or "all runs"
+
+
 def plot_errors(
     rows: Sequence[Mapping[str, Any]], path: str | Path, *, title: str | None = None
 ) -> Path:
-    """Box + strip plot of the final mass error [g] per estimator (symlog axis)."""
+    """Final mass error [g] per estimator, one box + points per grid setting (colour, legend
+    outside the axes); symlog axis whose limits hold every point."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = error_names(rows)
-    data = []
-    for n in names:
-        vals = np.array([float(r.get(f"{n}_error_g", math.nan)) for r in rows], dtype=float)
-        data.append(vals[np.isfinite(vals)])
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(names) + 2), 4.5), constrained_layout=True)
-    pos = np.arange(1, len(names) + 1)
-    nonempty = [i for i, d in enumerate(data) if d.size]
-    if nonempty:
-        ax.boxplot(
-            [data[i] for i in nonempty],
-            positions=pos[nonempty],
-            widths=0.6,
-            showfliers=False,
-        )
+    cols, setting = _sweep_settings(rows)
+    groups = list(dict.fromkeys(setting))
+    fig, ax = plt.subplots(figsize=(max(7.0, 1.3 * len(names) + 4), 5.0), constrained_layout=True)
+    width = 0.8 / max(len(groups), 1)
     rng = np.random.default_rng(0)
-    for i, d in enumerate(data):
-        if d.size:
-            ax.plot(pos[i] + rng.uniform(-0.15, 0.15, d.size), d, "o", ms=3, alpha=0.6)
-        else:
-            ax.text(pos[i], 0, "n/a", ha="center", va="center", color="grey")
+    every: list[float] = []
+    for g, values in enumerate(groups):
+        members = [r for r, s in zip(rows, setting, strict=True) if s == values]
+        for i, n in enumerate(names):
+            d = np.array([float(r.get(f"{n}_error_g", math.nan)) for r in members])
+            d = d[np.isfinite(d)]
+            x = i + 1 + (g - (len(groups) - 1) / 2) * width
+            if not d.size:
+                ax.text(x, 0, "n/a", ha="center", va="center", color="grey", fontsize=7)
+                continue
+            every.extend(d.tolist())
+            color = f"C{g}"
+            ax.boxplot(
+                [d],
+                positions=[x],
+                widths=0.8 * width,
+                showfliers=False,
+                boxprops={"color": color},
+                whiskerprops={"color": color},
+                capprops={"color": color},
+                medianprops={"color": "k"},
+            )
+            jitter = rng.uniform(-0.25, 0.25, d.size) * width
+            label = _setting_label(cols, values) if i == 0 else None
+            ax.plot(x + jitter, d, "o", ms=3, alpha=0.7, color=color, label=label)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_xticks(pos)
+    if every:
+        top = 2.0 * max(1.0, float(np.max(np.abs(every))))
+        ax.set_ylim(-top if min(every) < 0 else -1.0, top)
+    for i in range(1, len(names)):
+        ax.axvline(i + 0.5, color="0.85", lw=0.8)
+    ax.set_xticks(np.arange(1, len(names) + 1))
     ax.set_xticklabels(names, rotation=30, ha="right")
-    ax.set_ylabel("final mass error m̂_reg − m_reg [g]")
+    ax.set_xlim(0.5, len(names) + 0.5)
+    ax.set_ylabel("final m̂_reg − m_reg [g]")
     n_ok = sum(1 for r in rows if r.get("status") == "ok")
-    ax.set_title(title or f"regolith-mass error per estimator ({n_ok} runs)")
+    ax.set_title(
+        title or f"regolith-mass error per estimator ({n_ok} runs; symlog, linear within ±1 g)"
+    )
     ax.grid(True, axis="y", alpha=0.3)
+    if cols:
+        ax.legend(title="grid setting", loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, dpi=120)
