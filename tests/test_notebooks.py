@@ -21,17 +21,28 @@ def test_there_are_notebooks() -> None:
     assert {"01_reproduce_paper.ipynb", "02_custom_urdf.ipynb", "03_meshcat.ipynb"} <= names
 
 
+FIGURE_NOTEBOOKS = ("01_reproduce_paper", "02_custom_urdf", "04_excitation")
+"""Notebooks whose committed outputs must hold figures (PNG), for a reader on GitHub."""
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_outputs_are_stripped(path: Path) -> None:
+def test_notebook_is_committed_executed(path: Path) -> None:
+    """Committed with its outputs: every code cell run once, in order, without an error."""
     book = nbformat.read(path, as_version=4)
-    for cell in book.cells:
-        if cell.cell_type == "code":
-            assert not cell.outputs, f"{path.name}: commit notebooks without outputs"
-            assert cell.execution_count is None
+    code = [c for c in book.cells if c.cell_type == "code"]
+    counts = [c.execution_count for c in code]
+    assert counts == list(range(1, len(code) + 1)), f"{path.name}: {counts=}; run it top to bottom"
+    outputs = [o for c in code for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"], f"{path.name} has errors"
+    if path.stem in FIGURE_NOTEBOOKS:
+        pngs = sum("image/png" in o.get("data", {}) for o in outputs)
+        assert pngs > 0, f"{path.name}: no figure in its committed outputs"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs_headless(path: Path, tmp_path: Path) -> None:
+    """A copy of the notebook, read into memory, executes; the committed file is not touched."""
+    before_bytes = path.read_bytes()
     book = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
         book,
@@ -53,3 +64,4 @@ def test_notebook_runs_headless(path: Path, tmp_path: Path) -> None:
     while meshcat_servers() - before and time.monotonic() < deadline:
         time.sleep(0.05)
     assert meshcat_servers() - before == set(), f"{path.name} left a meshcat server running"
+    assert path.read_bytes() == before_bytes, f"{path.name} was rewritten by its execution"
