@@ -295,7 +295,8 @@ def test_predicted_bias_matches_a_monte_carlo(design):
     err = np.empty((N_MONTE_CARLO, 9))
     for i in range(N_MONTE_CARLO):
         dP = paper.batch_momentum_regressor(q, dq + rng.normal(0.0, BIAS_DQ_NOISE_STD, dq.shape))
-        Y = (calY + (dP - P0)[m:] - (dP - P0)[:-m])[keep].reshape(-1, 9)
+        # windows end at t_{m+1} … (t > Δt, eq. 19) and start m periods earlier
+        Y = (calY + (dP - P0)[m + 1 :] - (dP - P0)[1:-m])[keep].reshape(-1, 9)
         err[i] = np.linalg.solve(Y.T @ Y, Y.T @ T) - r.theta
     mean, sem = err.mean(axis=0), err.std(axis=0, ddof=1) / math.sqrt(N_MONTE_CARLO)
     z = (mean - pred.theta_bias) / sem

@@ -140,7 +140,7 @@ def test_cumulative_policy_is_rate_independent(robot):
         for rate in RATES
     }
     slow, fast = stacks["cumulative", RATES[0]], stacks["cumulative", RATES[1]]
-    assert fast.points == 2 * slow.points - 1, f"{slow.points=} {fast.points=}"  # t = 0.2 … 3 s
+    assert fast.points == 2 * slow.points, f"{slow.points=} {fast.points=}"  # 0.2 s < t <= 3 s
     np.testing.assert_allclose(fast.S, slow.S, rtol=0, atol=RTOL_RATE * np.abs(slow.S).max())
     np.testing.assert_allclose(fast.b, slow.b, rtol=0, atol=RTOL_RATE * np.abs(slow.b).max())
     p_slow, p_fast = stacks["paper", RATES[0]], stacks["paper", RATES[1]]
