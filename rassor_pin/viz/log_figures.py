@@ -5,8 +5,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..estimation.log import LogEstimate
 
 __all__ = ["save_figures"]
