@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,6 +37,32 @@ THETA_UNITS: tuple[str, ...] = (
 """SI units of θ's entries, in order."""
 
 N_THETA = len(THETA_NAMES)
+
+
+@dataclass(frozen=True)
+class KnownConstants:
+    """What the paper treats as known, read from the URDF (§II).
+
+    Attributes:
+        m1: Mass of the lifting arm's body (with every link fixed to it) [kg].
+        a1: Arm length: distance between the two joint axes [m].
+        m_ex: Mass of the empty bucket drum (the drum body without the regolith link) [kg].
+        g: Magnitude of gravity [m/s²].
+        m1_lc1: The arm's first moment along the arm's line, m1·l_c1 [kg·m]; equals m1·a1
+            for the paper's point-mass arm.
+        I1: The arm's moment of inertia about joint 1's axis [kg·m²].
+        drum_first_moment: The empty drum's first moment along the q2 = 0 line [kg·m].
+        drum_inertia: The empty drum's moment of inertia about the drum axis [kg·m²].
+    """
+
+    m1: float
+    a1: float
+    m_ex: float
+    g: float
+    m1_lc1: float
+    I1: float
+    drum_first_moment: float
+    drum_inertia: float
 
 
 def theta_to_dict(theta: Sequence[float] | np.ndarray) -> dict[str, float]:

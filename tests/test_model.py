@@ -20,7 +20,6 @@ import urdf_factory as uf
 from rassor_pin.dynamics import paper
 from rassor_pin.exceptions import (
     GravityPlaneError,
-    NonPhysicalParameterError,
     OffAxisMassError,
     UrdfError,
 )
@@ -154,26 +153,10 @@ def test_with_regolith_mass(robot, m_reg):
     assert_theta(robot.theta, TABLE_1_THETA, "robot after with_regolith_mass")
 
 
-def test_with_regolith_mass_one_kg(robot):
-    r = robot.with_regolith_mass(1.0)
-    assert_theta(
-        r.theta,
-        theta_from_physical(5, 6, 0.3, 0.092, 1.65, fv=(1.3, 1.1), fs=(0.2, 0.4)),
-        "with_regolith_mass(1.0)",
-    )
-
-
 def test_with_regolith_mass_then_gravity_commute(robot):
     a = robot.with_regolith_mass(2.0).with_gravity(MARS_GRAVITY)
     b = robot.with_gravity(MARS_GRAVITY).with_regolith_mass(2.0)
     assert_theta(a.theta, b.theta, "regolith then gravity vs gravity then regolith")
-
-
-def test_with_regolith_mass_refuses_negative(robot):
-    with pytest.raises(NonPhysicalParameterError, match="regolith mass") as info:
-        robot.with_regolith_mass(-0.5)
-    assert info.value.value == -0.5
-    assert isinstance(info.value, ValueError)
 
 
 def test_with_regolith_mass_needs_regolith_link(double_pendulum):

@@ -337,6 +337,8 @@ def test_bad_regolith_mass(robot, m):
     with pytest.raises(NonPhysicalParameterError, match="regolith mass") as info:
         robot.with_regolith_mass(m)
     check_common(info.value, "must be finite and >= 0")
+    assert info.value.name == "regolith_mass"
+    assert info.value.value == m or (math.isnan(m) and math.isnan(info.value.value))
 
 
 def test_every_urdf_error_is_a_value_error():

@@ -64,12 +64,11 @@ import difflib
 import math
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ..exceptions import LogError
 
@@ -414,6 +413,116 @@ def read_log(
         LogError: an unreadable file or a bad log (see the module docstring).
     """
     path = Path(path)
+    _check_options(velocity, angles, max_gap_s, nonfinite)
+    rep = _Report()
+    table = _read_table(path, velocity, rep)
+    keep, nonfinite_rows = _drop_nonfinite(table, nonfinite, rep)
+    _drop_repeated_rows(table, keep, rep)
+    forced_breaks = _forced_breaks(keep, nonfinite_rows)
+    if int(keep.sum()) < MIN_ROWS:
+        raise _error(f"has fewer than {MIN_ROWS} usable rows", path)
+    raw = _signals(table, keep, angles, rep)
+    h, raw_segments, inside = _split_at_gaps(raw, max_gap_s, forced_breaks, path, rep)
+    rates_from_log = table.has_rates and velocity != "savgol"
+    min_rows = MIN_ROWS if rates_from_log else savgol_polyorder + 2
+    segs, h, resampled = _uniform_segments(raw, h, raw_segments, inside, min_rows, path, rep)
+    dq_final = _joint_rates(
+        segs,
+        h,
+        rates_from_log,
+        table.has_rates,
+        savgol_window_s,
+        savgol_polyorder,
+        cut_unreliable_rates,
+        min_rows,
+        path,
+        rep,
+    )
+    t_all, q_all, tau_all = (np.concatenate(x) for x in (segs.t, segs.q, segs.tau))
+    dq_all = np.concatenate(dq_final)
+    starts = np.cumsum([0] + [s.size for s in segs.t])
+    segments = tuple((int(starts[i]), int(starts[i + 1])) for i in range(len(segs.t)))
+    _unit_warnings(q_all, dq_all, rates_from_log, rep)
+    if strict and rep.warns:
+        raise _error(rep.warns[0] + " (strict=True: read without strict to go on)", path)
+    for w in rep.warns:
+        warnings.warn(f"{path}: {w}", LogWarning, stacklevel=2)
+    for arr in (t_all, q_all, dq_all, tau_all):
+        arr.setflags(write=False)
+    return RobotLog(
+        path=path,
+        t=t_all,
+        q=q_all,
+        dq=dq_all,
+        tau=tau_all,
+        dt=h,
+        segments=segments,
+        velocity_source="log" if rates_from_log else "savgol",
+        resampled=resampled,
+        rows_read=table.rows_read,
+        notes=tuple(rep.notes),
+        warnings=tuple(rep.warns),
+    )
+
+
+@dataclass
+class _Report:
+    """What reading a log did (notes) and what looks wrong (warnings)."""
+
+    notes: list[str] = field(default_factory=list)
+    warns: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _Table:
+    """The used columns of a log as read, before any row is dropped.
+
+    Attributes:
+        path: The file.
+        data: The used columns, shape (rows_read, len(wanted)).
+        wanted: The used columns' names, in ``data``'s column order.
+        header_line: 1-based file line of the header.
+        has_rates: Whether the log has both rate columns.
+    """
+
+    path: Path
+    data: np.ndarray
+    wanted: list[str]
+    header_line: int
+    has_rates: bool
+
+    @property
+    def rows_read(self) -> int:
+        return int(self.data.shape[0])
+
+    def col(self, name: str) -> int:
+        return self.wanted.index(name)
+
+    def lines(self, rows: Sequence[int]) -> dict[int, int]:
+        return _data_line_numbers(self.path, self.header_line, rows)
+
+
+@dataclass
+class _Signals:
+    """Kept rows in SI units (rates ``None`` if the log has none)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray | None
+    tau: np.ndarray
+
+
+@dataclass
+class _Segments:
+    """Uniformly sampled segments, one array per segment in each list."""
+
+    t: list[np.ndarray] = field(default_factory=list)
+    q: list[np.ndarray] = field(default_factory=list)
+    dq: list[np.ndarray | None] = field(default_factory=list)
+    tau: list[np.ndarray] = field(default_factory=list)
+
+
+def _check_options(velocity: str, angles: str, max_gap_s: float, nonfinite: str) -> None:
     if velocity not in ("auto", "log", "savgol"):
         raise ValueError(f"velocity = {velocity!r} must be 'auto', 'log' or 'savgol'")
     if angles not in ("rad", "deg"):
@@ -422,38 +531,18 @@ def read_log(
         raise ValueError(f"max_gap_s = {max_gap_s!r} s must be > 0")
     if nonfinite not in ("error", "split"):
         raise ValueError(f"nonfinite = {nonfinite!r} must be 'error' or 'split'")
-    notes: list[str] = []
-    warns: list[str] = []
 
+
+def _read_table(path: Path, velocity: str, rep: _Report) -> _Table:
+    """The header checked and the used columns read as numbers."""
     if not path.is_file():
         raise _error("no such file; give the path of a CSV log (see docs/hardware.md)", path)
-    # --- header ---
     try:
         f = open(path, encoding="utf-8-sig", newline="")
     except OSError as exc:
         raise _error(f"cannot be opened ({exc})", path) from exc
     with f:
-        header_line = 0
-        header: list[str] | None = None
-        try:
-            while True:
-                line = f.readline()
-                if not line:
-                    break
-                header_line += 1
-                s = line.strip()
-                if not s or s.startswith("#"):
-                    continue
-                header = _parse_header(line, path)
-                break
-        except UnicodeDecodeError as exc:
-            raise _error(
-                f"is not UTF-8 text ({exc}); save the log as a UTF-8 CSV file", path
-            ) from exc
-        if header is None:
-            raise _error(
-                f"is empty: no header line; the first line must be {','.join(COLUMNS)}", path
-            )
+        header_line, header = _read_header(f, path)
         _check_header(header, path)
         has_rates = all(c in header for c in OPTIONAL_COLUMNS)
         if velocity == "log" and not has_rates:
@@ -464,90 +553,126 @@ def read_log(
                 column=OPTIONAL_COLUMNS[0],
             )
         wanted = list(REQUIRED_COLUMNS) + (list(OPTIONAL_COLUMNS) if has_rates else [])
-        cols = {name: header.index(name) for name in wanted}
-        unknown = [h for h in header if h not in COLUMNS]
-        for col in unknown:
-            near = _suggest(col, COLUMNS)
-            if near is not None and near not in header:
-                warns.append(
-                    f"column {col!r} is not a log column and is ignored; did you mean {near!r}?"
-                    + _unit_hint(col)
-                )
-        if unknown:
-            notes.append(f"ignored columns: {', '.join(repr(c) for c in unknown)}")
-        # --- data ---
-        # All columns at once (numpy checks that every row has the header's field count);
-        # if some cell does not parse, find it: an error if it is in a column we use,
-        # otherwise (text in an ignored column) read only the used columns.
-        usecols = [cols[c] for c in wanted]
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", "loadtxt: input contained no data")
-                data = np.loadtxt(f, delimiter=",", comments="#", ndmin=2, quotechar='"')
-            if data.shape[0] and data.shape[1] != len(header):
-                raise _error(
-                    f"the data rows have {data.shape[1]} fields, the header has {len(header)}",
-                    path,
-                )
-            data = data[:, usecols] if data.size else np.zeros((0, len(usecols)))
-        except UnicodeDecodeError as exc:
-            raise _error(f"is not UTF-8 text ({exc})", path) from exc
-        except (ValueError, IndexError):
-            problem = _locate_bad_cell(path, header_line, cols, len(header))
-            if problem is not None:
-                raise problem from None
-            notes.append("text cells in ignored columns were skipped")
-            f.seek(0)
-            for _ in range(header_line):
-                f.readline()
-            data = np.loadtxt(
-                f, delimiter=",", comments="#", ndmin=2, usecols=usecols, quotechar='"'
-            )
-    rows_read = int(data.shape[0])
-    if rows_read < MIN_ROWS:
+        _report_unknown_columns(header, rep)
+        data = _read_data(f, path, header, header_line, wanted, rep)
+    if data.shape[0] < MIN_ROWS:
         raise _error(
-            f"has {rows_read} data row(s); a log needs at least {MIN_ROWS} (and, to identify "
-            "anything, many windows Δt of motion)",
+            f"has {data.shape[0]} data row(s); a log needs at least {MIN_ROWS} (and, to "
+            "identify anything, many windows Δt of motion)",
             path,
-            row=rows_read,
+            row=int(data.shape[0]),
         )
-    idx = {name: j for j, name in enumerate(wanted)}
+    return _Table(path, data, wanted, header_line, has_rates)
 
-    # --- non-finite cells ---
-    bad = ~np.isfinite(data)
-    keep_rows = np.ones(rows_read, dtype=bool)
-    if bad.any():
-        rows_bad = np.flatnonzero(bad.any(axis=1))
-        r0 = int(rows_bad[0])
-        c0 = wanted[int(np.flatnonzero(bad[r0])[0])]
-        lines = _data_line_numbers(path, header_line, [r0])
-        where = f"column {c0!r}, data row {r0 + 1} (line {lines.get(r0, '?')})"
-        more = f" ({int(bad.sum())} non-finite cells in {rows_bad.size} rows)"
-        if nonfinite == "error":
-            raise _error(
-                f"{where} is {data[r0, idx[c0]]!r}{more}; missing samples are not guessed: "
-                "remove or fill those rows, or read with nonfinite='split' (--nonfinite split) "
-                "to cut the log there",
-                path,
-                column=c0,
-                row=r0 + 1,
-                value=float(data[r0, idx[c0]]),
+
+def _read_header(f: Any, path: Path) -> tuple[int, list[str]]:
+    """The header's 1-based line number and its column names (comments and blanks skipped)."""
+    header_line = 0
+    try:
+        while True:
+            line = f.readline()
+            if not line:
+                break
+            header_line += 1
+            s = line.strip()
+            if not s or s.startswith("#"):
+                continue
+            return header_line, _parse_header(line, path)
+    except UnicodeDecodeError as exc:
+        raise _error(f"is not UTF-8 text ({exc}); save the log as a UTF-8 CSV file", path) from exc
+    raise _error(f"is empty: no header line; the first line must be {','.join(COLUMNS)}", path)
+
+
+def _report_unknown_columns(header: list[str], rep: _Report) -> None:
+    unknown = [h for h in header if h not in COLUMNS]
+    for col in unknown:
+        near = _suggest(col, COLUMNS)
+        if near is not None and near not in header:
+            rep.warns.append(
+                f"column {col!r} is not a log column and is ignored; did you mean {near!r}?"
+                + _unit_hint(col)
             )
-        keep_rows[rows_bad] = False
-        warns.append(
-            f"{where} is {data[r0, idx[c0]]!r}{more}: those rows were removed and the log is "
-            "split there (no window spans them)"
-        )
+    if unknown:
+        rep.notes.append(f"ignored columns: {', '.join(repr(c) for c in unknown)}")
 
-    t = data[:, idx["t_s"]]
-    # --- time order and duplicates ---
-    t_valid = t[keep_rows]
-    order_rows = np.flatnonzero(keep_rows)
-    dts = np.diff(t_valid)
+
+def _read_data(
+    f: Any, path: Path, header: list[str], header_line: int, wanted: list[str], rep: _Report
+) -> np.ndarray:
+    """The used columns of every data row.
+
+    All columns are read at once (numpy checks that every row has the header's field count);
+    if some cell does not parse, it is found: an error if it is in a used column, otherwise
+    (text in an ignored column) only the used columns are read.
+    """
+    cols = {name: header.index(name) for name in wanted}
+    usecols = [cols[c] for c in wanted]
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "loadtxt: input contained no data")
+            data = np.loadtxt(f, delimiter=",", comments="#", ndmin=2, quotechar='"')
+        if data.shape[0] and data.shape[1] != len(header):
+            raise _error(
+                f"the data rows have {data.shape[1]} fields, the header has {len(header)}",
+                path,
+            )
+        return data[:, usecols] if data.size else np.zeros((0, len(usecols)))
+    except UnicodeDecodeError as exc:
+        raise _error(f"is not UTF-8 text ({exc})", path) from exc
+    except (ValueError, IndexError):
+        problem = _locate_bad_cell(path, header_line, cols, len(header))
+        if problem is not None:
+            raise problem from None
+        rep.notes.append("text cells in ignored columns were skipped")
+        f.seek(0)
+        for _ in range(header_line):
+            f.readline()
+        return np.loadtxt(f, delimiter=",", comments="#", ndmin=2, usecols=usecols, quotechar='"')
+
+
+def _drop_nonfinite(table: _Table, nonfinite: str, rep: _Report) -> tuple[np.ndarray, np.ndarray]:
+    """The rows to keep, and the rows with a NaN/inf cell (an error unless ``"split"``)."""
+    data = table.data
+    bad = ~np.isfinite(data)
+    keep = np.ones(table.rows_read, dtype=bool)
+    bad_rows = bad.any(axis=1)
+    if not bad_rows.any():
+        return keep, bad_rows
+    rows_bad = np.flatnonzero(bad_rows)
+    r0 = int(rows_bad[0])
+    c0 = table.wanted[int(np.flatnonzero(bad[r0])[0])]
+    where = f"column {c0!r}, data row {r0 + 1} (line {table.lines([r0]).get(r0, '?')})"
+    more = f" ({int(bad.sum())} non-finite cells in {rows_bad.size} rows)"
+    value = data[r0, table.col(c0)]
+    if nonfinite == "error":
+        raise _error(
+            f"{where} is {value!r}{more}; missing samples are not guessed: remove or fill "
+            "those rows, or read with nonfinite='split' (--nonfinite split) to cut the log "
+            "there",
+            table.path,
+            column=c0,
+            row=r0 + 1,
+            value=float(value),
+        )
+    keep[rows_bad] = False
+    rep.warns.append(
+        f"{where} is {value!r}{more}: those rows were removed and the log is split there "
+        "(no window spans them)"
+    )
+    return keep, bad_rows
+
+
+def _drop_repeated_rows(table: _Table, keep: np.ndarray, rep: _Report) -> None:
+    """Refuse time going backwards or a repeated stamp with other values; drop exact copies
+    (``keep`` is updated)."""
+    data, path = table.data, table.path
+    t = data[:, table.col("t_s")]
+    order_rows = np.flatnonzero(keep)
+    dts = np.diff(t[keep])
     if np.any(dts < 0):
         k = int(np.flatnonzero(dts < 0)[0])
         r_a, r_b = int(order_rows[k]), int(order_rows[k + 1])
-        lines = _data_line_numbers(path, header_line, [r_a, r_b])
+        lines = table.lines([r_a, r_b])
         raise _error(
             f"column 't_s' goes backwards at data row {r_b + 1} (line {lines.get(r_b, '?')}): "
             f"t = {t[r_a]!r} s, then {t[r_b]!r} s; time must be strictly increasing: sort the "
@@ -558,52 +683,66 @@ def read_log(
             value=float(t[r_b]),
         )
     dup = np.flatnonzero(dts == 0)
-    if dup.size:
-        a_rows, b_rows = order_rows[dup], order_rows[dup + 1]
-        same = np.all(data[a_rows] == data[b_rows], axis=1)
-        if not np.all(same):
-            k = int(np.flatnonzero(~same)[0])
-            r_a, r_b = int(a_rows[k]), int(b_rows[k])
-            lines = _data_line_numbers(path, header_line, [r_a, r_b])
-            raise _error(
-                f"column 't_s': data rows {r_a + 1} and {r_b + 1} (lines {lines.get(r_a, '?')}"
-                f", {lines.get(r_b, '?')}) have the same time stamp t = {t[r_a]!r} s but "
-                "different values; a time stamp must be unique: remove the wrong row, or fix "
-                "the time resolution of the logger",
-                path,
-                column="t_s",
-                row=r_b + 1,
-                value=float(t[r_b]),
-            )
-        keep_rows[b_rows] = False
-        notes.append(
-            f"{dup.size} row(s) repeated exactly (same time stamp and values, first at data row "
-            f"{int(b_rows[0]) + 1}) were dropped"
+    if not dup.size:
+        return
+    a_rows, b_rows = order_rows[dup], order_rows[dup + 1]
+    same = np.all(data[a_rows] == data[b_rows], axis=1)
+    if not np.all(same):
+        k = int(np.flatnonzero(~same)[0])
+        r_a, r_b = int(a_rows[k]), int(b_rows[k])
+        lines = table.lines([r_a, r_b])
+        raise _error(
+            f"column 't_s': data rows {r_a + 1} and {r_b + 1} (lines {lines.get(r_a, '?')}"
+            f", {lines.get(r_b, '?')}) have the same time stamp t = {t[r_a]!r} s but "
+            "different values; a time stamp must be unique: remove the wrong row, or fix "
+            "the time resolution of the logger",
+            path,
+            column="t_s",
+            row=r_b + 1,
+            value=float(t[r_b]),
         )
-    data = data[keep_rows]
-    rows_kept = np.flatnonzero(keep_rows)
-    # A removed non-finite row splits the log even without a time gap.
-    forced_breaks: set[int] = set()
-    if not keep_rows.all():
-        removed_nonfinite = bad.any(axis=1) & ~keep_rows
-        if removed_nonfinite.any():
-            for jump in np.flatnonzero(np.diff(rows_kept) > 1).tolist():
-                if removed_nonfinite[rows_kept[jump] + 1 : rows_kept[jump + 1]].any():
-                    forced_breaks.add(jump)
-    if data.shape[0] < MIN_ROWS:
-        raise _error(f"has fewer than {MIN_ROWS} usable rows", path)
+    keep[b_rows] = False
+    rep.notes.append(
+        f"{dup.size} row(s) repeated exactly (same time stamp and values, first at data row "
+        f"{int(b_rows[0]) + 1}) were dropped"
+    )
 
-    t = data[:, idx["t_s"]]
-    q = data[:, [idx["q1_rad"], idx["q2_rad"]]]
-    tau = data[:, [idx["tau1_Nm"], idx["tau2_Nm"]]]
-    dq_log = data[:, [idx["dq1_rad_s"], idx["dq2_rad_s"]]] if has_rates else None
+
+def _forced_breaks(keep: np.ndarray, nonfinite_rows: np.ndarray) -> set[int]:
+    """Breaks (indices into the kept rows' Δt) where a removed non-finite row splits the log
+    even without a time gap."""
+    forced: set[int] = set()
+    if keep.all():
+        return forced
+    removed_nonfinite = nonfinite_rows & ~keep
+    if removed_nonfinite.any():
+        rows_kept = np.flatnonzero(keep)
+        for jump in np.flatnonzero(np.diff(rows_kept) > 1).tolist():
+            if removed_nonfinite[rows_kept[jump] + 1 : rows_kept[jump + 1]].any():
+                forced.add(jump)
+    return forced
+
+
+def _signals(table: _Table, keep: np.ndarray, angles: str, rep: _Report) -> _Signals:
+    """The kept rows' t, q, q̇ (if logged) and τ, angles in radians."""
+    data = table.data[keep]
+    c = table.col
+    q = data[:, [c("q1_rad"), c("q2_rad")]]
+    dq = data[:, [c("dq1_rad_s"), c("dq2_rad_s")]] if table.has_rates else None
     if angles == "deg":
         q = q * DEG
-        if dq_log is not None:
-            dq_log = dq_log * DEG
-        notes.append("angles and rates converted from degrees to radians (× π/180)")
+        if dq is not None:
+            dq = dq * DEG
+        rep.notes.append("angles and rates converted from degrees to radians (× π/180)")
+    return _Signals(data[:, c("t_s")], q, dq, data[:, [c("tau1_Nm"), c("tau2_Nm")]])
 
-    # --- sampling period, gaps, segments ---
+
+def _split_at_gaps(
+    raw: _Signals, max_gap_s: float, forced_breaks: set[int], path: Path, rep: _Report
+) -> tuple[float, list[tuple[int, int]], np.ndarray]:
+    """The median period h, the [start, stop) row ranges between gaps, and which Δt lie
+    inside a segment."""
+    t = raw.t
     dts = np.diff(t)
     h = float(np.median(dts))
     if h > max_gap_s:
@@ -616,171 +755,174 @@ def read_log(
             value=h,
         )
     if h > MAX_PERIOD_S:
-        warns.append(
+        rep.warns.append(
             f"column 't_s': the median sampling period is {h:g} s ({1 / h:.3g} Hz), slow for "
             "integral windows of 0.2 s; if t_s is in milliseconds, divide it by 1000"
         )
     breaks = sorted(set(np.flatnonzero(dts > max_gap_s).tolist()) | forced_breaks)
     bounds = [0, *[b + 1 for b in breaks], t.size]
-    raw_segments = [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)]
     gaps = [b for b in breaks if b not in forced_breaks]
     if gaps:
-        largest = float(dts[gaps].max())
-        notes.append(
-            f"{len(gaps)} gap(s) longer than {max_gap_s:g} s (largest {largest:g} s, first at "
-            f"t = {t[gaps[0]]:g} s): the log is split into segments there"
+        rep.notes.append(
+            f"{len(gaps)} gap(s) longer than {max_gap_s:g} s (largest {float(dts[gaps].max()):g}"
+            f" s, first at t = {t[gaps[0]]:g} s): the log is split into segments there"
         )
     inside = np.ones(dts.size, dtype=bool)
     inside[breaks] = False
     long_inside = inside & (dts > INTERPOLATION_WARN_PERIODS * h)
     if long_inside.any():
-        warns.append(
+        rep.warns.append(
             f"{int(long_inside.sum())} gap(s) of more than {INTERPOLATION_WARN_PERIODS} periods "
             f"(largest {float(dts[long_inside].max()):g} s, first at t = "
             f"{t[np.flatnonzero(long_inside)[0]]:g} s) are bridged by linear interpolation; read "
             f"with a smaller max_gap_s to split there instead"
         )
+    return h, [(bounds[i], bounds[i + 1]) for i in range(len(bounds) - 1)], inside
 
-    # --- uniform grid ---
+
+def _uniform_segments(
+    raw: _Signals,
+    h: float,
+    raw_segments: list[tuple[int, int]],
+    inside: np.ndarray,
+    min_rows: int,
+    path: Path,
+    rep: _Report,
+) -> tuple[_Segments, float, bool]:
+    """The segments on a uniform grid (resampled if the period jitters), those shorter than
+    ``min_rows`` dropped; returns them, the period and whether they were resampled."""
+    dts = np.diff(raw.t)
     jitter = float(np.max(np.abs(dts[inside] - h)) / h) if inside.any() else 0.0
     resampled = jitter > UNIFORM_RTOL
-    min_rows = MIN_ROWS if has_rates and velocity != "savgol" else savgol_polyorder + 2
-    seg_t: list[np.ndarray] = []
-    seg_q: list[np.ndarray] = []
-    seg_dq: list[np.ndarray | None] = []
-    seg_tau: list[np.ndarray] = []
-    dropped: list[str] = []
-    if not resampled:
-        lengths = [(b - a, a, b) for a, b in raw_segments]
-        _, a_l, b_l = max(lengths)
+    if not resampled:  # the exact mean period of the longest segment
+        _, a_l, b_l = max((b - a, a, b) for a, b in raw_segments)
         if b_l - a_l > 1:
-            h = float((t[b_l - 1] - t[a_l]) / (b_l - a_l - 1))
+            h = float((raw.t[b_l - 1] - raw.t[a_l]) / (b_l - a_l - 1))
+    segs = _Segments()
+    dropped: list[str] = []
     for a, b in raw_segments:
-        ts, qs, taus = t[a:b], q[a:b], tau[a:b]
-        dqs = None if dq_log is None else dq_log[a:b]
+        ts, qs, taus = raw.t[a:b], raw.q[a:b], raw.tau[a:b]
+        dqs = None if raw.dq is None else raw.dq[a:b]
         if resampled:
             ts, qs, dqs, taus = _resample(ts, qs, dqs, taus, h)
         if ts.size < min_rows:
             dropped.append(f"{ts.size} row(s) at t = {ts[0]:g} s")
             continue
-        seg_t.append(ts)
-        seg_q.append(qs)
-        seg_dq.append(dqs)
-        seg_tau.append(taus)
+        segs.t.append(ts)
+        segs.q.append(qs)
+        segs.dq.append(dqs)
+        segs.tau.append(taus)
     if resampled:
-        notes.append(
+        rep.notes.append(
             f"irregular sampling (period jitter up to {100 * jitter:.3g} % of the median "
             f"{h:g} s): resampled onto a uniform grid of {h:g} s, q"
-            + (" and q̇" if has_rates else "")
+            + (" and q̇" if raw.dq is not None else "")
             + " by linear interpolation, τ by averaging the zero-order hold exactly over each "
             "new period"
         )
     if dropped:
-        notes.append(
+        rep.notes.append(
             f"{len(dropped)} segment(s) too short to use were dropped: {'; '.join(dropped)}"
         )
-    if not seg_t:
+    if not segs.t:
         raise _error(
             "has no segment long enough to use (the gaps split it into pieces shorter than "
             f"{min_rows} samples); log longer stretches without gaps",
             path,
         )
+    return segs, h, resampled
 
-    # --- rates ---
-    use_log_rates = has_rates and velocity != "savgol"
-    seg_dqe: list[np.ndarray] = []
-    window_len = 0
-    L_want = int(round(savgol_window_s / h))
-    L_want = max(L_want + (1 - L_want % 2), savgol_polyorder + 2 + (savgol_polyorder + 1) % 2)
-    for qs in seg_q:
-        L = min(L_want, _odd_at_most(qs.shape[0]))
-        if L <= savgol_polyorder:  # a very short segment: central differences
-            seg_dqe.append(np.gradient(qs, h, axis=0))
-            continue
-        window_len = max(window_len, L)
-        seg_dqe.append(savgol_filter(qs, L, savgol_polyorder, deriv=1, delta=h, axis=0))
-    if not use_log_rates and cut_unreliable_rates:
-        seg_t, seg_q, seg_tau, seg_dqe, cut = _cut_unreliable(
-            seg_t, seg_q, seg_tau, seg_dqe, h, L_want, savgol_polyorder, min_rows
+
+def _joint_rates(
+    segs: _Segments,
+    h: float,
+    rates_from_log: bool,
+    has_rates: bool,
+    window_s: float,
+    polyorder: int,
+    cut_unreliable: bool,
+    min_rows: int,
+    path: Path,
+    rep: _Report,
+) -> list[np.ndarray]:
+    """q̇ of each segment: the logged rates (checked against the derivative of q) or a
+    Savitzky–Golay derivative (its unreliable stretches cut out of ``segs``)."""
+    L_want = int(round(window_s / h))
+    L_want = max(L_want + (1 - L_want % 2), polyorder + 2 + (polyorder + 1) % 2)
+    seg_dqe, window_len = _savgol_rates(segs.q, h, L_want, polyorder)
+    if rates_from_log:
+        dq_log = [d for d in segs.dq if d is not None]
+        rep.notes.append("q̇ from the log's columns dq1_rad_s, dq2_rad_s")
+        ok = [
+            ~_unreliable(qs, d, h, L_want, polyorder) for qs, d in zip(segs.q, seg_dqe, strict=True)
+        ]
+        _check_rates(
+            [d[m] for d, m in zip(dq_log, ok, strict=True)],
+            [d[m] for d, m in zip(seg_dqe, ok, strict=True)],
+            rep.warns,
+        )
+        return dq_log
+    if cut_unreliable:
+        segs.t, segs.q, segs.tau, seg_dqe, cut = _cut_unreliable(
+            segs.t, segs.q, segs.tau, seg_dqe, h, L_want, polyorder, min_rows
         )
         if cut:
-            notes.append(
+            rep.notes.append(
                 f"{cut[0]} sample(s) in {cut[1]} stretch(es) (first at t = {cut[2]:g} s) cut "
                 "out, the log split there: the Savitzky–Golay q̇ is unreliable there (it "
                 f"disagrees with a {cut[3]}-sample filter by more than 10 σ: q̈ changes too "
                 "fast for the window, e.g. a start-up transient, or the segment's edges)"
             )
-        if not seg_t:
+        if not segs.t:
             raise _error(
                 "has no stretch where q̇ can be estimated reliably from q; log the joint "
                 "rates (dq1_rad_s, dq2_rad_s)",
                 path,
             )
-    if use_log_rates:
-        dq_final = [d for d in seg_dq if d is not None]
-        notes.append("q̇ from the log's columns dq1_rad_s, dq2_rad_s")
-        ok = [
-            ~_unreliable(qs, d, h, L_want, savgol_polyorder)
-            for qs, d in zip(seg_q, seg_dqe, strict=True)
-        ]
-        _check_rates(
-            [d[m] for d, m in zip(dq_final, ok, strict=True)],
-            [d[m] for d, m in zip(seg_dqe, ok, strict=True)],
-            warns,
-        )
-        velocity_source = "log"
-    else:
-        dq_final = seg_dqe
-        why = "forced by velocity='savgol'" if has_rates else "the log has no rate columns"
-        notes.append(
-            f"q̇ estimated from q ({why}) by a Savitzky–Golay filter: polynomial order "
-            f"{savgol_polyorder}, {window_len} samples ({window_len * h * 1e3:.3g} ms), deriv=1"
-        )
-        velocity_source = "savgol"
+    why = "forced by velocity='savgol'" if has_rates else "the log has no rate columns"
+    rep.notes.append(
+        f"q̇ estimated from q ({why}) by a Savitzky–Golay filter: polynomial order "
+        f"{polyorder}, {window_len} samples ({window_len * h * 1e3:.3g} ms), deriv=1"
+    )
+    return seg_dqe
 
-    t_all = np.concatenate(seg_t)
-    q_all = np.concatenate(seg_q)
-    dq_all = np.concatenate(dq_final)
-    tau_all = np.concatenate(seg_tau)
-    starts = np.cumsum([0] + [s.size for s in seg_t])
-    segments = tuple((int(starts[i]), int(starts[i + 1])) for i in range(len(seg_t)))
 
-    # --- units ---
+def _savgol_rates(
+    seg_q: list[np.ndarray], h: float, L_want: int, polyorder: int
+) -> tuple[list[np.ndarray], int]:
+    """Savitzky–Golay derivatives of each segment's q (window ``L_want``, shortened to the
+    segment; central differences for very short segments) and the longest window used."""
+    from scipy.signal import savgol_filter
+
+    out: list[np.ndarray] = []
+    window_len = 0
+    for qs in seg_q:
+        L = min(L_want, _odd_at_most(qs.shape[0]))
+        if L <= polyorder:  # a very short segment: central differences
+            out.append(np.gradient(qs, h, axis=0))
+            continue
+        window_len = max(window_len, L)
+        out.append(savgol_filter(qs, L, polyorder, deriv=1, delta=h, axis=0))
+    return out, window_len
+
+
+def _unit_warnings(q: np.ndarray, dq: np.ndarray, rates_from_log: bool, rep: _Report) -> None:
+    """Angles beyond 1.5 turns or rates beyond RATE_LIMIT_RAD_S: degrees?"""
     for j in (0, 1):
-        qmax = float(np.max(np.abs(q_all[:, j])))
+        qmax = float(np.max(np.abs(q[:, j])))
         if qmax > ANGLE_LIMIT_RAD:
-            warns.append(
+            rep.warns.append(
                 f"column 'q{j + 1}_rad' reaches |q{j + 1}| = {qmax:.4g}, more than 1.5 turns "
                 f"({ANGLE_LIMIT_RAD:.4g} rad): is it in degrees? Multiply by π/180 = 0.0174533 "
                 f"(→ {qmax * DEG:.4g} rad), or read with angles='deg' (--angles deg)"
             )
-        rmax = float(np.max(np.abs(dq_all[:, j])))
+        rmax = float(np.max(np.abs(dq[:, j])))
         if rmax > RATE_LIMIT_RAD_S:
-            src = f"column 'dq{j + 1}_rad_s'" if use_log_rates else f"the derivative of q{j + 1}"
-            warns.append(
+            src = f"column 'dq{j + 1}_rad_s'" if rates_from_log else f"the derivative of q{j + 1}"
+            rep.warns.append(
                 f"{src} reaches {rmax:.4g} rad/s (> {RATE_LIMIT_RAD_S:g} rad/s): degrees/s? "
                 f"× π/180 gives {rmax * DEG:.4g} rad/s; or a time column in ms (× 1000)?"
             )
-    if strict and warns:
-        raise _error(warns[0] + " (strict=True: read without strict to go on)", path)
-    for w in warns:
-        warnings.warn(f"{path}: {w}", LogWarning, stacklevel=2)
-    for arr in (t_all, q_all, dq_all, tau_all):
-        arr.setflags(write=False)
-    return RobotLog(
-        path=path,
-        t=t_all,
-        q=q_all,
-        dq=dq_all,
-        tau=tau_all,
-        dt=h,
-        segments=segments,
-        velocity_source=velocity_source,
-        resampled=resampled,
-        rows_read=rows_read,
-        notes=tuple(notes),
-        warnings=tuple(warns),
-    )
 
 
 RATE_CHECK_SIGMAS = 10.0
@@ -796,6 +938,8 @@ def _unreliable(qs: np.ndarray, dqs: np.ndarray, h: float, L: int, polyorder: in
     """Samples where the Savitzky–Golay q̇ ``dqs`` (window L) disagrees with a filter of about
     half the window by more than RATE_CHECK_SIGMAS robust σ (and RATE_CHECK_FLOOR × rms q̇),
     widened by half a window; all False for segments shorter than L."""
+    from scipy.signal import savgol_filter
+
     S = max(polyorder + 2 + (polyorder + 1) % 2, (L // 2) | 1)
     if S >= L or qs.shape[0] < L:
         return np.zeros(qs.shape[0], dtype=bool)

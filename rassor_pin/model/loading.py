@@ -22,7 +22,6 @@ from __future__ import annotations
 import importlib.metadata
 import math
 import sys
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,13 +33,13 @@ from ..exceptions import (
     AxisError,
     GravityPlaneError,
     JointStructureError,
-    MissingInertiaError,
     NonPhysicalParameterError,
     OffAxisMassError,
     UrdfError,
     UrdfParseError,
 )
-from ..params import N_THETA, THETA_NAMES
+from ..params import THETA_NAMES, KnownConstants
+from .validation import check_xml_structure, has_link, parse_xml
 
 LUNAR_GRAVITY = 1.65
 """Magnitude of lunar surface gravity used in the paper's Table 1 [m/s²]."""
@@ -123,32 +122,6 @@ def example_robot_urdf(relative: str) -> Path:
 
 
 # --- results --------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class KnownConstants:
-    """What the paper treats as known, read from the URDF (§II).
-
-    Attributes:
-        m1: Mass of the lifting arm's body (with every link fixed to it) [kg].
-        a1: Arm length: distance between the two joint axes [m].
-        m_ex: Mass of the empty bucket drum (the drum body without the regolith link) [kg].
-        g: Magnitude of gravity [m/s²].
-        m1_lc1: The arm's first moment along the arm's line, m1·l_c1 [kg·m]; equals m1·a1
-            for the paper's point-mass arm.
-        I1: The arm's moment of inertia about joint 1's axis [kg·m²].
-        drum_first_moment: The empty drum's first moment along the q2 = 0 line [kg·m].
-        drum_inertia: The empty drum's moment of inertia about the drum axis [kg·m²].
-    """
-
-    m1: float
-    a1: float
-    m_ex: float
-    g: float
-    m1_lc1: float
-    I1: float
-    drum_first_moment: float
-    drum_inertia: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -326,49 +299,17 @@ def load_model(
         NonPhysicalParameterError: g <= 0, negative mass, non-physical inertia.
     """
     _check_gravity(gravity)
-    path: Path | None
-    if urdf_string is None:
-        path = Path(urdf) if urdf is not None else urdf_path()
-        if not path.is_file():
-            raise UrdfParseError(
-                "no such file; give the path of a .urdf file (or omit it for the shipped "
-                "RASSOR model)",
-                path,
-            )
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UrdfParseError(f"cannot be read as UTF-8 text ({exc})", path) from exc
-    else:
-        path = None
-        text = urdf_string
-    root = _parse_xml(text, path)
-    _check_xml_structure(root, path)
+    path, text = _read_source(urdf, urdf_string)
+    root = parse_xml(text, path)
+    check_xml_structure(root, path)
     try:
         model = pin.buildModelFromXML(text)
     except Exception as exc:  # pinocchio raises bare RuntimeError/ValueError
         raise UrdfParseError(f"Pinocchio could not build a model from it: {exc}", path) from exc
-    visual = collision = None
-    if with_geometry:
-        dirs = [str(d) for d in package_dirs]
-        if path is not None:
-            dirs.append(str(path.parent))
-        try:
-            dirs.append(str(example_robot_data_dir()))
-        except UrdfParseError:
-            pass
-        try:
-            visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, None, dirs)
-            collision = pin.buildGeomFromUrdfString(
-                model, text, pin.GeometryType.COLLISION, None, dirs
-            )
-        except Exception as exc:
-            raise UrdfParseError(
-                f"its visual/collision geometry could not be loaded ({exc}); fix the mesh "
-                "paths, pass package_dirs=..., or load with with_geometry=False",
-                path,
-            ) from exc
-    reg_name = regolith_link if _has_link(root, regolith_link) else None
+    visual, collision = (
+        _load_geometry(model, text, path, package_dirs) if with_geometry else (None, None)
+    )
+    reg_name = regolith_link if has_link(root, regolith_link) else None
     reg_inertia = _fixed_link_inertia(model, reg_name) if reg_name is not None else None
     return _finish(
         model,
@@ -384,6 +325,47 @@ def load_model(
     )
 
 
+def _read_source(urdf: str | Path | None, urdf_string: str | None) -> tuple[Path | None, str]:
+    """The URDF's path (``None`` for text) and its XML text."""
+    if urdf_string is not None:
+        return None, urdf_string
+    path = Path(urdf) if urdf is not None else urdf_path()
+    if not path.is_file():
+        raise UrdfParseError(
+            "no such file; give the path of a .urdf file (or omit it for the shipped RASSOR model)",
+            path,
+        )
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UrdfParseError(f"cannot be read as UTF-8 text ({exc})", path) from exc
+    return path, text
+
+
+def _load_geometry(
+    model: pin.Model, text: str, path: Path | None, package_dirs: Sequence[str | Path]
+) -> tuple[pin.GeometryModel, pin.GeometryModel]:
+    """Visual and collision geometry; ``package://`` resolved in ``package_dirs``, the
+    URDF's folder and example-robot-data's."""
+    dirs = [str(d) for d in package_dirs]
+    if path is not None:
+        dirs.append(str(path.parent))
+    try:
+        dirs.append(str(example_robot_data_dir()))
+    except UrdfParseError:
+        pass
+    try:
+        visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, None, dirs)
+        collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, None, dirs)
+    except Exception as exc:
+        raise UrdfParseError(
+            f"its visual/collision geometry could not be loaded ({exc}); fix the mesh "
+            "paths, pass package_dirs=..., or load with with_geometry=False",
+            path,
+        ) from exc
+    return visual, collision
+
+
 def _check_gravity(gravity: float) -> None:
     if not isinstance(gravity, int | float) or not math.isfinite(gravity) or gravity <= 0:
         raise NonPhysicalParameterError(
@@ -392,93 +374,6 @@ def _check_gravity(gravity: float) -> None:
             "gravity",
             gravity,
         )
-
-
-def _parse_xml(text: str, path: Path | None) -> ET.Element:
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        line, col = exc.position
-        raise UrdfParseError(
-            f"not well-formed XML at line {line}, column {col} ({exc}); is the file truncated?",
-            path,
-        ) from exc
-    if root.tag != "robot":
-        raise UrdfParseError(f"the root element is <{root.tag}>, not <robot>", path)
-    return root
-
-
-def _has_link(root: ET.Element, name: str) -> bool:
-    return any(link.get("name") == name for link in root.iter("link"))
-
-
-def _check_xml_structure(root: ET.Element, path: Path | None) -> None:
-    """Joint types and inertias, checked on the XML where the names are still known."""
-    moving = []
-    for joint in root.iter("joint"):
-        jtype = joint.get("type", "")
-        name = joint.get("name", "?")
-        if jtype == "fixed":
-            continue
-        if jtype == "continuous":
-            raise JointStructureError(
-                f"joint {name!r} is `continuous` (Pinocchio gives it nq = 2, cos and sin); "
-                'make it type="revolute" with a <limit lower=... upper=... effort=... '
-                "velocity=...>",
-                path,
-                (name,),
-            )
-        if jtype != "revolute":
-            raise JointStructureError(
-                f"joint {name!r} is {jtype!r}; the paper's model has exactly two revolute "
-                "joints (arm, drum): make the others fixed",
-                path,
-                (name,),
-            )
-        moving.append(joint)
-    names = tuple(j.get("name", "?") for j in moving)
-    if len(moving) != 2:
-        raise JointStructureError(
-            f"found {len(moving)} actuated revolute joints {list(names)}; the paper's model "
-            "needs exactly two in one chain (arm joint, then drum joint): make the others fixed",
-            path,
-            names,
-        )
-    for link in root.iter("link"):
-        mass_el = link.find("inertial/mass")
-        if mass_el is None:
-            continue
-        raw = mass_el.get("value", "")
-        try:
-            mass = float(raw)
-        except ValueError:
-            raise NonPhysicalParameterError(
-                f"{path or '<string>'}: link {link.get('name')!r}: <mass value={raw!r}> is not a "
-                "number",
-                f"{link.get('name')}.mass",
-                raw,
-            ) from None
-        if not math.isfinite(mass) or mass < 0:
-            raise NonPhysicalParameterError(
-                f"{path or '<string>'}: link {link.get('name')!r}: mass {mass} kg must be >= 0 "
-                "(and finite); fix its <mass value=...>",
-                f"{link.get('name')}.mass",
-                mass,
-            )
-    inertial_links = {
-        link.get("name") for link in root.iter("link") if link.find("inertial") is not None
-    }
-    for joint in moving:
-        child = joint.find("child")
-        child_name = child.get("link") if child is not None else None
-        if child_name not in inertial_links:
-            raise MissingInertiaError(
-                f"link {child_name!r} (child of joint {joint.get('name')!r}) has no <inertial>; "
-                "give it <inertial><mass .../><inertia .../></inertial> (a point mass has "
-                "zero inertia entries)",
-                path,
-                str(child_name),
-            )
 
 
 def _fixed_link_inertia(model: pin.Model, link: str) -> pin.Inertia | None:
@@ -559,6 +454,30 @@ def _first_moment_params(direction: np.ndarray) -> np.ndarray:
     return params
 
 
+@dataclass(frozen=True)
+class _ArmFrame:
+    """The paper's plane of motion at its q = 0, in the world frame.
+
+    Attributes:
+        u1, u2: Unit joint axes.
+        p1, p2: Joint origins [m].
+        a1: Arm length, distance between the axes [m].
+        x_hat: Unit vector along the arm's line (pivot to drum axis).
+        y_hat: In-plane unit vector perpendicular to the arm (vertical at q = 0).
+        R1, R2: Rotations of the joint frames.
+    """
+
+    u1: np.ndarray
+    u2: np.ndarray
+    p1: np.ndarray
+    p2: np.ndarray
+    a1: float
+    x_hat: np.ndarray
+    y_hat: np.ndarray
+    R1: np.ndarray
+    R2: np.ndarray
+
+
 def _finish(
     model: pin.Model,
     *,
@@ -574,166 +493,16 @@ def _finish(
 ) -> RobotModel:
     """Validate the Pinocchio model against the paper's structure and compute θ."""
     model.gravity = pin.Motion(np.array([0.0, 0.0, -gravity]), np.zeros(3))
-    names = (model.names[1], model.names[2])
-    if model.njoints != 3 or model.nq != 2 or model.nv != 2:
-        raise JointStructureError(
-            f"the model has {model.njoints - 1} joints with nq = {model.nq}; need exactly two "
-            "revolute joints",
-            path,
-            tuple(model.names[1:]),
-        )
-    if model.parents[2] != 1:
-        raise JointStructureError(
-            f"joints {names[0]!r} and {names[1]!r} are not in one chain (the drum joint must "
-            "be below the arm joint); attach the drum joint's parent link to the arm",
-            path,
-            names,
-        )
+    names = _check_chain(model, path)
     link_names = _child_link_names(model)
-    for j, link in zip((1, 2), link_names, strict=True):
-        inertia = model.inertias[j]
-        if not np.isfinite(inertia.mass) or inertia.mass < 0:
-            raise NonPhysicalParameterError(
-                f"link {link!r}: mass {inertia.mass} kg must be >= 0", f"{link}.mass", inertia.mass
-            )
-        eig = np.linalg.eigvalsh(inertia.inertia)
-        if eig.min() < -1e-12 * max(1.0, eig.max()):
-            raise NonPhysicalParameterError(
-                f"link {link!r}: rotational inertia about its centre of mass has eigenvalue "
-                f"{eig.min():.3g} kg·m² < 0; fix ixx..izz",
-                f"{link}.inertia",
-                eig.tolist(),
-            )
-    if model.inertias[2].mass <= 0:
-        raise NonPhysicalParameterError(
-            f"the drum body {link_names[1]!r} has no mass; the paper's m2 must be > 0",
-            f"{link_names[1]}.mass",
-            model.inertias[2].mass,
-        )
-
+    _check_body_inertias(model, link_names)
     data = model.createData()
-    q0 = -q_offset  # the paper's q = 0 in URDF angles
-    u1, u2 = _joint_axes_world(model, data, q0)
-    if abs(u1[2]) > TOL_AXIS:
-        raise GravityPlaneError(
-            f"joint {names[0]!r}: its axis {np.round(u1, 6).tolist()} (world frame) is not "
-            f"horizontal (cos to the vertical {u1[2]:.3g}), so gravity (−z) is not in the plane "
-            "of motion; rotate the joint so its axis is horizontal",
-            path,
-            names[0],
-            float(u1[2]),
-        )
-    if np.linalg.norm(np.cross(u1, u2)) > TOL_AXIS or float(u1 @ u2) < 0:
-        raise AxisError(
-            f"joint {names[1]!r}: axis {np.round(u2, 6).tolist()} is not parallel to, and in the "
-            f"same direction as, joint {names[0]!r}'s axis {np.round(u1, 6).tolist()} (world "
-            "frame); give both joints the same axis",
-            path,
-            names[1],
-            u2,
-        )
-    pin.forwardKinematics(model, data, q0)
-    p1w = np.array(data.oMi[1].translation)
-    p2w = np.array(data.oMi[2].translation)
-    arm = p2w - p1w
-    arm -= (arm @ u1) * u1
-    a1 = float(np.linalg.norm(arm))
-    if a1 < 1e-9:
-        raise JointStructureError(
-            f"joint {names[1]!r}'s axis coincides with joint {names[0]!r}'s (arm length {a1} m); "
-            "the drum joint must sit at the arm's end",
-            path,
-            names,
-        )
-    x_hat = arm / a1
-    # The paper's arm direction at q1 = 0: horizontal, and lifted by a positive q1.
-    target = np.cross(np.array([0.0, 0.0, 1.0]), u1)
-    target /= np.linalg.norm(target)
-    delta = math.atan2(float(np.cross(u1, x_hat) @ target), float(x_hat @ target))
-    if abs(abs(delta) - math.pi) <= tol_angle:
-        raise AxisError(
-            f"joint {names[0]!r}: a positive angle lowers the arm (axis "
-            f"{np.round(u1, 6).tolist()}), so G1 and G2 would be negative; reverse both joint "
-            "axes (e.g. 0 1 0 -> 0 -1 0)",
-            path,
-            names[0],
-            u1,
-        )
-    if abs(delta) > tol_angle:
-        raise GravityPlaneError(
-            f"joint {names[0]!r}: at the paper's q1 = 0 the arm is {math.degrees(delta):.4g}° "
-            "away from horizontal-and-lifting-with-positive-q1; the paper needs it horizontal "
-            "(G = G1 cos q1 + ...). Rotate the joint's origin, or load with q_offset = "
-            f"({q_offset[0] - delta:.6f}, {q_offset[1]:.6f}) rad",
-            path,
-            names[0],
-            delta,
-        )
-    y_hat = np.cross(u1, x_hat)  # in-plane, perpendicular to the arm (vertical at q = 0)
-
-    # Centres of mass relative to the arm's line (world frame, paper q = 0).
-    def first_moment(j: int, origin: np.ndarray) -> np.ndarray:
-        inertia = model.inertias[j]
-        c = data.oMi[j].act(np.array(inertia.lever))
-        h = inertia.mass * (c - origin)
-        return h - (h @ u1) * u1
-
-    h1 = first_moment(1, p1w)
-    h2 = first_moment(2, p2w)
-    for j, h, origin_name in ((1, h1, names[0]), (2, h2, names[1])):
-        mass = float(model.inertias[j].mass)
-        along, across = float(h @ x_hat), float(h @ y_hat)
-        norm = math.hypot(along, across)
-        if norm <= 1e-12 * max(mass, 1.0):
-            continue
-        angle = math.atan2(across, along)
-        if abs(angle) > tol_angle and abs(across) > 1e-12:
-            offset = abs(across) / mass if mass > 0 else float("inf")
-            fix = (
-                f"or load with q_offset = ({q_offset[0]:.6f}, {q_offset[1] + angle:.6f}) rad"
-                if j == 2
-                else "the arm's mass must lie on the pivot–drum-axis line"
-            )
-            raise OffAxisMassError(
-                f"link {link_names[j - 1]!r}: centre of mass is {offset:.4g} m off the arm's line "
-                f"through joint {origin_name!r} ({math.degrees(angle):.4g}°), which adds sin "
-                "terms the paper's 9-parameter model cannot express; move its <inertial> origin "
-                f"onto the line, {fix}",
-                path,
-                link_names[j - 1],
-                offset,
-                angle,
-            )
-
+    frame = _arm_frame(model, data, q_offset, names, path, tol_angle)
+    h1, h2 = _check_masses_on_line(model, data, frame, names, link_names, q_offset, path, tol_angle)
     pi = np.concatenate([_dyn(model.inertias[1]), _dyn(model.inertias[2])])
     K = rigid_parameter_map(model, q_offset)
-    # Five canonical bodies spanning the paper's structure, in each joint's local frame.
-    R1 = np.array(data.oMi[1].rotation)
-    R2 = np.array(data.oMi[2].rotation)
-    z10 = np.zeros(10)
-    u1l, u2l = R1.T @ u1, R2.T @ u2
-    # p3 = a1 G2 / g for every physical body, so no single set of bodies gives p3 without
-    # G2: the inertial part (p1, p2, p3) and the gravity part (G1, G2) of Pinocchio's
-    # regressor are mapped separately.
-    h1_body = np.concatenate([_first_moment_params(R1.T @ x_hat), z10])
-    h2_body = np.concatenate([z10, _first_moment_params(R2.T @ x_hat)])
-    basis_in = np.column_stack(
-        [
-            np.concatenate([_dyn(pin.Inertia(0.0, np.zeros(3), np.outer(u1l, u1l))), z10]),
-            np.concatenate([z10, _dyn(pin.Inertia(0.0, np.zeros(3), np.outer(u2l, u2l)))]),
-            h2_body,
-        ]
-    )
-    basis_g = np.column_stack([h1_body, h2_body])
-    B = np.hstack(
-        [
-            basis_in @ np.linalg.inv(K[:3] @ basis_in),
-            basis_g @ np.linalg.inv(K[3:] @ basis_g),
-        ]
-    )
+    B = _canonical_basis(K, frame)
     theta = np.concatenate([K @ pi, np.array(model.damping), np.array(model.friction)])
-    if theta.size != N_THETA:
-        raise JointStructureError("unexpected parameter count", path, names)
     residual = _structure_residual(model, pi, B, K, q_offset)
     if residual > TOL_STRUCTURE:
         raise OffAxisMassError(
@@ -745,28 +514,7 @@ def _finish(
             float("nan"),
             float("nan"),
         )
-
-    u1b = u1l
-    I1_axis = float(u1b @ _origin_inertia(model.inertias[1]) @ u1b)
-    m_reg = 0.0
-    h_reg = 0.0
-    I_reg = 0.0
-    if regolith_inertia is not None:
-        m_reg = float(regolith_inertia.mass)
-        c_reg_world = R2 @ np.array(regolith_inertia.lever)
-        h_reg = m_reg * float(c_reg_world @ x_hat)
-        I_reg = float(u2l @ _origin_inertia(regolith_inertia) @ u2l)
-    I2_axis = float(u2l @ _origin_inertia(model.inertias[2]) @ u2l)
-    constants = KnownConstants(
-        m1=float(model.inertias[1].mass),
-        a1=a1,
-        m_ex=float(model.inertias[2].mass) - m_reg,
-        g=float(gravity),
-        m1_lc1=float(h1 @ x_hat),
-        I1=I1_axis,
-        drum_first_moment=float(h2 @ x_hat) - h_reg,
-        drum_inertia=I2_axis - I_reg,
-    )
+    constants, m_reg = _known_constants(model, frame, h1, h2, gravity, regolith_inertia)
     lower = np.array(model.lowerPositionLimit, dtype=float) + q_offset
     upper = np.array(model.upperPositionLimit, dtype=float) + q_offset
     return RobotModel(
@@ -792,6 +540,250 @@ def _finish(
         structure_residual=residual,
         regolith_inertia=regolith_inertia,
     )
+
+
+def _check_chain(model: pin.Model, path: Path | None) -> tuple[str, str]:
+    """The two joints' names; refuses anything but two revolute joints in one chain."""
+    names = (model.names[1], model.names[2])
+    if model.njoints != 3 or model.nq != 2 or model.nv != 2:
+        raise JointStructureError(
+            f"the model has {model.njoints - 1} joints with nq = {model.nq}; need exactly two "
+            "revolute joints",
+            path,
+            tuple(model.names[1:]),
+        )
+    if model.parents[2] != 1:
+        raise JointStructureError(
+            f"joints {names[0]!r} and {names[1]!r} are not in one chain (the drum joint must "
+            "be below the arm joint); attach the drum joint's parent link to the arm",
+            path,
+            names,
+        )
+    return names
+
+
+def _check_body_inertias(model: pin.Model, link_names: tuple[str, str]) -> None:
+    """Masses >= 0 (the drum's > 0) and rotational inertias positive semi-definite."""
+    for j, link in zip((1, 2), link_names, strict=True):
+        inertia = model.inertias[j]
+        if not np.isfinite(inertia.mass) or inertia.mass < 0:
+            raise NonPhysicalParameterError(
+                f"link {link!r}: mass {inertia.mass} kg must be >= 0", f"{link}.mass", inertia.mass
+            )
+        eig = np.linalg.eigvalsh(inertia.inertia)
+        if eig.min() < -1e-12 * max(1.0, eig.max()):
+            raise NonPhysicalParameterError(
+                f"link {link!r}: rotational inertia about its centre of mass has eigenvalue "
+                f"{eig.min():.3g} kg·m² < 0; fix ixx..izz",
+                f"{link}.inertia",
+                eig.tolist(),
+            )
+    if model.inertias[2].mass <= 0:
+        raise NonPhysicalParameterError(
+            f"the drum body {link_names[1]!r} has no mass; the paper's m2 must be > 0",
+            f"{link_names[1]}.mass",
+            model.inertias[2].mass,
+        )
+
+
+def _arm_frame(
+    model: pin.Model,
+    data: pin.Data,
+    q_offset: np.ndarray,
+    names: tuple[str, str],
+    path: Path | None,
+    tol_angle: float,
+) -> _ArmFrame:
+    """The plane of motion at the paper's q = 0; refuses axes that are not parallel and
+    horizontal, and an arm that is not horizontal-and-lifted-by-positive-q1."""
+    q0 = -q_offset  # the paper's q = 0 in URDF angles
+    u1, u2 = _joint_axes_world(model, data, q0)
+    _check_axes(u1, u2, names, path)
+    pin.forwardKinematics(model, data, q0)
+    p1w = np.array(data.oMi[1].translation)
+    p2w = np.array(data.oMi[2].translation)
+    arm = p2w - p1w
+    arm -= (arm @ u1) * u1
+    a1 = float(np.linalg.norm(arm))
+    if a1 < 1e-9:
+        raise JointStructureError(
+            f"joint {names[1]!r}'s axis coincides with joint {names[0]!r}'s (arm length {a1} m); "
+            "the drum joint must sit at the arm's end",
+            path,
+            names,
+        )
+    x_hat = arm / a1
+    _check_arm_direction(u1, x_hat, q_offset, names[0], path, tol_angle)
+    return _ArmFrame(
+        u1=u1,
+        u2=u2,
+        p1=p1w,
+        p2=p2w,
+        a1=a1,
+        x_hat=x_hat,
+        y_hat=np.cross(u1, x_hat),
+        R1=np.array(data.oMi[1].rotation),
+        R2=np.array(data.oMi[2].rotation),
+    )
+
+
+def _check_axes(u1: np.ndarray, u2: np.ndarray, names: tuple[str, str], path: Path | None) -> None:
+    """Joint 1's axis horizontal (gravity in the plane); joint 2's parallel to it."""
+    if abs(u1[2]) > TOL_AXIS:
+        raise GravityPlaneError(
+            f"joint {names[0]!r}: its axis {np.round(u1, 6).tolist()} (world frame) is not "
+            f"horizontal (cos to the vertical {u1[2]:.3g}), so gravity (−z) is not in the plane "
+            "of motion; rotate the joint so its axis is horizontal",
+            path,
+            names[0],
+            float(u1[2]),
+        )
+    if np.linalg.norm(np.cross(u1, u2)) > TOL_AXIS or float(u1 @ u2) < 0:
+        raise AxisError(
+            f"joint {names[1]!r}: axis {np.round(u2, 6).tolist()} is not parallel to, and in the "
+            f"same direction as, joint {names[0]!r}'s axis {np.round(u1, 6).tolist()} (world "
+            "frame); give both joints the same axis",
+            path,
+            names[1],
+            u2,
+        )
+
+
+def _check_arm_direction(
+    u1: np.ndarray,
+    x_hat: np.ndarray,
+    q_offset: np.ndarray,
+    joint: str,
+    path: Path | None,
+    tol_angle: float,
+) -> None:
+    """The paper's arm direction at q1 = 0: horizontal, and lifted by a positive q1."""
+    target = np.cross(np.array([0.0, 0.0, 1.0]), u1)
+    target /= np.linalg.norm(target)
+    delta = math.atan2(float(np.cross(u1, x_hat) @ target), float(x_hat @ target))
+    if abs(abs(delta) - math.pi) <= tol_angle:
+        raise AxisError(
+            f"joint {joint!r}: a positive angle lowers the arm (axis "
+            f"{np.round(u1, 6).tolist()}), so G1 and G2 would be negative; reverse both joint "
+            "axes (e.g. 0 1 0 -> 0 -1 0)",
+            path,
+            joint,
+            u1,
+        )
+    if abs(delta) > tol_angle:
+        raise GravityPlaneError(
+            f"joint {joint!r}: at the paper's q1 = 0 the arm is {math.degrees(delta):.4g}° "
+            "away from horizontal-and-lifting-with-positive-q1; the paper needs it horizontal "
+            "(G = G1 cos q1 + ...). Rotate the joint's origin, or load with q_offset = "
+            f"({q_offset[0] - delta:.6f}, {q_offset[1]:.6f}) rad",
+            path,
+            joint,
+            delta,
+        )
+
+
+def _check_masses_on_line(
+    model: pin.Model,
+    data: pin.Data,
+    frame: _ArmFrame,
+    names: tuple[str, str],
+    link_names: tuple[str, str],
+    q_offset: np.ndarray,
+    path: Path | None,
+    tol_angle: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The bodies' first moments about their joints, in the plane (world frame, paper q = 0);
+    refuses a centre of mass off the arm's line."""
+    u1 = frame.u1
+
+    def first_moment(j: int, origin: np.ndarray) -> np.ndarray:
+        inertia = model.inertias[j]
+        c = data.oMi[j].act(np.array(inertia.lever))
+        h = inertia.mass * (c - origin)
+        return h - (h @ u1) * u1
+
+    h1 = first_moment(1, frame.p1)
+    h2 = first_moment(2, frame.p2)
+    for j, h, origin_name in ((1, h1, names[0]), (2, h2, names[1])):
+        mass = float(model.inertias[j].mass)
+        along, across = float(h @ frame.x_hat), float(h @ frame.y_hat)
+        if math.hypot(along, across) <= 1e-12 * max(mass, 1.0):
+            continue
+        angle = math.atan2(across, along)
+        if abs(angle) > tol_angle and abs(across) > 1e-12:
+            offset = abs(across) / mass if mass > 0 else float("inf")
+            fix = (
+                f"or load with q_offset = ({q_offset[0]:.6f}, {q_offset[1] + angle:.6f}) rad"
+                if j == 2
+                else "the arm's mass must lie on the pivot–drum-axis line"
+            )
+            raise OffAxisMassError(
+                f"link {link_names[j - 1]!r}: centre of mass is {offset:.4g} m off the arm's line "
+                f"through joint {origin_name!r} ({math.degrees(angle):.4g}°), which adds sin "
+                "terms the paper's 9-parameter model cannot express; move its <inertial> origin "
+                f"onto the line, {fix}",
+                path,
+                link_names[j - 1],
+                offset,
+                angle,
+            )
+    return h1, h2
+
+
+def _canonical_basis(K: np.ndarray, frame: _ArmFrame) -> np.ndarray:
+    """B: five canonical bodies spanning the paper's structure, in each joint's local frame.
+
+    p3 = a1 G2 / g for every physical body, so no single set of bodies gives p3 without G2:
+    the inertial part (p1, p2, p3) and the gravity part (G1, G2) of Pinocchio's regressor
+    are mapped separately.
+    """
+    z10 = np.zeros(10)
+    u1l, u2l = frame.R1.T @ frame.u1, frame.R2.T @ frame.u2
+    h1_body = np.concatenate([_first_moment_params(frame.R1.T @ frame.x_hat), z10])
+    h2_body = np.concatenate([z10, _first_moment_params(frame.R2.T @ frame.x_hat)])
+    basis_in = np.column_stack(
+        [
+            np.concatenate([_dyn(pin.Inertia(0.0, np.zeros(3), np.outer(u1l, u1l))), z10]),
+            np.concatenate([z10, _dyn(pin.Inertia(0.0, np.zeros(3), np.outer(u2l, u2l)))]),
+            h2_body,
+        ]
+    )
+    basis_g = np.column_stack([h1_body, h2_body])
+    return np.hstack(
+        [
+            basis_in @ np.linalg.inv(K[:3] @ basis_in),
+            basis_g @ np.linalg.inv(K[3:] @ basis_g),
+        ]
+    )
+
+
+def _known_constants(
+    model: pin.Model,
+    frame: _ArmFrame,
+    h1: np.ndarray,
+    h2: np.ndarray,
+    gravity: float,
+    regolith_inertia: pin.Inertia | None,
+) -> tuple[KnownConstants, float]:
+    """The known constants (the drum's without the regolith link) and the regolith mass."""
+    u1l, u2l = frame.R1.T @ frame.u1, frame.R2.T @ frame.u2
+    m_reg = h_reg = I_reg = 0.0
+    if regolith_inertia is not None:
+        m_reg = float(regolith_inertia.mass)
+        c_reg_world = frame.R2 @ np.array(regolith_inertia.lever)
+        h_reg = m_reg * float(c_reg_world @ frame.x_hat)
+        I_reg = float(u2l @ _origin_inertia(regolith_inertia) @ u2l)
+    constants = KnownConstants(
+        m1=float(model.inertias[1].mass),
+        a1=frame.a1,
+        m_ex=float(model.inertias[2].mass) - m_reg,
+        g=float(gravity),
+        m1_lc1=float(h1 @ frame.x_hat),
+        I1=float(u1l @ _origin_inertia(model.inertias[1]) @ u1l),
+        drum_first_moment=float(h2 @ frame.x_hat) - h_reg,
+        drum_inertia=float(u2l @ _origin_inertia(model.inertias[2]) @ u2l) - I_reg,
+    )
+    return constants, m_reg
 
 
 def _origin_inertia(inertia: pin.Inertia) -> np.ndarray:

@@ -248,6 +248,27 @@ def _set_own_mass(ed: _Editor, link: str, mass: float, name: str, notes: list[st
 # --- building ------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class _ArmLine:
+    """The arm's line in the source's frames.
+
+    Attributes:
+        u1: Joint 1's unit axis (arm link frame).
+        u2: Joint 2's unit axis (drum link frame).
+        p2: The drum joint's origin in the arm link's frame [m].
+        a1: The source's arm length [m].
+        d: Unit vector from joint 1's axis to joint 2's axis (arm link frame).
+        d2: The same line in the drum link's frame at the paper's q2 = 0.
+    """
+
+    u1: np.ndarray
+    u2: np.ndarray
+    p2: np.ndarray
+    a1: float
+    d: np.ndarray
+    d2: np.ndarray
+
+
 def build_variant(
     source: str | Path | None = None,
     settings: VariantSettings | None = None,
@@ -259,6 +280,8 @@ def build_variant(
     **changes: Any,
 ) -> Variant:
     """Build and validate a variant of a URDF.
+
+    The source is loaded once (validating it and naming its joints), and the variant once.
 
     Args:
         source: The source URDF file (default: the shipped ``urdf/rassor.urdf``).
@@ -279,17 +302,10 @@ def build_variant(
     """
     settings = dataclasses.replace(settings or VariantSettings(), **changes)
     notes: list[str] = []
-    path: Path | None
-    if source_text is None:
-        path = Path(source) if source is not None else urdf_path()
-        if not path.is_file():
-            raise UrdfParseError("no such file; give the path of a .urdf file", path)
-        text = path.read_text(encoding="utf-8")
-    else:
-        path = None
-        text = source_text
+    path, text = _read_source(source, source_text)
+    offset = np.asarray(q_offset, dtype=float).reshape(2)
     base = load_model(
-        path if source_text is None else None,
+        path,
         gravity,
         q_offset=q_offset,
         urdf_string=source_text,
@@ -297,8 +313,39 @@ def build_variant(
         with_geometry=False,
     )
     _note_dropped(text, notes)
+    urdf = _read_yourdfpy(text, path)
+    ed = _Editor(urdf)
+    _apply_settings(ed, base, settings, regolith_link, offset, path, notes)
+    if source_text is None and path is not None:
+        _absolute_meshes(ed, path.parent, notes)
+    if not settings.changes():
+        notes.append("no changes requested: the variant is a normalized copy of the source")
+    robot = load_model(
+        urdf_string=_to_text(urdf, ""),
+        gravity=gravity,
+        q_offset=tuple(offset.tolist()),
+        regolith_link=regolith_link,
+        with_geometry=False,
+    )
+    # The header is an XML comment: the model it describes is the one just validated.
+    final = _to_text(urdf, _header(path, settings, robot, offset))
+    robot = dataclasses.replace(robot, urdf_text=final)
+    return Variant(final, robot, settings, path, tuple(notes))
+
+
+def _read_source(source: str | Path | None, source_text: str | None) -> tuple[Path | None, str]:
+    """The source's path (``None`` for text) and its text."""
+    if source_text is not None:
+        return None, source_text
+    path = Path(source) if source is not None else urdf_path()
+    if not path.is_file():
+        raise UrdfParseError("no such file; give the path of a .urdf file", path)
+    return path, path.read_text(encoding="utf-8")
+
+
+def _read_yourdfpy(text: str, path: Path | None) -> yourdfpy.URDF:
     try:
-        urdf = yourdfpy.URDF.load(
+        return yourdfpy.URDF.load(
             io.BytesIO(text.encode("utf-8")),
             build_scene_graph=False,
             build_collision_scene_graph=False,
@@ -308,183 +355,202 @@ def build_variant(
         )
     except Exception as exc:  # yourdfpy raises many kinds
         raise UrdfParseError(f"yourdfpy could not read it ({exc})", path) from exc
-    ed = _Editor(urdf)
+
+
+def _apply_settings(
+    ed: _Editor,
+    base: RobotModel,
+    settings: VariantSettings,
+    regolith_link: str,
+    offset: np.ndarray,
+    path: Path | None,
+    notes: list[str],
+) -> None:
+    """Edit the source's yourdfpy robot in place, one setting after the other."""
     arm_joint, drum_joint = (ed.joint(n) for n in base.joint_names)
     arm, drum = arm_joint.child, drum_joint.child
     reg_joint = ed.joint_of_child(regolith_link) if base.regolith_link is not None else None
-    offset = np.asarray(q_offset, dtype=float).reshape(2)
-
-    # The arm's line in the arm link's frame: from joint 1's axis to joint 2's axis.
-    u1 = np.asarray(arm_joint.axis if arm_joint.axis is not None else (1.0, 0.0, 0.0), float)
-    u1 = u1 / np.linalg.norm(u1)
-    T2 = _origin(drum_joint.origin)
-    p2 = T2[:3, 3].copy()
-    p_perp = p2 - float(p2 @ u1) * u1
-    a1_old = float(np.linalg.norm(p_perp))
-    d = p_perp / a1_old
-    # The same line in the drum link's frame at the paper's q2 = 0 (URDF angle −offset[1]).
-    u2 = np.asarray(drum_joint.axis if drum_joint.axis is not None else (1.0, 0.0, 0.0), float)
-    u2 = u2 / np.linalg.norm(u2)
-    R_drum = T2[:3, :3] @ _rotation(u2, -float(offset[1]))
-    d2 = R_drum.T @ d
-    d2 = d2 - float(d2 @ u2) * u2
-    d2 = d2 / np.linalg.norm(d2)
-
+    line = _arm_line(arm_joint, drum_joint, offset)
     if settings.arm_length is not None:
-        ratio = settings.arm_length / a1_old
-        T2[:3, 3] = float(p2 @ u1) * u1 + settings.arm_length * d
-        T2[:3, 3] = [_clean(x) for x in T2[:3, 3]]
-        drum_joint.origin = T2
-        lk = ed.link(arm)
-        if lk.inertial is not None:
-            T = _origin(lk.inertial.origin)
-            T[:3, 3] = [_clean(x) for x in _along(T[:3, 3], d, ratio)]
-            lk.inertial.origin = T
-        for item in [*lk.visuals, *lk.collisions]:
-            T = _origin(item.origin)
-            T[:3, 3] = [_clean(x) for x in _along(T[:3, 3], d, ratio)]
-            item.origin = T
-            box = item.geometry.box if item.geometry is not None else None
-            if box is not None:
-                local = T[:3, :3].T @ d  # the arm's line in the box's frame
-                size = np.array(box.size, dtype=float)
-                for i in range(3):
-                    if abs(abs(local[i]) - 1.0) < 1e-9:
-                        size[i] = _clean(size[i] * ratio)
-                box.size = size
-        others = ed.rigid_links(arm, exclude=set())
-        if others:
-            notes.append(
-                f"links fixed to the arm ({', '.join(others)}) keep their places; only the "
-                f"arm link's centre of mass moved with the drum axis"
-            )
-
+        _set_arm_length(ed, arm, drum_joint, line, settings.arm_length, notes)
     if settings.arm_mass is not None:
-        others = ed.rigid_links(arm, exclude=set())
-        rest = sum(ed.mass(n) for n in others)
-        own = settings.arm_mass - rest
-        if own < -1e-12:
-            raise NonPhysicalParameterError(
-                f"arm_mass = {settings.arm_mass:g} kg is less than the {rest:g} kg of the links "
-                f"fixed to the arm ({', '.join(others)}); give at least {rest:g} kg",
-                "arm_mass",
-                settings.arm_mass,
-            )
-        _set_own_mass(ed, arm, max(own, 0.0), "arm_mass", notes)
-
+        _set_body_mass(ed, arm, "arm", settings.arm_mass, set(), notes)
     exclude = {regolith_link} if reg_joint is not None else set()
     if settings.drum_mass is not None:
-        others = ed.rigid_links(drum, exclude=exclude)
-        rest = sum(ed.mass(n) for n in others)
-        own = settings.drum_mass - rest
-        if own < -1e-12:
-            raise NonPhysicalParameterError(
-                f"drum_mass = {settings.drum_mass:g} kg is less than the {rest:g} kg of the "
-                f"links fixed to the drum ({', '.join(others)}); give at least {rest:g} kg",
-                "drum_mass",
-                settings.drum_mass,
-            )
-        _set_own_mass(ed, drum, max(own, 0.0), "drum_mass", notes)
-
-    if settings.regolith_mass is not None and reg_joint is None:
-        a2 = settings.com_offset
-        if a2 is None:
-            inertial = ed.link(drum).inertial
-            c = _origin(None if inertial is None else inertial.origin)[:3, 3]
-            a2 = float(c @ d2)
-            if not a2 > 1e-9:
-                raise NonPhysicalParameterError(
-                    f"the source has no {regolith_link!r} link and its drum's centre of mass is "
-                    "on the drum axis, so a new regolith link has no place; give com_offset "
-                    "(--com-offset) too",
-                    "com_offset",
-                    a2,
-                )
-        T = np.eye(4)
-        T[:3, 3] = [_clean(x) for x in a2 * d2]
-        ed.robot.links.append(
-            yourdfpy.Link(
-                name=regolith_link,
-                inertial=yourdfpy.Inertial(origin=np.eye(4), mass=0.0, inertia=np.zeros((3, 3))),
-            )
-        )
-        reg_joint = yourdfpy.Joint(
-            name=f"{regolith_link}_joint", type="fixed", parent=drum, child=regolith_link, origin=T
-        )
-        ed.robot.joints.append(reg_joint)
-        notes.append(
-            f"the source had no {regolith_link!r} link: added a point mass on a fixed joint "
-            f"{reg_joint.name!r}, {a2:g} m from the drum axis"
-        )
-
+        _set_body_mass(ed, drum, "drum", settings.drum_mass, exclude, notes)
     if settings.regolith_mass is not None:
+        if reg_joint is None:
+            reg_joint = _add_regolith_link(ed, drum, regolith_link, line, settings, notes)
         _set_own_mass(ed, regolith_link, settings.regolith_mass, "regolith_mass", notes)
-
     if settings.com_offset is not None:
-        a2 = settings.com_offset
-        lk = ed.link(drum)
-        if lk.inertial is not None:
-            T = _origin(lk.inertial.origin)
-            c = T[:3, 3]
-            T[:3, 3] = [_clean(x) for x in float(c @ u2) * u2 + a2 * d2]
-            lk.inertial.origin = T
-        if reg_joint is not None:
-            if reg_joint.parent != drum:
-                raise UrdfError(
-                    f"the {regolith_link!r} link hangs from {reg_joint.parent!r}, not from the "
-                    f"drum link {drum!r}; com_offset can only move a regolith link fixed "
-                    "directly to the drum",
-                    path,
-                )
-            Tj = _origin(reg_joint.origin)
-            reg = ed.link(regolith_link)
-            c_local = _origin(None if reg.inertial is None else reg.inertial.origin)[:3, 3]
-            cur = Tj[:3, 3] + Tj[:3, :3] @ c_local
-            target = float(cur @ u2) * u2 + a2 * d2
-            Tj[:3, 3] = [_clean(x) for x in Tj[:3, 3] + (target - cur)]
-            reg_joint.origin = Tj
+        _set_com_offset(ed, drum, reg_joint, regolith_link, line, settings.com_offset, path)
         others = ed.rigid_links(drum, exclude=exclude)
         if others:
             notes.append(
                 f"links fixed to the drum ({', '.join(others)}) keep their places, so the "
                 "combined a2 differs from com_offset"
             )
-
-    for name, attr, joints in (
-        ("damping", "damping", (arm_joint, drum_joint)),
-        ("friction", "friction", (arm_joint, drum_joint)),
-    ):
-        values = getattr(settings, name)
+    for attr in ("damping", "friction"):
+        values = getattr(settings, attr)
         if values is None:
             continue
-        for j, v in zip(joints, values, strict=True):
+        for j, v in zip((arm_joint, drum_joint), values, strict=True):
             dyn = j.dynamics or yourdfpy.Dynamics()
             setattr(dyn, attr, float(v))
             j.dynamics = dyn
 
-    if source_text is None and path is not None:
-        _absolute_meshes(ed, path.parent, notes)
-    if not settings.changes():
-        notes.append("no changes requested: the variant is a normalized copy of the source")
 
-    draft = _to_text(urdf, "")
-    robot = load_model(
-        urdf_string=draft,
-        gravity=gravity,
-        q_offset=tuple(offset.tolist()),
-        regolith_link=regolith_link,
-        with_geometry=False,
+def _arm_line(
+    arm_joint: yourdfpy.Joint, drum_joint: yourdfpy.Joint, offset: np.ndarray
+) -> _ArmLine:
+    """The arm's line from joint 1's axis to joint 2's, in the arm's and the drum's frames."""
+    u1 = np.asarray(arm_joint.axis if arm_joint.axis is not None else (1.0, 0.0, 0.0), float)
+    u1 = u1 / np.linalg.norm(u1)
+    T2 = _origin(drum_joint.origin)
+    p2 = T2[:3, 3].copy()
+    p_perp = p2 - float(p2 @ u1) * u1
+    a1 = float(np.linalg.norm(p_perp))
+    d = p_perp / a1
+    # In the drum link's frame at the paper's q2 = 0 (URDF angle −offset[1]).
+    u2 = np.asarray(drum_joint.axis if drum_joint.axis is not None else (1.0, 0.0, 0.0), float)
+    u2 = u2 / np.linalg.norm(u2)
+    R_drum = T2[:3, :3] @ _rotation(u2, -float(offset[1]))
+    d2 = R_drum.T @ d
+    d2 = d2 - float(d2 @ u2) * u2
+    return _ArmLine(u1=u1, u2=u2, p2=p2, a1=a1, d=d, d2=d2 / np.linalg.norm(d2))
+
+
+def _set_arm_length(
+    ed: _Editor,
+    arm: str,
+    drum_joint: yourdfpy.Joint,
+    line: _ArmLine,
+    length: float,
+    notes: list[str],
+) -> None:
+    """Move the drum joint along the arm's line; scale the arm link's inertial origin, its
+    visuals' and collisions' origins (and box sizes) along the line by the same ratio."""
+    ratio = length / line.a1
+    T2 = _origin(drum_joint.origin)
+    T2[:3, 3] = [_clean(x) for x in float(line.p2 @ line.u1) * line.u1 + length * line.d]
+    drum_joint.origin = T2
+    lk = ed.link(arm)
+    if lk.inertial is not None:
+        T = _origin(lk.inertial.origin)
+        T[:3, 3] = [_clean(x) for x in _along(T[:3, 3], line.d, ratio)]
+        lk.inertial.origin = T
+    for item in [*lk.visuals, *lk.collisions]:
+        T = _origin(item.origin)
+        T[:3, 3] = [_clean(x) for x in _along(T[:3, 3], line.d, ratio)]
+        item.origin = T
+        box = item.geometry.box if item.geometry is not None else None
+        if box is not None:
+            local = T[:3, :3].T @ line.d  # the arm's line in the box's frame
+            size = np.array(box.size, dtype=float)
+            for i in range(3):
+                if abs(abs(local[i]) - 1.0) < 1e-9:
+                    size[i] = _clean(size[i] * ratio)
+            box.size = size
+    others = ed.rigid_links(arm, exclude=set())
+    if others:
+        notes.append(
+            f"links fixed to the arm ({', '.join(others)}) keep their places; only the "
+            f"arm link's centre of mass moved with the drum axis"
+        )
+
+
+def _set_body_mass(
+    ed: _Editor, link: str, body: str, mass: float, exclude: set[str], notes: list[str]
+) -> None:
+    """Set ``link``'s own mass so that its body (with the links fixed to it, but not
+    ``exclude``) weighs ``mass`` [kg]."""
+    name = f"{body}_mass"
+    others = ed.rigid_links(link, exclude=exclude)
+    rest = sum(ed.mass(n) for n in others)
+    own = mass - rest
+    if own < -1e-12:
+        raise NonPhysicalParameterError(
+            f"{name} = {mass:g} kg is less than the {rest:g} kg of the links fixed to the "
+            f"{body} ({', '.join(others)}); give at least {rest:g} kg",
+            name,
+            mass,
+        )
+    _set_own_mass(ed, link, max(own, 0.0), name, notes)
+
+
+def _add_regolith_link(
+    ed: _Editor,
+    drum: str,
+    regolith_link: str,
+    line: _ArmLine,
+    settings: VariantSettings,
+    notes: list[str],
+) -> yourdfpy.Joint:
+    """A massless point link on a fixed joint at the drum's centre of mass (or com_offset)."""
+    a2 = settings.com_offset
+    if a2 is None:
+        inertial = ed.link(drum).inertial
+        c = _origin(None if inertial is None else inertial.origin)[:3, 3]
+        a2 = float(c @ line.d2)
+        if not a2 > 1e-9:
+            raise NonPhysicalParameterError(
+                f"the source has no {regolith_link!r} link and its drum's centre of mass is "
+                "on the drum axis, so a new regolith link has no place; give com_offset "
+                "(--com-offset) too",
+                "com_offset",
+                a2,
+            )
+    T = np.eye(4)
+    T[:3, 3] = [_clean(x) for x in a2 * line.d2]
+    ed.robot.links.append(
+        yourdfpy.Link(
+            name=regolith_link,
+            inertial=yourdfpy.Inertial(origin=np.eye(4), mass=0.0, inertia=np.zeros((3, 3))),
+        )
     )
-    header = _header(path, settings, robot, offset)
-    final = _to_text(urdf, header)
-    robot = load_model(
-        urdf_string=final,
-        gravity=gravity,
-        q_offset=tuple(offset.tolist()),
-        regolith_link=regolith_link,
-        with_geometry=False,
+    joint = yourdfpy.Joint(
+        name=f"{regolith_link}_joint", type="fixed", parent=drum, child=regolith_link, origin=T
     )
-    return Variant(final, robot, settings, path, tuple(notes))
+    ed.robot.joints.append(joint)
+    notes.append(
+        f"the source had no {regolith_link!r} link: added a point mass on a fixed joint "
+        f"{joint.name!r}, {a2:g} m from the drum axis"
+    )
+    return joint
+
+
+def _set_com_offset(
+    ed: _Editor,
+    drum: str,
+    reg_joint: yourdfpy.Joint | None,
+    regolith_link: str,
+    line: _ArmLine,
+    a2: float,
+    path: Path | None,
+) -> None:
+    """Put the drum link's and the regolith link's centres of mass a2 from the drum axis."""
+    lk = ed.link(drum)
+    if lk.inertial is not None:
+        T = _origin(lk.inertial.origin)
+        c = T[:3, 3]
+        T[:3, 3] = [_clean(x) for x in float(c @ line.u2) * line.u2 + a2 * line.d2]
+        lk.inertial.origin = T
+    if reg_joint is None:
+        return
+    if reg_joint.parent != drum:
+        raise UrdfError(
+            f"the {regolith_link!r} link hangs from {reg_joint.parent!r}, not from the "
+            f"drum link {drum!r}; com_offset can only move a regolith link fixed "
+            "directly to the drum",
+            path,
+        )
+    Tj = _origin(reg_joint.origin)
+    reg = ed.link(regolith_link)
+    c_local = _origin(None if reg.inertial is None else reg.inertial.origin)[:3, 3]
+    cur = Tj[:3, 3] + Tj[:3, :3] @ c_local
+    target = float(cur @ line.u2) * line.u2 + a2 * line.d2
+    Tj[:3, 3] = [_clean(x) for x in Tj[:3, 3] + (target - cur)]
+    reg_joint.origin = Tj
 
 
 def make_variant(
