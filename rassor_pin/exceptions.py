@@ -7,6 +7,7 @@ user, the subclass also inherits :class:`ValueError`. Messages say what to chang
 
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +91,36 @@ class OffAxisMassError(UrdfError):
         self.link = link
         self.offset_m = offset_m
         self.angle_rad = angle_rad
+        super().__init__(message, path)
+
+
+class UrdfMismatchError(UrdfError):
+    """Pinocchio's URDF parser read a number differently from the file (or dropped it).
+
+    Pinocchio's parser (urdfdom) silently drops an element it cannot read (a number with a
+    trailing space, an XML entity, text); the model would then use other numbers than the
+    ones validated.
+
+    Attributes:
+        element: The link or joint concerned.
+        attribute: What differs, e.g. ``"mass"``, ``"inertia"``, ``"origin"``, ``"axis"``.
+        file_value: The value written in the file.
+        model_value: The value in Pinocchio's model.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        path: str | Path | None,
+        element: str,
+        attribute: str,
+        file_value: Any,
+        model_value: Any,
+    ):
+        self.element = element
+        self.attribute = attribute
+        self.file_value = file_value
+        self.model_value = model_value
         super().__init__(message, path)
 
 
@@ -193,3 +224,28 @@ class SimulationDivergedError(RassorError, RuntimeError):
         self.dq = dq
         self.theta_hat = theta_hat
         super().__init__(message)
+
+
+def input_file_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be read as an input file, or ``None`` if it is a regular file.
+
+    A folder, a FIFO, a socket or a device is named as such (opening a FIFO would block), a
+    missing path as missing.
+    """
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as exc:
+        return f"cannot be accessed ({exc.strerror or exc})"
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "is a folder, not a file"
+    if stat.S_ISFIFO(mode):
+        return "is a FIFO (named pipe), not a regular file"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "is a device, not a regular file"
+    if stat.S_ISSOCK(mode):
+        return "is a socket, not a regular file"
+    return "is not a regular file"

@@ -21,8 +21,10 @@ from __future__ import annotations
 
 import importlib.metadata
 import math
+import os
 import sys
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,7 +41,13 @@ from ..exceptions import (
     UrdfParseError,
 )
 from ..params import THETA_NAMES, KnownConstants
-from .validation import check_xml_structure, has_link, parse_xml
+from .validation import (
+    check_model_matches_file,
+    check_xml_structure,
+    has_link,
+    parse_xml,
+    read_urdf_file,
+)
 
 LUNAR_GRAVITY = 1.65
 """Magnitude of lunar surface gravity used in the paper's Table 1 [m/s²]."""
@@ -50,6 +58,11 @@ EARTH_GRAVITY = 9.80665
 
 DEFAULT_URDF = "rassor.urdf"
 REGOLITH_LINK = "regolith"
+
+MIN_GRAVITY = 1e-6
+"""Smallest accepted gravity magnitude [m/s²] (the asteroid Bennu has about 6e-5)."""
+MAX_GRAVITY = 100.0
+"""Largest accepted gravity magnitude [m/s²] (Jupiter's cloud tops have 24.8)."""
 
 TOL_AXIS = 1e-4
 """Tolerance on axis parallelism and on gravity lying in the plane (|cos|, dimensionless);
@@ -302,10 +315,8 @@ def load_model(
     path, text = _read_source(urdf, urdf_string)
     root = parse_xml(text, path)
     check_xml_structure(root, path)
-    try:
-        model = pin.buildModelFromXML(text)
-    except Exception as exc:  # pinocchio raises bare RuntimeError/ValueError
-        raise UrdfParseError(f"Pinocchio could not build a model from it: {exc}", path) from exc
+    model, model_said = _build_model(text, path)
+    check_model_matches_file(model, root, path, model_said)
     visual, collision = (
         _load_geometry(model, text, path, package_dirs) if with_geometry else (None, None)
     )
@@ -325,20 +336,55 @@ def load_model(
     )
 
 
+def _build_model(text: str, path: Path | None) -> tuple[pin.Model, str]:
+    """Pinocchio's model of the URDF text, and what its parser (urdfdom) printed on stderr:
+    it prints its complaints there and carries on, or fails with a generic message."""
+    model, said, exc = _capture_stderr(lambda: pin.buildModelFromXML(text))
+    if exc is not None or model is None:
+        lines = [ln.strip() for ln in said.splitlines() if ln.strip() and " at line " not in ln]
+        detail = f" (the parser said: {'; '.join(lines[:4])})" if lines else ""
+        raise UrdfParseError(
+            f"Pinocchio could not build a model from it: {exc}{detail}; write every number "
+            'plainly (no spaces inside the quotes, no XML entities, e.g. effort="80")',
+            path,
+        ) from exc
+    return model, said
+
+
+def _capture_stderr(
+    build: Callable[[], pin.Model],
+) -> tuple[pin.Model | None, str, Exception | None]:
+    """Run ``build`` with the process's stderr (file descriptor 2) captured; returns its
+    result (or ``None``), what was printed and the exception raised (or ``None``)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable stderr: run as it is
+        saved = -1
+    model = None
+    error: Exception | None = None
+    with tempfile.TemporaryFile() as tmp:
+        if saved >= 0:
+            os.dup2(tmp.fileno(), 2)
+        try:
+            model = build()
+        except Exception as exc:  # pinocchio raises bare RuntimeError/ValueError
+            error = exc
+        finally:
+            if saved >= 0:
+                os.dup2(saved, 2)
+                os.close(saved)
+        tmp.seek(0)
+        said = tmp.read().decode("utf-8", "replace")
+    return model, said, error
+
+
 def _read_source(urdf: str | Path | None, urdf_string: str | None) -> tuple[Path | None, str]:
     """The URDF's path (``None`` for text) and its XML text."""
     if urdf_string is not None:
         return None, urdf_string
     path = Path(urdf) if urdf is not None else urdf_path()
-    if not path.is_file():
-        raise UrdfParseError(
-            "no such file; give the path of a .urdf file (or omit it for the shipped RASSOR model)",
-            path,
-        )
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UrdfParseError(f"cannot be read as UTF-8 text ({exc})", path) from exc
+    text = read_urdf_file(path, "give the path of a .urdf file (or omit it for the shipped model)")
     return path, text
 
 
@@ -367,13 +413,32 @@ def _load_geometry(
 
 
 def _check_gravity(gravity: float) -> None:
-    if not isinstance(gravity, int | float) or not math.isfinite(gravity) or gravity <= 0:
+    """A finite g within [MIN_GRAVITY, MAX_GRAVITY]."""
+    if (
+        isinstance(gravity, bool)
+        or not isinstance(gravity, int | float)
+        or not math.isfinite(gravity)
+        or gravity <= 0
+    ):
         raise NonPhysicalParameterError(
-            f"gravity = {gravity!r} m/s² must be a positive number (lunar 1.65, Mars 3.721, "
-            "Earth 9.81)",
+            f"gravity = {_plain(gravity)} m/s² must be a positive number (lunar 1.65, Mars "
+            "3.721, Earth 9.81)",
             "gravity",
             gravity,
         )
+    if not MIN_GRAVITY <= gravity <= MAX_GRAVITY:
+        raise NonPhysicalParameterError(
+            f"gravity = {gravity:g} m/s² is outside the plausible range [{MIN_GRAVITY:g}, "
+            f"{MAX_GRAVITY:g}] m/s² (lunar 1.65, Mars 3.721, Earth 9.81); give the magnitude "
+            "in m/s²",
+            "gravity",
+            gravity,
+        )
+
+
+def _plain(x: object) -> str:
+    """A number as plain text (no numpy repr)."""
+    return repr(float(x)) if isinstance(x, int | float | np.floating) else repr(x)
 
 
 def _fixed_link_inertia(model: pin.Model, link: str) -> pin.Inertia | None:

@@ -47,9 +47,16 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
-from ..exceptions import NonPhysicalParameterError, OutputExistsError, UrdfError, UrdfParseError
+from ..exceptions import (
+    NonPhysicalParameterError,
+    OutputExistsError,
+    UrdfError,
+    UrdfParseError,
+    input_file_problem,
+)
 from ..params import THETA_NAMES
 from .loading import LUNAR_GRAVITY, REGOLITH_LINK, RobotModel, load_model, urdf_path
+from .validation import read_urdf_file
 
 __all__ = [
     "Variant",
@@ -338,9 +345,7 @@ def _read_source(source: str | Path | None, source_text: str | None) -> tuple[Pa
     if source_text is not None:
         return None, source_text
     path = Path(source) if source is not None else urdf_path()
-    if not path.is_file():
-        raise UrdfParseError("no such file; give the path of a .urdf file", path)
-    return path, path.read_text(encoding="utf-8")
+    return path, read_urdf_file(path)
 
 
 def _read_yourdfpy(text: str, path: Path | None) -> yourdfpy.URDF:
@@ -586,8 +591,9 @@ def write_variant(
     """
     out = Path(out)
     src = Path(source) if source is not None else (None if "source_text" in kwargs else urdf_path())
-    if src is not None and not src.is_file():
-        raise UrdfParseError("no such file; give the path of a .urdf file", src)
+    problem = None if src is None else input_file_problem(src)
+    if problem is not None:
+        raise UrdfParseError(f"{problem}; give the path of a .urdf file", src)
     if src is not None and out.exists() and os.path.samefile(out, src):
         raise OutputExistsError(
             "is the source URDF; a variant never overwrites its source: choose another --out",
