@@ -343,7 +343,7 @@ def file_joint(joint: ET.Element, path: Path | None) -> FileJoint:
     jtype = joint.get("type", "")
     if jtype != "fixed" and norm < MIN_AXIS_NORM:
         raise AxisError(
-            f'joint {name!r}: <axis xyz="{joint.find("axis").get("xyz")}"> has no direction '
+            f'joint {name!r}: <axis xyz="{" ".join(f"{a:g}" for a in axis)}"> has no direction '
             '(zero length); give the joint\'s axis as a unit vector, e.g. xyz="0 -1 0"',
             path,
             name,
