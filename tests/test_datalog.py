@@ -45,7 +45,7 @@ def csv_text(header: str, rows) -> str:
     return header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n"
 
 
-def good_rows(n: int = 50):
+def good_rows(n: int = 60):
     t, q, _dq, tau = motion(n)
     return [[t[k], q[k, 0], q[k, 1], tau[k, 0], tau[k, 1]] for k in range(n)]
 
@@ -263,7 +263,7 @@ def test_exactly_repeated_rows_are_dropped(write):
     rows.insert(11, list(rows[10]))
     p = write(csv_text(HEADER5, rows))
     log = read_quiet(p)
-    assert log.rows_read == 51 and log.n_samples == 50
+    assert log.rows_read == 61 and log.n_samples == 60
     assert any("repeated exactly" in n and "dropped" in n for n in log.notes)
 
 

@@ -1,8 +1,8 @@
 """Build URDF variants of the shipped RASSOR model for the tests.
 
 The variants are edited with yourdfpy (``URDF.load`` → edit ``urdf.robot`` → ``write_xml_string``)
-and handed to :func:`rassor_pin.model.loading.load_model` as strings. Plain text surgery is used only
-where yourdfpy cannot express the broken file (a truncated document).
+and handed to :func:`rassor_pin.model.loading.load_model` as strings. Plain text surgery is used
+only where yourdfpy cannot express the broken file (a truncated document).
 
 Also here: the rigid-body formulas (box/cylinder/sphere inertias, parallel-axis theorem, the
 URDF rpy rotation) with which the tests compute θ by hand, independently of rassor_pin.

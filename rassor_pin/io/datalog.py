@@ -70,7 +70,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..exceptions import LogError
+from ..exceptions import LogError, input_file_problem
 
 __all__ = [
     "ANGLE_LIMIT_RAD",
@@ -80,6 +80,7 @@ __all__ = [
     "REQUIRED_COLUMNS",
     "LogWarning",
     "RobotLog",
+    "check_torque_scale",
     "read_log",
     "write_log",
     "write_log_arrays",
@@ -124,6 +125,24 @@ RATE_RATIO_TOL = 0.2
 this are warned about."""
 MIN_ROWS = 3
 """Fewest data rows a log may have."""
+BINARY_SNIFF_BYTES = 65536
+"""Bytes read to tell a binary file from text."""
+MAX_TORQUE_NM = 1e7
+"""Largest plausible |τ| [N·m] of any excavator joint (a 100 t excavator's boom is ~1e6)."""
+OUTLIER_WINDOW = 7
+"""Samples of the running median against which outliers are found (runs of up to 3)."""
+OUTLIER_SIGMAS = 12.0
+"""A sample is an outlier when it is further than this many robust σ (1.4826 MAD of the
+residuals from the running median) from the running median ..."""
+OUTLIER_SPREAD = 1.0
+"""... and further than this fraction of the signal's spread (10th to 90th percentile; the
+largest ratio in the simulated paper runs, with sensor noise, is 0.59) ..."""
+OUTLIER_REL = 1e-6
+"""... and further than this fraction of the signal's median magnitude (rounding)."""
+MAX_OUTLIER_FRACTION = 0.01
+"""More outliers than this fraction of the rows is refused: the log is not spiky, it is wrong."""
+EFFORT_FACTOR = 10.0
+"""A joint's |τ| beyond this many times the URDF's effort limit is refused (a unit error)."""
 DEG = math.pi / 180.0
 
 
@@ -385,6 +404,7 @@ def read_log(
     savgol_window_s: float = 0.051,
     savgol_polyorder: int = 3,
     cut_unreliable_rates: bool = True,
+    outliers: Literal["drop", "keep"] = "drop",
     strict: bool = False,
 ) -> RobotLog:
     """Read and check a log (format and handling: see the module docstring).
@@ -404,6 +424,9 @@ def read_log(
         cut_unreliable_rates: Cut out (splitting the log) the samples where the estimated q̇
             fails a consistency check against a filter of half the window (fast transients,
             segment edges); see the module docstring.
+        outliers: ``"drop"``: rows with an outlier (a spike in an angle, rate or torque,
+            see the module docstring) are dropped with a warning and the log split there;
+            ``"keep"``: no outlier test.
         strict: Raise :class:`LogError` for any warning.
 
     Returns:
@@ -414,14 +437,20 @@ def read_log(
     """
     path = Path(path)
     _check_options(velocity, angles, max_gap_s, nonfinite)
+    if outliers not in ("drop", "keep"):
+        raise ValueError(f"outliers = {outliers!r} must be 'drop' or 'keep'")
     rep = _Report()
     table = _read_table(path, velocity, rep)
     keep, nonfinite_rows = _drop_nonfinite(table, nonfinite, rep)
     _drop_repeated_rows(table, keep, rep)
-    forced_breaks = _forced_breaks(keep, nonfinite_rows)
+    removed = nonfinite_rows
+    if outliers == "drop":
+        removed = removed | _drop_outliers(table, keep, rep)
+    forced_breaks = _forced_breaks(keep, removed)
     if int(keep.sum()) < MIN_ROWS:
         raise _error(f"has fewer than {MIN_ROWS} usable rows", path)
     raw = _signals(table, keep, angles, rep)
+    _check_torque_magnitude(raw, path)
     h, raw_segments, inside = _split_at_gaps(raw, max_gap_s, forced_breaks, path, rep)
     rates_from_log = table.has_rates and velocity != "savgol"
     min_rows = MIN_ROWS if rates_from_log else savgol_polyorder + 2
@@ -535,12 +564,14 @@ def _check_options(velocity: str, angles: str, max_gap_s: float, nonfinite: str)
 
 def _read_table(path: Path, velocity: str, rep: _Report) -> _Table:
     """The header checked and the used columns read as numbers."""
-    if not path.is_file():
-        raise _error("no such file; give the path of a CSV log (see docs/hardware.md)", path)
+    problem = input_file_problem(path)
+    if problem is not None:
+        raise _error(f"{problem}; give the path of a CSV log (see docs/hardware.md)", path)
+    _check_text_file(path)
     try:
         f = open(path, encoding="utf-8-sig", newline="")
     except OSError as exc:
-        raise _error(f"cannot be opened ({exc})", path) from exc
+        raise _error(f"cannot be opened ({exc.strerror or exc})", path) from exc
     with f:
         header_line, header = _read_header(f, path)
         _check_header(header, path)
@@ -563,6 +594,21 @@ def _read_table(path: Path, velocity: str, rep: _Report) -> _Table:
             row=int(data.shape[0]),
         )
     return _Table(path, data, wanted, header_line, has_rates)
+
+
+def _check_text_file(path: Path) -> None:
+    """Refuse a binary file (NUL bytes in its first 64 kB) before parsing it as CSV."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(BINARY_SNIFF_BYTES)
+    except OSError as exc:
+        raise _error(f"cannot be read ({exc.strerror or exc})", path) from exc
+    if b"\x00" in head:
+        raise _error(
+            "is a binary file (it holds NUL bytes), not a CSV log; export the log as UTF-8 CSV "
+            f"text with the header {','.join(COLUMNS)}",
+            path,
+        )
 
 
 def _read_header(f: Any, path: Path) -> tuple[int, list[str]]:
@@ -643,7 +689,7 @@ def _drop_nonfinite(table: _Table, nonfinite: str, rep: _Report) -> tuple[np.nda
     c0 = table.wanted[int(np.flatnonzero(bad[r0])[0])]
     where = f"column {c0!r}, data row {r0 + 1} (line {table.lines([r0]).get(r0, '?')})"
     more = f" ({int(bad.sum())} non-finite cells in {rows_bad.size} rows)"
-    value = data[r0, table.col(c0)]
+    value = float(data[r0, table.col(c0)])
     if nonfinite == "error":
         raise _error(
             f"{where} is {value!r}{more}; missing samples are not guessed: remove or fill "
@@ -675,8 +721,9 @@ def _drop_repeated_rows(table: _Table, keep: np.ndarray, rep: _Report) -> None:
         lines = table.lines([r_a, r_b])
         raise _error(
             f"column 't_s' goes backwards at data row {r_b + 1} (line {lines.get(r_b, '?')}): "
-            f"t = {t[r_a]!r} s, then {t[r_b]!r} s; time must be strictly increasing: sort the "
-            "rows by time, or fix the logger's clock (a wrap-around or a restart?)",
+            f"t = {float(t[r_a])!r} s, then {float(t[r_b])!r} s; time must be strictly "
+            "increasing: sort the rows by time, or fix the logger's clock (a wrap-around or "
+            "a restart?)",
             path,
             column="t_s",
             row=r_b + 1,
@@ -693,7 +740,7 @@ def _drop_repeated_rows(table: _Table, keep: np.ndarray, rep: _Report) -> None:
         lines = table.lines([r_a, r_b])
         raise _error(
             f"column 't_s': data rows {r_a + 1} and {r_b + 1} (lines {lines.get(r_a, '?')}"
-            f", {lines.get(r_b, '?')}) have the same time stamp t = {t[r_a]!r} s but "
+            f", {lines.get(r_b, '?')}) have the same time stamp t = {float(t[r_a])!r} s but "
             "different values; a time stamp must be unique: remove the wrong row, or fix "
             "the time resolution of the logger",
             path,
@@ -721,6 +768,166 @@ def _forced_breaks(keep: np.ndarray, nonfinite_rows: np.ndarray) -> set[int]:
             if removed_nonfinite[rows_kept[jump] + 1 : rows_kept[jump + 1]].any():
                 forced.add(jump)
     return forced
+
+
+def _drop_outliers(table: _Table, keep: np.ndarray, rep: _Report) -> np.ndarray:
+    """Rows whose angle, rate or torque is an outlier (see :func:`_outliers`): removed from
+    ``keep`` and returned as a mask over all rows; refused when there are too many."""
+    rows = np.flatnonzero(keep)
+    removed = np.zeros(keep.size, dtype=bool)
+    if rows.size < 3 * OUTLIER_WINDOW:
+        return removed
+    cols = [c for c in table.wanted if c != "t_s"]
+    bad = np.zeros(rows.size, dtype=bool)
+    example = ""
+    for c in cols:
+        x = table.data[rows, table.col(c)]
+        flags, med = _outliers(x)
+        if flags.any() and not example:
+            k = int(np.flatnonzero(flags)[0])
+            example = (
+                f"e.g. column {c!r} = {x[k]:.6g} {_UNITS[c]} at data row {rows[k] + 1} where "
+                f"its neighbours' median is {med[k]:.6g} {_UNITS[c]}"
+            )
+        bad |= flags
+    n_bad = int(bad.sum())
+    if n_bad == 0:
+        return removed
+    bad_rows = rows[bad]
+    lines = table.lines(bad_rows[:5].tolist())
+    listed = ", ".join(f"{r + 1} (line {lines.get(int(r), '?')})" for r in bad_rows[:5])
+    more = f" and {n_bad - 5} more" if n_bad > 5 else ""
+    what = (
+        f"{n_bad} outlier row(s), further than {OUTLIER_SIGMAS:g} robust σ and "
+        f"{OUTLIER_SPREAD:g} × the signal's spread from the running median of "
+        f"{OUTLIER_WINDOW} samples: data rows {listed}{more}; {example}"
+    )
+    if n_bad > max(3, MAX_OUTLIER_FRACTION * rows.size):
+        raise _error(
+            f"has {what}: {100 * n_bad / rows.size:.3g} % of the rows, too many to drop; fix "
+            "the logger (a glitching sensor? a unit change mid-log?), or read with "
+            "outliers='keep' to use the rows as they are",
+            table.path,
+            row=int(bad_rows[0]) + 1,
+        )
+    keep[bad_rows] = False
+    removed[bad_rows] = True
+    rep.warns.append(
+        f"{what}: those rows were dropped and the log is split there (read with "
+        "outliers='keep' to keep them)"
+    )
+    return removed
+
+
+def _outliers(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Samples further from the running median (OUTLIER_WINDOW samples) than OUTLIER_SIGMAS
+    robust σ of the residuals, OUTLIER_SPREAD × the 10–90 % spread of ``x`` (robust to 10 %
+    of outliers) and OUTLIER_REL × its median magnitude; and the running median. The first
+    and last half windows, where the median is one-sided (a start-up transient), are not
+    tested."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    half = OUTLIER_WINDOW // 2
+    med = np.median(sliding_window_view(np.pad(x, half, mode="edge"), OUTLIER_WINDOW), axis=1)
+    r = x - med
+    sigma = 1.4826 * float(np.median(np.abs(r - np.median(r))))
+    lo, hi = np.percentile(x, [10.0, 90.0])
+    limit = max(
+        OUTLIER_SIGMAS * sigma,
+        OUTLIER_SPREAD * float(hi - lo),
+        OUTLIER_REL * abs(float(np.median(x))),
+        1e-300,
+    )
+    flags = np.abs(r) > limit
+    flags[:half] = flags[x.size - half :] = False  # one-sided medians: start-up transients
+    return flags, med
+
+
+def _check_torque_magnitude(raw: _Signals, path: Path) -> None:
+    """Refuse torques no excavator joint produces (|τ| > MAX_TORQUE_NM): a unit or scale error."""
+    for j in (0, 1):
+        k = int(np.argmax(np.abs(raw.tau[:, j])))
+        peak = float(np.abs(raw.tau[k, j]))
+        if peak > MAX_TORQUE_NM:
+            raise _error(
+                f"column 'tau{j + 1}_Nm' reaches |τ{j + 1}| = {peak:.4g} N·m (at t = "
+                f"{float(raw.t[k]):g} s), more than any excavator joint produces "
+                f"({MAX_TORQUE_NM:g} N·m); the torques must be in N·m: is the column scaled "
+                "(mN·m: divide by 1000) or corrupt?",
+                path,
+                column=f"tau{j + 1}_Nm",
+                value=peak,
+            )
+
+
+def check_torque_scale(
+    log: RobotLog,
+    effort_limit: Sequence[float],
+    gravity_torque: np.ndarray | None = None,
+) -> None:
+    """Refuse a log whose torques are not in N·m for this robot.
+
+    Args:
+        log: The log.
+        effort_limit: The URDF's joint effort limits [N·m], shape (2,) (a limit that is not
+            finite and > 0 is not checked).
+        gravity_torque: Optional: the model's gravity torque at the logged angles [N·m],
+            shape (n, 2); the log's typical |τ| is compared with its typical |G(q)|.
+
+    Raises:
+        LogError: a joint's 99th-percentile |τ| above EFFORT_FACTOR × its effort limit, or
+            the typical |τ| more than TORQUE_SCALE_FACTOR times off the typical |G(q)|, with
+            the factor and the unit it suggests.
+    """
+    limits = np.asarray(effort_limit, dtype=float).reshape(2)
+    for j in (0, 1):
+        typical = float(np.percentile(np.abs(log.tau[:, j]), 99.0))
+        lim = float(limits[j])
+        if math.isfinite(lim) and lim > 0 and typical > EFFORT_FACTOR * lim:
+            raise _error(
+                f"column 'tau{j + 1}_Nm': 99 % of |τ{j + 1}| reach {typical:.4g} N·m, "
+                f"{typical / lim:.3g} × the URDF's effort limit {lim:g} N·m"
+                f"{_milli_hint(typical, lim)}; the torques must be in N·m (or is it the wrong "
+                "URDF?)",
+                log.path,
+                column=f"tau{j + 1}_Nm",
+                value=typical,
+            )
+    if gravity_torque is None:
+        return
+    G = np.asarray(gravity_torque, dtype=float).reshape(-1, 2)
+    tau_typ = float(np.median(np.abs(log.tau[:, 0])))
+    g_typ = float(np.median(np.abs(G[:, 0])))
+    if g_typ > 0 and tau_typ > 0:
+        ratio = tau_typ / g_typ
+        if not 1 / TORQUE_SCALE_FACTOR <= ratio <= TORQUE_SCALE_FACTOR:
+            raise _error(
+                f"column 'tau1_Nm': the typical |τ1| {tau_typ:.4g} N·m is {ratio:.3g} × the "
+                f"URDF's gravity torque at the logged angles ({g_typ:.4g} N·m)"
+                f"{_scale_hint(ratio)}; the torques must be in N·m (or is it the wrong URDF, "
+                "gravity or q_offset?)",
+                log.path,
+                column="tau1_Nm",
+                value=tau_typ,
+            )
+
+
+TORQUE_SCALE_FACTOR = 30.0
+"""Largest accepted factor between a log's typical |τ1| and the model's typical |G1(q)|
+(a robot that holds its arm up applies about its gravity torque)."""
+
+
+def _milli_hint(typical: float, limit: float) -> str:
+    if typical / 1000.0 <= limit:
+        return f" (in mN·m? ÷ 1000 gives {typical / 1000:.4g} N·m, within the limit)"
+    return " (scaled, or corrupt?)"
+
+
+def _scale_hint(ratio: float) -> str:
+    for factor, unit in ((1000.0, "mN·m"), (1e-3, "kN·m"), (1e6, "µN·m")):
+        if 0.3 * factor <= ratio <= 3 * factor:
+            return f" (in {unit}? × {1 / factor:g} gives N·m)"
+    return ""
 
 
 def _signals(table: _Table, keep: np.ndarray, angles: str, rep: _Report) -> _Signals:
@@ -849,6 +1056,17 @@ def _joint_rates(
     Savitzky–Golay derivative (its unreliable stretches cut out of ``segs``)."""
     L_want = int(round(window_s / h))
     L_want = max(L_want + (1 - L_want % 2), polyorder + 2 + (polyorder + 1) % 2)
+    longest = max(qs.shape[0] for qs in segs.q)
+    if not rates_from_log and L_want > longest:
+        raise _error(
+            f"the Savitzky–Golay window for q̇, {window_s:g} s ({L_want} samples), is longer "
+            f"than the log's longest stretch without gaps ({longest} samples, "
+            f"{(longest - 1) * h:.4g} s): q̇ would be a polynomial fit over the whole log. Give "
+            f"a window of at most {(longest - 1) * h / 4:.3g} s (--savgol-window), or log the "
+            "joint rates (dq1_rad_s, dq2_rad_s)",
+            path,
+            value=window_s,
+        )
     seg_dqe, window_len = _savgol_rates(segs.q, h, L_want, polyorder)
     if rates_from_log:
         dq_log = [d for d in segs.dq if d is not None]
