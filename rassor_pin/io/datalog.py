@@ -37,6 +37,16 @@ What :func:`read_log` does with imperfect logs (every action is reported in
   1-based data row (and file line), the value, and what to do. NaN/inf rows can instead be cut
   out with ``nonfinite="split"`` (the log is split around them);
 * rows repeated exactly (same time stamp, same values): the copies are dropped (a note);
+* outliers (a spike in an angle, rate or torque: further from the running median of
+  :data:`OUTLIER_WINDOW` samples than :data:`OUTLIER_SIGMAS` robust σ and the signal's
+  10–90 % spread): those rows are dropped and the log is split there, with a warning naming
+  them (``outliers="keep"`` turns the test off); more than :data:`MAX_OUTLIER_FRACTION` of
+  the rows: :class:`~rassor_pin.exceptions.LogError`;
+* torques beyond :data:`MAX_TORQUE_NM` (no excavator joint produces them: a scale or unit
+  error), or a Savitzky–Golay window longer than the log's longest stretch:
+  :class:`~rassor_pin.exceptions.LogError` with the numbers; :func:`check_torque_scale`
+  compares the torques with a URDF's effort limits and gravity torque (mN·m, kN·m);
+* a folder, FIFO or device given as the log, or a binary file: :class:`LogError` saying so;
 * gaps longer than ``max_gap_s`` (default 0.2 s, the paper's window): the log is split there
   into segments; an integral window never spans a gap (segments shorter than needed are
   dropped, with a note);
