@@ -477,19 +477,33 @@ def read_log(
         path,
         rep,
     )
-    t_all, q_all, tau_all = (np.concatenate(x) for x in (segs.t, segs.q, segs.tau))
-    dq_all = np.concatenate(dq_final)
-    starts = np.cumsum([0] + [s.size for s in segs.t])
-    segments = tuple((int(starts[i]), int(starts[i + 1])) for i in range(len(segs.t)))
-    _unit_warnings(q_all, dq_all, rates_from_log, rep)
+    log = _robot_log(table, segs, dq_final, h, rates_from_log, resampled, rep)
     if strict and rep.warns:
         raise _error(rep.warns[0] + " (strict=True: read without strict to go on)", path)
     for w in rep.warns:
         warnings.warn(f"{path}: {w}", LogWarning, stacklevel=2)
+    return log
+
+
+def _robot_log(
+    table: _Table,
+    segs: _Segments,
+    dq: list[np.ndarray],
+    h: float,
+    rates_from_log: bool,
+    resampled: bool,
+    rep: _Report,
+) -> RobotLog:
+    """The segments joined into one read-only log (the unit warnings added to ``rep``)."""
+    t_all, q_all, tau_all = (np.concatenate(x) for x in (segs.t, segs.q, segs.tau))
+    dq_all = np.concatenate(dq)
+    starts = np.cumsum([0] + [s.size for s in segs.t])
+    segments = tuple((int(starts[i]), int(starts[i + 1])) for i in range(len(segs.t)))
+    _unit_warnings(q_all, dq_all, rates_from_log, rep)
     for arr in (t_all, q_all, dq_all, tau_all):
         arr.setflags(write=False)
     return RobotLog(
-        path=path,
+        path=table.path,
         t=t_all,
         q=q_all,
         dq=dq_all,
