@@ -69,7 +69,7 @@ from typing import Protocol
 import numpy as np
 
 from ..control.icl import StackData
-from ..model.loading import KnownConstants
+from ..params import KnownConstants
 from ..params import FV, I_G1, I_G2, I_P1, I_P2, I_P3, N_THETA
 
 __all__ = [
