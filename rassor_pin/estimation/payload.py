@@ -93,6 +93,7 @@ __all__ = [
     "physical_nooffset",
     "point_regolith",
     "series",
+    "spd_solve",
     "theta_covariance",
 ]
 
@@ -215,6 +216,10 @@ def _spd_solve(H: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, fl
     Hs_inv = (V / w) @ V.T
     H_inv = Hs_inv / np.outer(d, d)
     return H_inv @ r, H_inv, rcond
+
+
+spd_solve = _spd_solve
+"""Public name of the Jacobi-scaled SPD solve (x, H⁻¹, rcond) used by the estimators."""
 
 
 def fit_physical(stack: StackData, constants: KnownConstants) -> PhysicalFit | None:
