@@ -3,6 +3,11 @@
 Each subcommand lives in its own module of this package, which exposes
 ``register(subparsers)``; :func:`main` turns every :class:`~rassor_pin.exceptions.RassorError`
 into a one-paragraph message on stderr and exit status 2 (no traceback).
+
+Start-up cost: :func:`main` imports only the module of the command chosen on the command
+line (``rassor-pin theta`` never loads numba, SciPy, matplotlib or meshcat); the others
+appear in ``rassor-pin --help`` as placeholders carrying the one-line help of
+:data:`COMMAND_HELP` (a test checks it equals the help each module registers).
 """
 
 from __future__ import annotations
@@ -25,9 +30,25 @@ SUBCOMMANDS: tuple[str, ...] = (
     "view",
 )
 
+#: The one-line help of each subcommand (what its module's ``register`` passes as ``help``).
+COMMAND_HELP: dict[str, str] = {
+    "theta": "print a URDF's θ = [p1, p2, p3, G1, G2, fv1, fv2, fs1, fs2] and known constants",
+    "simulate": "run the ICL closed loop (the paper's §V simulation by default)",
+    "estimate": "estimate the regolith mass from a logged run (CSV of t, q, τ)",
+    "variant": "write a URDF variant of the robot (arm length, masses, drum offset, friction)",
+    "excite": "design a trajectory that identifies the regolith mass from the start",
+    "sweep": "Monte Carlo over seeds and scenario fields; runs.csv + errors.png",
+    "view": "replay a run saved by `simulate --out DIR` in a live meshcat viewer",
+}
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand registered."""
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser.
+
+    Args:
+        only: Import and register just this subcommand (the others get a placeholder with
+            their one-line help, enough for ``--help``); ``None`` registers every one.
+    """
     from .. import __version__
 
     parser = argparse.ArgumentParser(
@@ -38,13 +59,28 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in SUBCOMMANDS:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+        if only is None or name == only:
+            importlib.import_module(f"{__name__}.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=COMMAND_HELP[name], add_help=False)
     return parser
+
+
+def _chosen(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (the first non-option word), if any."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in SUBCOMMANDS else None
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 bad input, 3 failed run)."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    chosen = _chosen(argv)
+    # No valid command: nothing will run, so no module is needed (the error or --help
+    # lists the commands).
+    parser = build_parser(only=chosen or "")
     args = parser.parse_args(argv)
     try:
         status = args.func(args)

@@ -7,8 +7,6 @@ import json
 import sys
 from typing import Any
 
-from ..sim.summary import jsonable
-
 
 def add_robot_options(parser: argparse.ArgumentParser, gravity_default: bool = True) -> None:
     """``--urdf FILE`` and ``--gravity G``."""
@@ -36,5 +34,7 @@ def add_robot_options(parser: argparse.ArgumentParser, gravity_default: bool = T
 
 def print_json(obj: Any) -> None:
     """Exactly one JSON object on stdout."""
+    from ..sim.summary import jsonable  # not at import time: `theta` needs no simulator
+
     sys.stdout.write(json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
     sys.stdout.flush()
