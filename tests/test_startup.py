@@ -55,5 +55,5 @@ def test_help_and_theta_do_not_load_heavy_modules():
     )
     assert not heavy & help_mods, f"{heavy & help_mods=}"
     assert "pinocchio" not in help_mods
-    theta_mods = _modules_after("from rassor_pin.cli import main\nmain(['theta', '--json'])")
+    theta_mods = _modules_after("from rassor_pin.cli import main\nmain(['theta'])")
     assert not heavy & theta_mods, f"{heavy & theta_mods=}"
