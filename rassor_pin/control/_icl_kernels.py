@@ -6,14 +6,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .._jit import jit
 
 __all__ = ["cholesky_solve", "implicit_step", "is_above", "stack_add", "window_push"]
 
-_jit = njit(cache=True, nogil=True)
 
-
-@_jit
+@jit
 def window_push(  # type: ignore[no-untyped-def]
     P, dY, dT, cross, sumY, sumT, prev_Y4, prev_dq, ints, h, momentum, Y4, dq, tau, calY, calT
 ):
@@ -85,7 +83,7 @@ def window_push(  # type: ignore[no-untyped-def]
     return True
 
 
-@_jit
+@jit
 def stack_add(S, b, calY, calT, check, lam):  # type: ignore[no-untyped-def]
     """S += 𝒴ᵀ𝒴, b += 𝒴ᵀ𝒯 (unweighted sums); with ``check``, returns
     whether λ_min(S) >= lam afterwards (else False)."""
@@ -101,7 +99,7 @@ def stack_add(S, b, calY, calT, check, lam):  # type: ignore[no-untyped-def]
     return check and is_above(S, lam)
 
 
-@_jit
+@jit
 def _cholesky(A, L):  # type: ignore[no-untyped-def]
     """Lower Cholesky factor of A into L; False if A is not positive definite."""
     n = A.shape[0]
@@ -123,7 +121,7 @@ def _cholesky(A, L):  # type: ignore[no-untyped-def]
     return True
 
 
-@_jit
+@jit
 def is_above(S, lam):  # type: ignore[no-untyped-def]
     """λ_min(S) >= lam, by a Cholesky factorization of S − lam I."""
     n = S.shape[0]
@@ -139,7 +137,7 @@ def is_above(S, lam):  # type: ignore[no-untyped-def]
     return _cholesky(A, L)
 
 
-@_jit
+@jit
 def implicit_step(Ginv, S, b, theta, grad, h, hkw, refactor, L, out):  # type: ignore[no-untyped-def]
     """Backward-Euler ICL step: solve (Γ⁻¹ + hkw S) θ⁺ = Γ⁻¹ θ + h ∇ + hkw b (eq. 26)."""
     n = S.shape[0]
@@ -152,7 +150,7 @@ def implicit_step(Ginv, S, b, theta, grad, h, hkw, refactor, L, out):  # type: i
     return cholesky_solve(Ginv, S, hkw, refactor, L, rhs, out)
 
 
-@_jit
+@jit
 def cholesky_solve(Ginv, S, hkw, refactor, L, rhs, out):  # type: ignore[no-untyped-def]
     """Solve (Γ⁻¹ + hkw S) x = rhs; refactor L when asked. False if not positive definite."""
     n = S.shape[0]

@@ -4,28 +4,30 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .._jit import jit
 
 __all__ = ["cosines"]
 
-_jit = njit(cache=True, nogil=True)
 
+@jit
+def cosines(t, coef, out):  # type: ignore[no-untyped-def]
+    """q(t) = offset + Σ A cos(ω t + φ) per joint, with q̇, q̈ into out (3, 2).
 
-@_jit
-def cosines(t, offset, A, w, phi, n_terms, out):  # type: ignore[no-untyped-def]
-    """q(t) = offset + Σ A cos(ω t + φ) per joint, with q̇, q̈: out (3, 2)."""
+    ``coef`` (2, 2 + 3K) per joint: [offset, number of terms, A₁, ω₁, φ₁, A₂, …].
+    """
     for i in range(2):
-        q = offset[i]
+        q = coef[i, 0]
         dq = 0.0
         ddq = 0.0
-        for k in range(n_terms[i]):
-            arg = w[i, k] * t + phi[i, k]
+        for k in range(int(coef[i, 1])):
+            a = coef[i, 2 + 3 * k]
+            w = coef[i, 3 + 3 * k]
+            arg = w * t + coef[i, 4 + 3 * k]
             c = math.cos(arg)
             s = math.sin(arg)
-            a = A[i, k]
             q += a * c
-            dq -= a * w[i, k] * s
-            ddq -= a * w[i, k] * w[i, k] * c
+            dq -= a * w * s
+            ddq -= a * w * w * c
         out[0, i] = q
         out[1, i] = dq
         out[2, i] = ddq

@@ -3,6 +3,11 @@
 A real control loop calls :meth:`ICLController.step` once per period with what the robot
 measures (time, joint angles, joint rates and, optionally, the torque actually applied over
 the last period) and applies the torque it returns.
+
+The step is near Pinocchio's floor: six ``computeJointTorqueRegressor`` calls (the fewest
+from which Y2, M q̇ and Y4 all follow, see :mod:`rassor_pin.dynamics.regressor`), one
+compiled call for the trajectory, one for all the arithmetic of eq. (15) and the ICL
+regressors, then the ICL update; every array it writes is preallocated (one flat workspace).
 """
 
 from __future__ import annotations
@@ -12,12 +17,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
-from ..dynamics.regressor import Regressor
+from ..dynamics.regressor import BASIS_INPUTS, Regressor
 from ..params import N_THETA
 from . import _controller_kernels as _k
 from .icl import ICLEstimator, StackPolicy
-from .trajectory import CosineTrajectory
+from .trajectory import Trajectory
 
 __all__ = ["Gains", "ICLController"]
 
@@ -70,7 +76,7 @@ class ICLController:
 
     Args:
         regressor: The robot's Pinocchio regressors.
-        trajectory: Desired trajectory q_d(t).
+        trajectory: Desired trajectory q_d(t) (any :class:`~rassor_pin.control.trajectory.Trajectory`).
         gains: Gains and stack policy.
         rate: Control rate [Hz]; Δt must be a whole number of periods.
         theta_hat0: θ̂(0) (zeros by default).
@@ -79,17 +85,19 @@ class ICLController:
             no measured torque is passed to :meth:`step`, the ICL integrates the clipped
             command (the torque actually applied).
 
-    Attributes (after each :meth:`step`):
+    Attributes (after each :meth:`step`; arrays are views of the controller's workspace,
+    overwritten by the next step: copy them to keep them):
         theta_hat: θ̂ for the next period.
         e, r: Tracking error (10) [rad] and filtered error (11) [rad/s].
-        qd: Desired angles at the last step [rad].
+        qd, dqd: Desired angles [rad] and rates [rad/s] at the last step.
         tau: The commanded torque [N·m].
+        applied: The command clipped to ``tau_limit`` [N·m].
     """
 
     def __init__(
         self,
         regressor: Regressor,
-        trajectory: CosineTrajectory,
+        trajectory: Trajectory,
         gains: Gains | None = None,
         rate: float = 1000.0,
         theta_hat0: Sequence[float] | np.ndarray | None = None,
@@ -111,18 +119,34 @@ class ICLController:
             gains.gamma_matrix(), gains.k_icl, gains.window, self.dt, gains.policy, theta0, implicit
         )
         self.tau_limit = None if tau_limit is None else np.asarray(tau_limit, dtype=float)
-        self._k = float(gains.k)
-        self._alpha = float(gains.alpha)
         self.theta_hat = theta0.copy()
-        self.tau = np.zeros(2)
-        self.e = np.zeros(2)
-        self.r = np.zeros(2)
-        self.qd = np.zeros(2)
-        self._last_applied = np.zeros(2)
-        self._Y2 = np.empty((2, N_THETA))  # scratch: the regressors of the current step
-        self._mom = np.empty((2, N_THETA))
-        self._Y4 = np.empty((2, N_THETA))
-        self._grad = np.empty(N_THETA)
+        self._init_workspace(gains)
+        # Pinocchio, as the step calls it (an attribute so a test can count its allocations).
+        self._torque_regressor = pin.computeJointTorqueRegressor
+        self._pin = (regressor.pin_model, regressor.pin_data)
+        self._has_offset = bool(np.any(regressor.q_offset != 0.0))
+
+    def _init_workspace(self, gains: Gains) -> None:
+        self._ws = np.zeros(_k.WORKSPACE_SIZE)
+        views = {}
+        for name, (start, shape) in _k.WORKSPACE.items():
+            views[name] = self._ws[start : start + int(np.prod(shape))].reshape(shape)
+        self._desired = views["desired"]
+        self.qd, self.dqd = views["desired"][0], views["desired"][1]
+        self.e, self.r, self.tau = views["e"], views["r"], views["tau"]
+        self.applied, self._applied_prev = views["applied"], views["applied_prev"]
+        self._Y2, self._mom, self._Y4, self._grad = (
+            views["Y2"],
+            views["momentum"],
+            views["Y4"],
+            views["grad"],
+        )
+        gains_view = views["gains"]
+        gains_view[0], gains_view[1] = float(gains.alpha), float(gains.k)
+        if self.tau_limit is not None:
+            views["limit"][:] = self.tau_limit
+            gains_view[2] = 1.0
+        self._qp = np.zeros(2)  # URDF angles, when the model has a q offset
 
     @property
     def Y2(self) -> np.ndarray:
@@ -145,43 +169,40 @@ class ICLController:
 
         Args:
             t: Time [s].
-            q: Measured joint angles (paper convention) [rad].
-            dq: Measured joint rates [rad/s].
+            q: Measured joint angles (paper convention) [rad], float64 (2,).
+            dq: Measured joint rates [rad/s], float64 (2,).
             tau_measured: Torque actually applied over the previous period [N·m] (e.g. from
                 motor currents); defaults to the previous command, clipped to ``tau_limit``.
 
         Returns:
-            τ [N·m], shape (2,).
+            τ [N·m], shape (2,): the workspace's :attr:`tau`, overwritten by the next step.
         """
         q = np.asarray(q, dtype=float)
         dq = np.asarray(dq, dtype=float)
-        basis = self.regressor.basis(q)
-        qd, dqd, ddqd = self.trajectory(t)
-        tau, e, r = np.empty(2), np.empty(2), np.empty(2)
-        _k.control_terms(
-            basis.inertial,
-            basis.gravity,
+        self.trajectory.evaluate_into(t, self._desired)
+        if self._has_offset:
+            np.subtract(q, self.regressor.q_offset, out=self._qp)
+            qp = self._qp
+        else:
+            qp = q
+        f = self._torque_regressor
+        m, d = self._pin
+        (v0, a0), (v1, a1), (v2, a2), (v3, a3), (v4, a4), (v5, a5) = BASIS_INPUTS
+        _k.control_step(
+            f(m, d, qp, v0, a0),
+            f(m, d, qp, v1, a1),
+            f(m, d, qp, v2, a2),
+            f(m, d, qp, v3, a3),
+            f(m, d, qp, v4, a4),
+            f(m, d, qp, v5, a5),
+            self.regressor.projection,
             q,
             dq,
-            qd,
-            dqd,
-            ddqd,
-            self._alpha,
-            self._k,
+            self.applied if tau_measured is None else np.asarray(tau_measured, dtype=float),
             self.theta_hat,
-            self._Y2,
-            self._mom,
-            self._Y4,
-            tau,
-            e,
-            r,
-            self._grad,
+            self._ws,
         )
-        applied_prev = self._last_applied if tau_measured is None else tau_measured
-        self.theta_hat = self.estimator.update(t, self._mom, self._Y4, dq, applied_prev, self._grad)
-        self.tau, self.e, self.r, self.qd = tau, e, r, qd
-        if self.tau_limit is not None:
-            self._last_applied = np.clip(tau, -self.tau_limit, self.tau_limit)
-        else:
-            self._last_applied = tau
-        return tau
+        self.theta_hat = self.estimator.update(
+            t, self._mom, self._Y4, dq, self._applied_prev, self._grad
+        )
+        return self.tau

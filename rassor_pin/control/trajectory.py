@@ -4,6 +4,9 @@ The scenario form is "offset + sum of cosines" per joint,
 q_i(t) = offset_i + Σ_k A_k cos(ω_k t + φ_k)  [rad; A rad, ω rad/s, φ rad],
 which includes the paper's trajectory (§V):
 q_d(t) = [1 + 0.1 cos t, −π/2 − (1 + 0.1 cos t) + 0.1 cos 0.3 t].
+
+The controller needs only :class:`Trajectory`: q_d, q̇_d, q̈_d at one instant written into an
+array it owns (no allocation in the control loop).
 """
 
 from __future__ import annotations
@@ -11,12 +14,22 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from . import _trajectory_kernels as _k
 
-__all__ = ["CosineTrajectory", "JointCosines", "paper_trajectory"]
+__all__ = ["CosineTrajectory", "JointCosines", "Trajectory", "paper_trajectory"]
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """A desired joint trajectory, as the controller uses it."""
+
+    def evaluate_into(self, t: float, out: np.ndarray) -> None:
+        """Write q_d(t) [rad], q̇_d(t) [rad/s], q̈_d(t) [rad/s²] into the rows of ``out``
+        (shape (3, 2), float64, C-contiguous), allocating nothing."""
 
 
 @dataclass(frozen=True)
@@ -70,13 +83,13 @@ class CosineTrajectory:
         self._A = [a[0] for a in arrays]
         self._w = [a[1] for a in arrays]
         self._phi = [a[2] for a in arrays]
-        # Padded (2, K) arrays for the compiled evaluation of one instant.
-        K = max(1, max(len(j.terms) for j in self.joints))
-        self._pad = [np.zeros((2, K)) for _ in range(3)]
-        for i, a in enumerate(arrays):
-            for arr, src in zip(self._pad, a, strict=True):
-                arr[i, : src.size] = src
-        self._n_terms = np.array([len(j.terms) for j in self.joints], dtype=np.int64)
+        # Per joint [offset, number of terms, A₁, ω₁, φ₁, …] for the compiled evaluation.
+        K = max(len(j.terms) for j in self.joints)
+        self._coef = np.zeros((2, 2 + 3 * K))
+        for i, j in enumerate(self.joints):
+            self._coef[i, 0] = j.offset
+            self._coef[i, 1] = len(j.terms)
+            self._coef[i, 2 : 2 + 3 * len(j.terms)] = np.asarray(j.terms, dtype=float).ravel()
 
     def __repr__(self) -> str:
         return f"CosineTrajectory(q1={self.joints[0]!r}, q2={self.joints[1]!r})"
@@ -84,9 +97,12 @@ class CosineTrajectory:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each shape (2,)."""
         out = np.empty((3, 2))
-        A, w, phi = self._pad
-        _k.cosines(float(t), self._offset, A, w, phi, self._n_terms, out)
+        _k.cosines(float(t), self._coef, out)
         return out[0], out[1], out[2]
+
+    def evaluate_into(self, t: float, out: np.ndarray) -> None:
+        """q_d, q̇_d, q̈_d at time t [s] into the rows of ``out`` (3, 2) (see :class:`Trajectory`)."""
+        _k.cosines(t, self._coef, out)
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Vectorized: times t [s] of shape (n,) → three arrays of shape (n, 2)."""
@@ -103,12 +119,6 @@ class CosineTrajectory:
             dq[:, i] -= s @ (self._A[i] * self._w[i])
             ddq[:, i] -= c @ (self._A[i] * self._w[i] ** 2)
         return q, dq, ddq
-
-    @property
-    def max_frequency(self) -> float:
-        """Largest |ω| of any term [rad/s] (0 for a constant trajectory)."""
-        ws = [np.abs(w) for w in self._w if w.size]
-        return float(max((w.max() for w in ws), default=0.0))
 
     @classmethod
     def from_terms(

@@ -16,6 +16,14 @@ Every regressor here comes from six Pinocchio calls at one configuration q
   V_m(q, x) y is symmetric bilinear in (x, y) (Christoffel form), so by polarization
   V_m(q, x) y = x1 y1 c(e1) + x2 y2 c(e2) + ½(x1 y2 + x2 y1)(c(e1 + e2) − c(e1) − c(e2)).
 
+These six are also the fewest the maths allows with one Pinocchio regressor per call, for a
+general two-joint model: Y2 needs M a and the bilinear V_m(q, q̇) y at y ≠ q̇; Y4 contracts
+the *rows* of V_m(q, e_i) q̇ with q̇, which is no linear combination of evaluations
+Y_π(q, v, a) and needs the whole symmetric bilinear form (three quadratic evaluations for two
+joints); M q̇ and M a need both columns of M; G needs Y_π(q, 0, 0) apart, since its θ
+columns (G1, G2) differ from the inertial ones. Fewer calls would use the structure of this
+particular arm (M depending on q2 only), which :class:`RegressorBlocks` exploits offline.
+
 Then Y1 (eq. 7), Y2 (eq. 14, with the mixed term V_m(q, q̇)(q̇_d + α e)), the momentum M q̇
 (for Y3, eq. 23) and Y4 (eq. 24) follow, using −Ṁ q̇ + V_m q̇ = −V_mᵀ q̇ (Property 3:
 Ṁ = V_m + V_mᵀ) with (V_mᵀ v)_i = vᵀ V_m(q, e_i) v.
@@ -32,7 +40,14 @@ from ..model.loading import RobotModel
 from ..params import N_THETA, coulomb_sign
 from . import _regressor_kernels as _k
 
-__all__ = ["TRIG_TOL", "Regressor", "RegressorBasis", "RegressorBlocks", "batch_regressors"]
+__all__ = [
+    "BASIS_INPUTS",
+    "TRIG_TOL",
+    "Regressor",
+    "RegressorBasis",
+    "RegressorBlocks",
+    "batch_regressors",
+]
 
 TRIG_TOL = 1e-10
 """Largest relative error of the trigonometric form of the regressor blocks (else per-sample
@@ -43,6 +58,17 @@ _E0 = np.ascontiguousarray(_E[0])
 _E1 = np.ascontiguousarray(_E[1])
 _E12 = np.array([1.0, 1.0])
 _Z2 = np.zeros(2)
+
+BASIS_INPUTS: tuple[tuple[np.ndarray, np.ndarray], ...] = (
+    (_Z2, _Z2),
+    (_Z2, _E0),
+    (_Z2, _E1),
+    (_E0, _Z2),
+    (_E1, _Z2),
+    (_E12, _Z2),
+)
+"""(q̇, q̈) of the six Pinocchio evaluations of :meth:`Regressor.basis`, in its order (do not
+modify)."""
 
 
 class RegressorBasis:
@@ -114,8 +140,17 @@ class Regressor:
         self.robot = robot
         self._model = robot.model
         self._data = robot.model.createData()
-        self._B = np.ascontiguousarray(robot.B)
+        self._B = np.ascontiguousarray(robot.B, dtype=float)
         self._offset = np.asarray(robot.q_offset, dtype=float)
+        self.pin_model = self._model
+        """Pinocchio's model."""
+        self.pin_data = self._data
+        """This instance's Pinocchio data."""
+        self.projection = _k.sparse_projection(self._B)
+        """``B`` (Pinocchio's 20 parameters → the (p1, p2, p3, G1, G2) columns) in the sparse
+        form the kernels take (:func:`~rassor_pin.dynamics._regressor_kernels.sparse_projection`)."""
+        self.q_offset = self._offset
+        """q_paper − q_urdf [rad], shape (2,)."""
 
     def pinocchio_regressor(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
         """Pinocchio's Y_π(q, q̇, q̈) (paper angles), shape (2, 20)."""
@@ -134,15 +169,7 @@ class Regressor:
         inertial = np.empty((5, 6))
         gravity = np.empty((2, 2))
         _k.combine_basis(
-            f(m, d, qp, _Z2, _Z2),
-            f(m, d, qp, _Z2, _E0),
-            f(m, d, qp, _Z2, _E1),
-            f(m, d, qp, _E0, _Z2),
-            f(m, d, qp, _E1, _Z2),
-            f(m, d, qp, _E12, _Z2),
-            self._B,
-            inertial,
-            gravity,
+            *(f(m, d, qp, v, a) for v, a in BASIS_INPUTS), self.projection, inertial, gravity
         )
         return RegressorBasis(q, inertial, gravity)
 

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from numba import njit
+from .._jit import jit
 
 __all__ = ["rk4_begin", "rk4_stage"]
 
-_jit = njit(cache=True, nogil=True)
 
-
-@_jit
+@jit
 def rk4_begin(q, offset, v, tau, fs, sgn, fv, qp, te, tau1):  # type: ignore[no-untyped-def]
     """Start an RK4 step: URDF angles qp = q − offset, torque net of the (fixed) Coulomb
     term te = τ − f_s sgn, first-stage torque tau1 = te − F_v v."""
@@ -19,7 +17,7 @@ def rk4_begin(q, offset, v, tau, fs, sgn, fv, qp, te, tau1):  # type: ignore[no-
         tau1[i] = te[i] - fv[i] * v[i]
 
 
-@_jit
+@jit
 def rk4_stage(stage, q, v, a, dt, te, fv, q_acc, v_acc, q_next, v_next, tau_next, offset):  # type: ignore[no-untyped-def]
     """Accumulate RK4 stage ``stage`` (1..4) with acceleration ``a`` and prepare the next
     stage's state and torque (te − F_v v), or, after stage 4, the final state with the

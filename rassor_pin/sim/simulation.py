@@ -397,7 +397,7 @@ def simulate(
         tau_m = sens.torque(t, tau_applied)
         theta_hist[k] = controller.theta_hat
         tau_cmd = controller.step(t, qm, dqm, tau_m if k > 0 else None)
-        tau_applied = tau_cmd if limits is None else np.clip(tau_cmd, -limits, limits)
+        tau_applied = controller.applied.copy()  # the plant's own copy (the view is rewritten)
         A_q[k], A_dq[k], A_qm[k], A_dqm[k] = q, dq, qm, dqm
         A_tc[k], A_ta[k], A_tm[k] = tau_cmd, tau_applied, tau_m
         A_qd[k] = controller.qd
