@@ -1,9 +1,9 @@
 """Microseconds per call of the paper's regressors: Pinocchio-derived vs hand-written.
 
-Times rassor_pin.dynamics.regressor.Regressor.{Y1, Y2, Y3, Y4, basis} (six Pinocchio joint-torque
-regressor calls per basis) and rassor_pin.dynamics.paper.{Y1, Y2, Y3, Y4} (closed forms), for the shipped
-RASSOR URDF. Each entry is the median over ``--repeats`` repeats of ``--calls`` calls, timed
-with time.perf_counter. Not a test.
+Times rassor_pin.dynamics.regressor.Regressor.{Y1, Y2, Y3, Y4, basis} (six Pinocchio
+joint-torque regressor calls per basis) and rassor_pin.dynamics.paper.{Y1, Y2, Y3, Y4} (closed
+forms), for the shipped RASSOR URDF. Each entry is the median over ``--repeats`` repeats of
+``--calls`` calls, timed with time.perf_counter. Not a test.
 
     python benchmarks/bench_regressor.py [--repeats 20] [--calls 2000] [--json]
 """

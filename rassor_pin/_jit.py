@@ -56,7 +56,7 @@ class _PackageCache(FunctionCache):  # type: ignore[misc]
 def jit(fn: Callable[..., Any]) -> Any:
     """``numba.njit(cache=True, nogil=True)``, with the cache key described above."""
     dispatcher = njit(nogil=True)(fn)
-    dispatcher._cache = _PackageCache(dispatcher.py_func)
+    dispatcher._cache = _PackageCache(dispatcher.py_func)  # type: ignore[attr-defined]
     return dispatcher
 
 

@@ -19,6 +19,10 @@ LIVE_BYTES = 96
 """Traced memory [B] above the step's start, read at each of the step's six regressor calls
 and at its ICL update (both stubbed): measured 0-64 B (interpreter transients). An array
 the step allocated and still holds shows at once: a (2,) array is 128 B, a (2, 9) one 256."""
+OVER_FRACTION = 0.01
+"""Fraction of the steps allowed over :data:`LIVE_BYTES`: the interpreter now and then
+allocates a small object once (a 64 B tuple when a free list runs dry, depending on the tests
+run before); measured 0-0.1 %. An allocation per step is over in every step."""
 PEAK_BYTES = 1024
 """Peak traced memory [B] above the start over all the steps: measured 684-876 B, of which
 236 B is the test's own loop, the rest argument tuples of the compiled calls."""
@@ -76,8 +80,8 @@ class _Probe:
 
             ctrl.estimator.update = update
 
-    def run(self, ctrl, ts, qs, dqs) -> tuple[int, int, int]:  # type: ignore[no-untyped-def]
-        """(largest live bytes at a probe, peak bytes, net allocated blocks)."""
+    def run(self, ctrl, ts, qs, dqs) -> tuple[float, int, int]:  # type: ignore[no-untyped-def]
+        """(fraction of steps over LIVE_BYTES at a probe, peak bytes, net allocated blocks)."""
         tracemalloc.start()
         try:
             base = tracemalloc.get_traced_memory()[0]
@@ -90,7 +94,8 @@ class _Probe:
             net = sys.getallocatedblocks() - blocks
         finally:
             tracemalloc.stop()
-        return int(self.live[: self.pos[0]].max()), peak, net
+        per_step = self.live[: self.pos[0]].reshape(len(ts), -1).max(axis=1)
+        return float(np.mean(per_step > LIVE_BYTES)), peak, net
 
 
 def _check(robot, stub_update: bool, **kw) -> None:  # type: ignore[no-untyped-def]
@@ -99,9 +104,9 @@ def _check(robot, stub_update: bool, **kw) -> None:  # type: ignore[no-untyped-d
     for k in range(500):  # compile, fill the window
         ctrl.step(ts[k], qs[k], dqs[k])
     probe = _Probe(ctrl, qs[0], STEPS, stub_update)
-    live, peak, net = probe.run(ctrl, ts[500:], qs[500:], dqs[500:])
+    over, peak, net = probe.run(ctrl, ts[500:], qs[500:], dqs[500:])
     assert probe.pos[0] == (7 if stub_update else 6) * STEPS
-    assert live <= LIVE_BYTES, f"{live=} B"
+    assert over <= OVER_FRACTION, f"{over=} of the steps hold > {LIVE_BYTES} B"
     assert peak <= PEAK_BYTES, f"{peak=} B"
     assert abs(net) <= NET_BLOCKS, f"{net=}"
 

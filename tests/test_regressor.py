@@ -1,4 +1,5 @@
-"""rassor_pin.dynamics.regressor (from Pinocchio's joint-torque regressor) against rassor_pin.dynamics.paper.
+"""rassor_pin.dynamics.regressor (from Pinocchio's joint-torque regressor) against
+rassor_pin.dynamics.paper.
 
 Three robots: the shipped URDF, a yourdfpy variant with real inertias, a motor link and other
 sizes/friction, and example-robot-data's double pendulum (q_offset = (π/2, 0), g = 9.81).

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from .._jit import jit
 
 __all__ = ["cholesky_solve", "implicit_step", "is_above", "stack_add", "window_push"]

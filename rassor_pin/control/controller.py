@@ -76,7 +76,8 @@ class ICLController:
 
     Args:
         regressor: The robot's Pinocchio regressors.
-        trajectory: Desired trajectory q_d(t) (any :class:`~rassor_pin.control.trajectory.Trajectory`).
+        trajectory: Desired trajectory q_d(t), any
+            :class:`~rassor_pin.control.trajectory.Trajectory`.
         gains: Gains and stack policy.
         rate: Control rate [Hz]; Δt must be a whole number of periods.
         theta_hat0: θ̂(0) (zeros by default).

@@ -1,4 +1,5 @@
-"""Compiled kernels of :mod:`rassor_pin.dynamics.regressor` (numba): basis projection and row assembly.
+"""Compiled kernels of :mod:`rassor_pin.dynamics.regressor` (numba): basis projection and row
+assembly.
 
 Shapes: regressor blocks are the five flattened 2×3 inertial blocks ``inertial`` (5, 6)
 (columns p1, p2, p3 of M e1, M e2, c(e1), c(e2), c(e1 + e2)) and ``gravity`` (2, 2)

@@ -1,11 +1,11 @@
 """The paper's regressors from Pinocchio's joint-torque regressor (the fast path).
 
 Pinocchio gives τ = Y_π(q, q̇, q̈) π with π the 10 dynamic parameters per body about each
-joint frame. :class:`~rassor_pin.model.loading.RobotModel` carries matrices ``B`` that turn Y_π into
-the paper's θ-regressor (see :func:`rassor_pin.model.loading.rigid_parameter_map`): the inertial part
-Y_π(q, q̇, q̈) − Y_π(q, 0, 0) times ``B[:, :3]`` gives the (p1, p2, p3) columns, the gravity
-part Y_π(q, 0, 0) times ``B[:, 3:]`` the (G1, G2) columns; friction columns are q̇ and
-sgn(q̇) (eqs 5–6).
+joint frame. :class:`~rassor_pin.model.loading.RobotModel` carries matrices ``B`` that turn Y_π
+into the paper's θ-regressor (see :func:`rassor_pin.model.loading.rigid_parameter_map`): the
+inertial part Y_π(q, q̇, q̈) − Y_π(q, 0, 0) times ``B[:, :3]`` gives the (p1, p2, p3)
+columns, the gravity part Y_π(q, 0, 0) times ``B[:, 3:]`` the (G1, G2) columns; friction
+columns are q̇ and sgn(q̇) (eqs 5–6).
 
 Every regressor here comes from six Pinocchio calls at one configuration q
 (:meth:`Regressor.basis`), none from :mod:`rassor_pin.dynamics.paper`:
@@ -148,7 +148,7 @@ class Regressor:
         """This instance's Pinocchio data."""
         self.projection = _k.sparse_projection(self._B)
         """``B`` (Pinocchio's 20 parameters → the (p1, p2, p3, G1, G2) columns) in the sparse
-        form the kernels take (:func:`~rassor_pin.dynamics._regressor_kernels.sparse_projection`)."""
+        form the kernels take (``_regressor_kernels.sparse_projection``)."""
         self.q_offset = self._offset
         """q_paper − q_urdf [rad], shape (2,)."""
 

@@ -1,43 +1,68 @@
-"""Compiled kernels of :mod:`rassor_pin.sim.simulation` (numba): RK4 stage arithmetic."""
+"""Compiled kernels of :mod:`rassor_pin.sim.simulation` (numba): RK4 stage arithmetic.
+
+The plant's RK4 state lives in one workspace ``w`` (rows of 2, named below); Pinocchio's
+ABA reads its inputs from views of those rows, so a step is four ABA calls and five
+compiled calls of two or three arguments.
+"""
 
 from __future__ import annotations
 
 from .._jit import jit
 
-__all__ = ["rk4_begin", "rk4_stage"]
+__all__ = ["ROWS", "rk4_begin", "rk4_stage"]
+
+ROWS = (
+    "v",  # state rate at the start of the step [rad/s]
+    "qp",  # URDF angles at the start, q − offset
+    "te",  # τ − f_s sgn (the Coulomb term is fixed over the step)
+    "tau1",  # first-stage torque te − F_v v
+    "q_acc",
+    "v_acc",  # Σ wᵢ kᵢ of RK4
+    "q_next",
+    "v_next",
+    "tau_next",  # the next stage's state and torque; after stage 4, the result
+    "offset",
+    "fv",
+    "fs",
+    "dt",  # [dt, 0]
+)
+"""Row names of the workspace, in order."""
+_V, _QP, _TE, _T1, _QA, _VA, _QN, _VN, _TN, _OFF, _FV, _FS, _DT = range(len(ROWS))
 
 
 @jit
-def rk4_begin(q, offset, v, tau, fs, sgn, fv, qp, te, tau1):  # type: ignore[no-untyped-def]
-    """Start an RK4 step: URDF angles qp = q − offset, torque net of the (fixed) Coulomb
-    term te = τ − f_s sgn, first-stage torque tau1 = te − F_v v."""
+def rk4_begin(q, v, tau, sgn, dt, w):  # type: ignore[no-untyped-def]
+    """Start an RK4 step of length dt from (q, v) (paper angles) under τ and Coulomb signs."""
+    w[_DT, 0] = dt
     for i in range(2):
-        qp[i] = q[i] - offset[i]
-        te[i] = tau[i] - fs[i] * sgn[i]
-        tau1[i] = te[i] - fv[i] * v[i]
+        w[_V, i] = v[i]
+        w[_QP, i] = q[i] - w[_OFF, i]
+        w[_TE, i] = tau[i] - w[_FS, i] * sgn[i]
+        w[_T1, i] = w[_TE, i] - w[_FV, i] * v[i]
 
 
 @jit
-def rk4_stage(stage, q, v, a, dt, te, fv, q_acc, v_acc, q_next, v_next, tau_next, offset):  # type: ignore[no-untyped-def]
+def rk4_stage(stage, a, w):  # type: ignore[no-untyped-def]
     """Accumulate RK4 stage ``stage`` (1..4) with acceleration ``a`` and prepare the next
     stage's state and torque (te − F_v v), or, after stage 4, the final state with the
     offset added back (paper angles)."""
-    w = 1.0 if stage == 1 or stage == 4 else 2.0
+    dt = w[_DT, 0]
+    wt = 1.0 if stage == 1 or stage == 4 else 2.0
     for i in range(2):
         if stage == 1:
-            q_acc[i] = 0.0
-            v_acc[i] = 0.0
-        vs = v_next[i] if stage > 1 else v[i]
-        q_acc[i] += w * vs
-        v_acc[i] += w * a[i]
+            w[_QA, i] = 0.0
+            w[_VA, i] = 0.0
+        vs = w[_VN, i] if stage > 1 else w[_V, i]
+        w[_QA, i] += wt * vs
+        w[_VA, i] += wt * a[i]
     if stage < 4:
         c = 0.5 * dt if stage < 3 else dt
         for i in range(2):
-            vs = v_next[i] if stage > 1 else v[i]
-            q_next[i] = q[i] + c * vs
-            v_next[i] = v[i] + c * a[i]
-            tau_next[i] = te[i] - fv[i] * v_next[i]
+            vs = w[_VN, i] if stage > 1 else w[_V, i]
+            w[_QN, i] = w[_QP, i] + c * vs
+            w[_VN, i] = w[_V, i] + c * a[i]
+            w[_TN, i] = w[_TE, i] - w[_FV, i] * w[_VN, i]
     else:
         for i in range(2):
-            q_next[i] = q[i] + dt / 6.0 * q_acc[i] + offset[i]
-            v_next[i] = v[i] + dt / 6.0 * v_acc[i]
+            w[_QN, i] = w[_QP, i] + dt / 6.0 * w[_QA, i] + w[_OFF, i]
+            w[_VN, i] = w[_V, i] + dt / 6.0 * w[_VA, i]

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .._jit import compile_notice
 from ..control.controller import Gains, ICLController
-from ..control.trajectory import CosineTrajectory
+from ..control.trajectory import Trajectory
 from ..dynamics.regressor import Regressor
 from ..exceptions import SimulationDivergedError
 from ..model.loading import RobotModel
@@ -182,33 +183,37 @@ class _Plant:
         self.fv = np.asarray(robot.model.damping, dtype=float).copy()
         self.fs = np.asarray(robot.model.friction, dtype=float).copy()
         self.has_coulomb = bool(np.any(self.fs != 0))
-        self._scratch = tuple(np.zeros(2) for _ in range(5))
+        rows = {name: i for i, name in enumerate(_k.ROWS)}
+        self._w = np.zeros((len(_k.ROWS), 2))  # the RK4 workspace (see _plant_kernels)
+        self._w[rows["offset"]] = self.offset
+        self._w[rows["fv"]] = self.fv
+        self._w[rows["fs"]] = self.fs
+        w = self._w
+        self._views = (w[rows["qp"]], w[rows["tau1"]], w[rows["q_next"]], w[rows["v_next"]])
+        self._tn = w[rows["tau_next"]]
+        self._sgn = np.zeros(2)
 
     def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, sgn: np.ndarray) -> np.ndarray:
         return pin.aba(self.model, self.data, q - self.offset, v, tau - self.fv * v - self.fs * sgn)
 
     def _rk4(self, q, v, tau, sgn, dt):  # type: ignore[no-untyped-def]
+        """One RK4 step; returns views (q, v) of the workspace, overwritten by the next."""
         # The Coulomb term is constant over the step; ABA takes URDF angles.
-        m, d, aba, stage, fv, off = (
-            self.model,
-            self.data,
-            pin.aba,
-            _k.rk4_stage,
-            self.fv,
-            self.offset,
-        )
-        qp, te, t1, qa, va = self._scratch
-        qn, vn, tn = np.empty(2), np.empty(2), np.empty(2)
-        _k.rk4_begin(q, off, v, tau, self.fs, sgn, fv, qp, te, t1)
-        stage(1, qp, v, aba(m, d, qp, v, t1), dt, te, fv, qa, va, qn, vn, tn, off)
-        stage(2, qp, v, aba(m, d, qn, vn, tn), dt, te, fv, qa, va, qn, vn, tn, off)
-        stage(3, qp, v, aba(m, d, qn, vn, tn), dt, te, fv, qa, va, qn, vn, tn, off)
-        stage(4, qp, v, aba(m, d, qn, vn, tn), dt, te, fv, qa, va, qn, vn, tn, off)
+        m, d, aba, stage, w = self.model, self.data, pin.aba, _k.rk4_stage, self._w
+        qp, t1, qn, vn = self._views
+        tn = self._tn
+        _k.rk4_begin(q, v, tau, sgn, dt, w)
+        stage(1, aba(m, d, qp, v, t1), w)
+        stage(2, aba(m, d, qn, vn, tn), w)
+        stage(3, aba(m, d, qn, vn, tn), w)
+        stage(4, aba(m, d, qn, vn, tn), w)
         return qn, vn
 
     def _start_sign(self, q, v, tau):  # type: ignore[no-untyped-def]
         v0, v1 = float(v[0]), float(v[1])
-        sgn = np.array([(v0 > 0) - (v0 < 0), (v1 > 0) - (v1 < 0)], dtype=float)
+        sgn = self._sgn
+        sgn[0] = (v0 > 0) - (v0 < 0)
+        sgn[1] = (v1 > 0) - (v1 < 0)
         if self.has_coulomb and (v0 == 0.0 or v1 == 0.0):
             a = self.accel(q, v, tau, sgn)
             sgn = np.where(v == 0.0, np.sign(a), sgn)
@@ -226,10 +231,11 @@ class _Plant:
         for _ in range(4):  # at most a few switches per step
             qn, vn = self._rk4(q, v, tau, sgn, remaining)
             if not self.has_coulomb:
-                return qn, vn
+                return qn.copy(), vn.copy()
             s0, s1 = sgn[0], sgn[1]
             if not ((s0 != 0 and vn[0] * s0 < 0) or (s1 != 0 and vn[1] * s1 < 0)):
-                return qn, vn
+                return qn.copy(), vn.copy()
+            qn, vn = qn.copy(), vn.copy()  # the searches below reuse the workspace
             crossed = (sgn != 0) & (vn * sgn < 0)
             # Earliest crossing: regula falsi (Illinois) on the fraction f of the step.
             f_best = 1.0
@@ -253,7 +259,7 @@ class _Plant:
                 if f < f_best:
                     f_best, j_best = f, int(j)
             q, v = self._rk4(q, v, tau, sgn, f_best * remaining)
-            v = v.copy()
+            q, v = q.copy(), v.copy()
             v[j_best] = 0.0
             remaining *= 1.0 - f_best
             sgn = sgn.copy()
@@ -262,7 +268,8 @@ class _Plant:
             sgn[j_best] = np.sign(a[j_best])
             if remaining <= 0.0:
                 return q, v
-        return self._rk4(q, v, tau, sgn, remaining)
+        qn, vn = self._rk4(q, v, tau, sgn, remaining)
+        return qn.copy(), vn.copy()
 
 
 class _Sensors:
@@ -312,7 +319,7 @@ class _Sensors:
 
 def simulate(
     robot: RobotModel,
-    trajectory: CosineTrajectory,
+    trajectory: Trajectory,
     gains: Gains | None = None,
     *,
     duration: float = 20.0,
@@ -342,55 +349,100 @@ def simulate(
         substeps: RK4 steps per control period.
         lambda_every: Record λ_min every this many periods.
         implicit: Implicit ICL update (explicit Euler if ``False``, for comparison).
-        progress: Called with the number of periods done, every 1 % of the run.
+        progress: Called with the number of periods done, every 1 % of the run. When given,
+            a first run on a machine also shows a bar while numba compiles its kernels
+            (:func:`rassor_pin._jit.compile_notice`).
 
     Raises:
         SimulationDivergedError: the state became non-finite or ran away.
         ValueError: duration <= Δt, bad rate, substeps < 1.
     """
     gains = gains or Gains()
-    sensors = sensors or SensorModel()
-    actuators = actuators or ActuatorModel()
     if not (duration > gains.window):
         raise ValueError(f"duration = {duration!r} s must exceed the window Δt = {gains.window} s")
     if substeps < 1:
         raise ValueError(f"substeps = {substeps!r} must be >= 1")
     if q0 is None:
         q0 = np.array([math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2])
-    if dq0 is None:
-        dq0 = np.zeros(2)
-    limits = actuators.limits(robot)
-    regressor = Regressor(robot)
+    state = (np.array(q0, dtype=float), np.zeros(2) if dq0 is None else np.array(dq0, float))
+    limits = (actuators or ActuatorModel()).limits(robot)
     controller = ICLController(
-        regressor, trajectory, gains, rate, theta_hat0, implicit=implicit, tau_limit=limits
+        Regressor(robot), trajectory, gains, rate, theta_hat0, implicit=implicit, tau_limit=limits
     )
-    plant = _Plant(robot)
-    sens = _Sensors(sensors, controller.dt)
-    h = controller.dt
-    n = round(duration * rate) + 1
-    arrays = {
-        name: np.empty((n, 2))
-        for name in ("q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau_cmd", "tau", "tau_meas")
-    }
-    theta_hist = np.empty((n, N_THETA))
-    t_arr = np.arange(n) * h
-    lam_t: list[float] = []
-    lam_v: list[float] = []
-    q = np.array(q0, dtype=float)
-    dq = np.array(dq0, dtype=float)
-    tau_applied = np.zeros(2)
-    every = max(1, n // 100)
+    rec = _Record(round(duration * rate) + 1, controller.dt)
+    sens = _Sensors(sensors or SensorModel(), controller.dt)
     start = time.perf_counter()
-    A_q, A_dq, A_qm, A_dqm = arrays["q"], arrays["dq"], arrays["q_meas"], arrays["dq_meas"]
-    A_qd, A_dqd, A_tc, A_ta, A_tm = (
-        arrays["qd"],
-        arrays["dqd"],
-        arrays["tau_cmd"],
-        arrays["tau"],
-        arrays["tau_meas"],
+    with compile_notice(progress is not None):
+        _loop(controller, _Plant(robot), sens, rec, state, substeps, lambda_every, progress)
+    return rec.result(robot, controller, gains, float(rate), time.perf_counter() - start)
+
+
+class _Record:
+    """The signals of a run, one row per control period, filled by :func:`_loop`."""
+
+    NAMES = ("q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau_cmd", "tau", "tau_meas")
+
+    def __init__(self, n: int, h: float) -> None:
+        self.n = n
+        self.a = {name: np.empty((n, 2)) for name in self.NAMES}
+        self.theta = np.empty((n, N_THETA))
+        self.t = np.arange(n) * h
+        self.lam_t: list[float] = []
+        self.lam_v: list[float] = []
+
+    def result(
+        self, robot: RobotModel, controller: ICLController, gains: Gains, rate: float, wall: float
+    ) -> SimulationResult:
+        a, stack = self.a, controller.stack
+        return SimulationResult(
+            t=self.t,
+            **{name: a[name] for name in self.NAMES},
+            e=a["qd"] - a["q"],
+            theta_hat=self.theta,
+            theta=robot.theta.copy(),
+            t_lambda=np.asarray(self.lam_t),
+            lambda_min=np.asarray(self.lam_v),
+            excitation_time=stack.excitation_time,
+            stack_points=stack.points,
+            S=stack.S.copy(),
+            b=stack.b.copy(),
+            robot=robot,
+            gains=gains,
+            rate=rate,
+            wall_s=wall,
+        )
+
+
+def _diverged(t: float, q: np.ndarray, dq: np.ndarray, theta: np.ndarray) -> None:
+    """Raise :class:`SimulationDivergedError` for the state (q, q̇) reached at t."""
+    raise SimulationDivergedError(
+        f"the closed loop diverged at t = {t:.4f} s (q = {q.tolist()} rad, "
+        f"q̇ = {dq.tolist()} rad/s); lower the gains (k, gamma, k_icl) or the "
+        "trajectory's speed, or check the torque limits",
+        t,
+        q,
+        dq,
+        theta,
     )
-    stack = controller.stack
-    traj = trajectory
+
+
+def _loop(  # type: ignore[no-untyped-def]
+    controller: ICLController,
+    plant: _Plant,
+    sens: _Sensors,
+    rec: _Record,
+    state: tuple[np.ndarray, np.ndarray],
+    substeps: int,
+    lambda_every: int,
+    progress: Callable[[int], None] | None,
+) -> None:
+    """Run the closed loop over every period of ``rec``."""
+    q, dq = state
+    n, h, a = rec.n, controller.dt, rec.a
+    A_q, A_dq, A_qm, A_dqm = a["q"], a["dq"], a["q_meas"], a["dq_meas"]
+    A_qd, A_dqd, A_tc, A_ta, A_tm = a["qd"], a["dqd"], a["tau_cmd"], a["tau"], a["tau_meas"]
+    theta_hist, stack, every = rec.theta, controller.stack, max(1, n // 100)
+    tau_applied = np.zeros(2)
     for k in range(n):
         t = k * h
         qm, dqm = sens.read(t, q, dq)
@@ -400,10 +452,10 @@ def simulate(
         tau_applied = controller.applied.copy()  # the plant's own copy (the view is rewritten)
         A_q[k], A_dq[k], A_qm[k], A_dqm[k] = q, dq, qm, dqm
         A_tc[k], A_ta[k], A_tm[k] = tau_cmd, tau_applied, tau_m
-        A_qd[k] = controller.qd
+        A_qd[k], A_dqd[k] = controller.qd, controller.dqd
         if k % lambda_every == 0:
-            lam_t.append(t)
-            lam_v.append(stack.lambda_min())
+            rec.lam_t.append(t)
+            rec.lam_v.append(stack.lambda_min())
         q, dq = plant.step(q, dq, tau_applied, h, substeps)
         s = q[0] + q[1] + dq[0] + dq[1]
         if (
@@ -412,46 +464,10 @@ def simulate(
             or abs(dq[1]) > MAX_RATE
             or abs(q[0]) + abs(q[1]) > MAX_ANGLE
         ):
-            raise SimulationDivergedError(
-                f"the closed loop diverged at t = {t + h:.4f} s (q = {q.tolist()} rad, "
-                f"q̇ = {dq.tolist()} rad/s); lower the gains (k, gamma, k_icl) or the "
-                "trajectory's speed, or check the torque limits",
-                t + h,
-                q,
-                dq,
-                controller.theta_hat,
-            )
+            _diverged(t + h, q, dq, controller.theta_hat)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
     if not np.all(np.isfinite(theta_hist[-1])):
         raise SimulationDivergedError(
-            "θ̂ became non-finite; lower gamma or k_icl", float(t_arr[-1]), q, dq, theta_hist[-1]
+            "θ̂ became non-finite; lower gamma or k_icl", float(rec.t[-1]), q, dq, theta_hist[-1]
         )
-    _, dqd_all, _ = traj.evaluate(t_arr)
-    A_dqd[:] = dqd_all
-    wall = time.perf_counter() - start
-    return SimulationResult(
-        t=t_arr,
-        q=A_q,
-        dq=A_dq,
-        q_meas=A_qm,
-        dq_meas=A_dqm,
-        qd=A_qd,
-        dqd=A_dqd,
-        e=A_qd - A_q,
-        tau_cmd=A_tc,
-        tau=A_ta,
-        tau_meas=A_tm,
-        theta_hat=theta_hist,
-        theta=robot.theta.copy(),
-        t_lambda=np.asarray(lam_t),
-        lambda_min=np.asarray(lam_v),
-        excitation_time=stack.excitation_time,
-        stack_points=stack.points,
-        S=stack.S.copy(),
-        b=stack.b.copy(),
-        robot=robot,
-        gains=gains,
-        rate=float(rate),
-        wall_s=wall,
-    )
