@@ -11,6 +11,14 @@ modules (a stale ``control_step`` would keep an old ``combine_basis`` inlined, s
 :data:`jit` adds to every key a hash of the source of all the package's kernel modules
 (``_*_kernels.py`` and this file): editing any of them recompiles every kernel once.
 
+Start-up: numba's first dispatch initialises its CPU target, which checks for BLAS by
+importing ``scipy.linalg.cython_blas``; that imports all of ``scipy.linalg`` (≈ 0.3-0.6 s
+here, more than the 20 s closed loop itself costs). :func:`ready` does that initialisation
+with the two extension modules numba needs (``cython_blas``, ``cython_lapack``) loaded
+directly, then takes them out of ``sys.modules`` again, so a later ``import scipy.linalg``
+is the ordinary one. The regressor and the controller call it when built; if anything
+about it fails, numba initialises as it would have.
+
 That first compilation happens inside the first control period and would look like a stuck
 progress bar, so :func:`compile_notice` shows a bar "compiling numba kernels (one-off,
 cached)" while numba compiles (its ``numba:compile`` events fire only on a cache miss, so a
@@ -21,6 +29,8 @@ build step that this pure-Python package does not have; the notice keeps install
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
+import importlib.util
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -31,7 +41,7 @@ from numba import njit
 from numba.core import event
 from numba.core.caching import FunctionCache
 
-__all__ = ["compile_notice", "jit"]
+__all__ = ["compile_notice", "jit", "ready"]
 
 
 def _sources_hash() -> str:
@@ -61,6 +71,56 @@ def jit(fn: Callable[..., Any]) -> Any:
 
 
 _DESC = "compiling numba kernels (one-off, cached)"
+_READY = False
+
+
+def _load_blas_extensions() -> list[str]:
+    """Load scipy.linalg's cython_blas and cython_lapack without scipy.linalg; their names."""
+    spec = importlib.util.find_spec("scipy")
+    if spec is None or not spec.submodule_search_locations:
+        return []
+    linalg = Path(next(iter(spec.submodule_search_locations))) / "linalg"
+    added = []
+    for name in ("cython_blas", "cython_lapack"):
+        full = f"scipy.linalg.{name}"
+        path = next(
+            (
+                linalg / f"{name}{s}"
+                for s in importlib.machinery.EXTENSION_SUFFIXES
+                if (linalg / f"{name}{s}").is_file()
+            ),
+            None,
+        )
+        if path is None or full in sys.modules:
+            break
+        loader = importlib.machinery.ExtensionFileLoader(full, str(path))
+        module = importlib.util.module_from_spec(
+            importlib.util.spec_from_file_location(full, path, loader=loader)  # type: ignore[arg-type]
+        )
+        loader.exec_module(module)
+        sys.modules[full] = module
+        added.append(full)
+    return added
+
+
+def ready() -> None:
+    """Initialise numba's CPU target now, cheaply (see the module docstring). Idempotent."""
+    global _READY
+    if _READY:
+        return
+    _READY = True
+    added: list[str] = []
+    try:
+        if "scipy.linalg" not in sys.modules:
+            added = _load_blas_extensions()
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+    except Exception:  # numba then initialises itself at the first call
+        pass
+    finally:
+        for name in added:
+            sys.modules.pop(name, None)
 
 
 class _CompileBar(event.Listener):  # type: ignore[misc]

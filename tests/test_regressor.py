@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from rassor_pin.dynamics import paper
-from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.dynamics.regressor import BASIS_INPUTS, Regressor
 
 ATOL_REGRESSOR = 1e-10
 """Regressor (Pinocchio-derived) vs regressor (hand-written): entries are O(1–25) with
@@ -271,3 +271,32 @@ def test_eq22_integral_identity(any_robot):
     q1, dq1, _ = _trajectory(t1)
     q0, dq0, _ = _trajectory(t0)
     close(int_Y1, reg.Y3(q1, dq1, q0, dq0) + int_Y4, ATOL_QUAD, f"eq. (22) on [{t0}, {t1}]")
+
+
+def test_basis_is_the_dense_projection_to_the_bit(any_robot, states):
+    """The kernels' sparse B gives exactly the blocks (Y_k − Y_0) B[:, :3] and Y_0 B[:, 3:]
+    (same terms added in the same order, the zeros skipped)."""
+    reg = Regressor(any_robot)
+    B = np.asarray(any_robot.B, dtype=float)
+    m, d = any_robot.model, any_robot.model.createData()
+    for q, _, _ in states:
+        Ys = [
+            pin.computeJointTorqueRegressor(m, d, q - any_robot.q_offset, v, a)
+            for v, a in BASIS_INPUTS
+        ]
+        b = reg.basis(q)
+        for k in range(5):
+            for i in range(2):
+                for c in range(3):
+                    dense = _dense_dot(Ys[k + 1][i], B[:, c]) - _dense_dot(Ys[0][i], B[:, c])
+                    assert b.inertial[k, 3 * i + c] == dense, f"{q=} {k=} {i=} {c=}"
+        for i in range(2):
+            for c in range(2):
+                assert b.gravity[i, c] == _dense_dot(Ys[0][i], B[:, 3 + c]), f"{q=} {i=} {c=}"
+
+
+def _dense_dot(y: np.ndarray, col: np.ndarray) -> float:
+    s = 0.0
+    for a, bb in zip(y.tolist(), col.tolist(), strict=True):
+        s += a * bb
+    return s

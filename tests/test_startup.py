@@ -45,7 +45,7 @@ def _modules_after(code: str) -> set[str]:
         text=True,
         check=True,
     ).stdout
-    return set(out.rsplit("MODULES", 1)[1].split())
+    return set(out.split("MODULES", 1)[1].split("MODULES", 1)[0].split())
 
 
 def test_help_and_theta_do_not_load_heavy_modules():
@@ -57,3 +57,20 @@ def test_help_and_theta_do_not_load_heavy_modules():
     assert "pinocchio" not in help_mods
     theta_mods = _modules_after("from rassor_pin.cli import main\nmain(['theta'])")
     assert not heavy & theta_mods, f"{heavy & theta_mods=}"
+
+
+def test_numba_start_leaves_scipy_linalg_ordinary():
+    """_jit.ready() initialises numba without importing scipy.linalg, and a later
+    ``import scipy.linalg`` is the usual one (its BLAS extension is an attribute again)."""
+    mods = _modules_after(
+        "from rassor_pin import _jit\n_jit.ready()\nimport sys\n"
+        "assert 'scipy.linalg.cython_blas' not in sys.modules, 'left behind'\n"
+        "print('MODULES', *sys.modules)\n"
+        "import numpy as np, scipy.linalg\n"
+        "assert scipy.linalg.cython_blas.__name__ == 'scipy.linalg.cython_blas'\n"
+        "assert scipy.linalg.cho_factor(np.eye(2))[0][1, 1] == 1.0\n"
+        "import numba\n"
+        "f = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "assert f(np.ones((2, 2)), np.ones(2)).tolist() == [2.0, 2.0]\n"
+    )
+    assert "scipy.linalg" not in mods

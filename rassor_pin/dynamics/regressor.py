@@ -36,6 +36,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from .. import _jit
 from ..model.loading import RobotModel
 from ..params import N_THETA, coulomb_sign
 from . import _regressor_kernels as _k
@@ -137,6 +138,7 @@ class Regressor:
     """
 
     def __init__(self, robot: RobotModel) -> None:
+        _jit.ready()
         self.robot = robot
         self._model = robot.model
         self._data = robot.model.createData()
