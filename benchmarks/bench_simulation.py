@@ -1,4 +1,4 @@
-"""Speed and accuracy of the closed loop (issue 3's targets).
+"""Speed and accuracy of the closed loop.
 
 Prints: µs per controller step (median), wall seconds of the default 20 s run and its
 real-time factor, and a table of the regolith-mass RMS error after 7 s [g] for the two
@@ -20,7 +20,7 @@ from rassor_pin.control.icl import StackPolicy
 from rassor_pin.control.trajectory import paper_trajectory
 from rassor_pin.dynamics.regressor import Regressor
 from rassor_pin.exceptions import SimulationDivergedError
-from rassor_pin.model.loading import load_model
+from rassor_pin.model.loading import RobotModel, load_model
 from rassor_pin.sim.simulation import simulate
 from rassor_pin.sim.summary import mass_history, summarize
 
@@ -41,26 +41,17 @@ def step_time_us(repeats: int = 7, calls: int = 2000) -> float:
     return float(np.median(samples))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0, 2000.0, 5500.0])
-    parser.add_argument("--duration", type=float, default=20.0)
-    parser.add_argument("--json", action="store_true")
-    args = parser.parse_args()
-    robot = load_model(with_geometry=False)
-    out: dict[str, object] = {"controller_step_us_median": step_time_us()}
-    res = simulate(robot, paper_trajectory(), Gains(), duration=20.0)
-    out["wall_20s_run_s"] = res.wall_s
-    out["real_time_factor"] = 20.0 / res.wall_s
+def policy_table(robot: RobotModel, rates: list[float], duration: float) -> list[dict[str, object]]:
+    """Mass and tracking errors of both stack policies at each control rate."""
     table = []
     for policy in ("paper", "cumulative"):
-        for rate in args.rates:
+        for rate in rates:
             try:
                 r = simulate(
                     robot,
                     paper_trajectory(),
                     Gains(policy=StackPolicy(policy)),
-                    duration=args.duration,
+                    duration=duration,
                     rate=rate,
                 )
             except SimulationDivergedError as exc:
@@ -85,7 +76,21 @@ def main() -> None:
                     "wall_s": r.wall_s,
                 }
             )
-    out["table"] = table
+    return table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0, 2000.0, 5500.0])
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    robot = load_model(with_geometry=False)
+    out: dict[str, object] = {"controller_step_us_median": step_time_us()}
+    res = simulate(robot, paper_trajectory(), Gains(), duration=20.0)
+    out["wall_20s_run_s"] = res.wall_s
+    out["real_time_factor"] = 20.0 / res.wall_s
+    out["table"] = policy_table(robot, args.rates, args.duration)
     if args.json:
         print(json.dumps(out, indent=2))
         return
@@ -104,7 +109,7 @@ def main() -> None:
     def f(x: float | None, fmt: str, none: str = "never") -> str:
         return none if x is None else format(x, fmt)
 
-    for row in table:
+    for row in out["table"]:  # type: ignore[attr-defined]
         if "diverged_at_s" in row:
             print(
                 f"| {row['policy']} | {row['rate_Hz']:g} | closed loop diverged at "

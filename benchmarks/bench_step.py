@@ -4,7 +4,9 @@ Prints three figures (each a ratio measured on this machine, in the same conditi
 
 * the median ``ICLController.step`` time over the median time of six
   ``pinocchio.computeJointTorqueRegressor`` calls (what one step's regressors cost), both
-  timed interleaved, sample by sample, in this process; with the step's p50/p99/p99.9 [µs];
+  timed interleaved, sample by sample, in this process; with the step's p50/p99/p99.9 [µs],
+  and the same ratio for a step whose ICL update (``ICLEstimator.update``) is a no-op (what
+  the rest of the step costs);
 * the wall time of the whole process ``rassor-pin simulate --json --quiet`` (the paper's
   20 s run), median of ``--runs`` runs;
 * the wall time of ``rassor-pin --help`` over that of ``python -c "import pinocchio, numpy"``
@@ -38,6 +40,9 @@ def step_vs_regressors(steps: int) -> dict[str, float]:
     reg = Regressor(robot)
     traj = paper_trajectory()
     ctrl = ICLController(reg, traj, theta_hat0=robot.theta)
+    bare = ICLController(Regressor(robot), traj, theta_hat0=robot.theta)
+    theta = bare.theta_hat
+    bare.estimator.update = lambda *args: theta  # type: ignore[method-assign]
     m, d = robot.model, robot.model.createData()
     f = pin.computeJointTorqueRegressor
     (v0, a0), (v1, a1), (v2, a2), (v3, a3), (v4, a4), (v5, a5) = BASIS_INPUTS
@@ -48,8 +53,10 @@ def step_vs_regressors(steps: int) -> dict[str, float]:
     dq_all = dqd_all + 3e-3 * np.cos(3.0 * t_all)[:, None]
     for k in range(1000):  # fill the window: every step below does all the ICL work
         ctrl.step(float(t_all[k]), q_all[k], dq_all[k])
+        bare.step(float(t_all[k]), q_all[k], dq_all[k])
     step = np.empty(steps)
     six = np.empty(steps)
+    no_icl = np.empty(steps)
     clock = time.perf_counter
     for i in range(steps):
         k = 1000 + i
@@ -64,16 +71,22 @@ def step_vs_regressors(steps: int) -> dict[str, float]:
         t1 = clock()
         ctrl.step(t, q, dq)
         t2 = clock()
+        bare.step(t, q, dq)
+        t3 = clock()
         six[i] = t1 - t0
         step[i] = t2 - t1
+        no_icl[i] = t3 - t2
     step *= 1e6
     six *= 1e6
+    no_icl *= 1e6
     return {
         "six_regressors_p50_us": float(np.median(six)),
         "step_p50_us": float(np.median(step)),
         "step_p99_us": float(np.percentile(step, 99)),
         "step_p99.9_us": float(np.percentile(step, 99.9)),
         "ratio_step_over_six_regressors": float(np.median(step) / np.median(six)),
+        "step_without_icl_update_p50_us": float(np.median(no_icl)),
+        "ratio_step_without_icl_update": float(np.median(no_icl) / np.median(six)),
     }
 
 
@@ -121,6 +134,10 @@ def main(argv: list[str] | None = None) -> int:
         f"calls ({out['step_p50_us']:.1f} vs {out['six_regressors_p50_us']:.1f} µs, medians); "
         f"step p50/p99/p99.9 = {out['step_p50_us']:.1f} / {out['step_p99_us']:.1f} / "
         f"{out['step_p99.9_us']:.1f} µs"
+    )
+    print(
+        f"step with a no-op ICL update: {out['ratio_step_without_icl_update']:.2f}× "
+        f"({out['step_without_icl_update_p50_us']:.1f} µs)"
     )
     print(
         f"rassor-pin simulate --json --quiet (20 s paper run, whole process): "
