@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .._jit import jit
 
-__all__ = ["ROWS", "rk4_begin", "rk4_stage"]
+__all__ = ["ROWS", "rk4_begin", "rk4_begin_smooth", "rk4_stage"]
 
 ROWS = (
     "v",  # state rate at the start of the step [rad/s]
@@ -25,9 +25,11 @@ ROWS = (
     "fv",
     "fs",
     "dt",  # [dt, 0]
+    "sgn",  # the Coulomb signs held over the step
+    "coulomb",  # [1 if any f_s != 0 else 0, 0]
 )
 """Row names of the workspace, in order."""
-_V, _QP, _TE, _T1, _QA, _VA, _QN, _VN, _TN, _OFF, _FV, _FS, _DT = range(len(ROWS))
+_V, _QP, _TE, _T1, _QA, _VA, _QN, _VN, _TN, _OFF, _FV, _FS, _DT, _SGN, _CO = range(len(ROWS))
 
 
 @jit
@@ -35,6 +37,7 @@ def rk4_begin(q, v, tau, sgn, dt, w):  # type: ignore[no-untyped-def]
     """Start an RK4 step of length dt from (q, v) (paper angles) under τ and Coulomb signs."""
     w[_DT, 0] = dt
     for i in range(2):
+        w[_SGN, i] = sgn[i]
         w[_V, i] = v[i]
         w[_QP, i] = q[i] - w[_OFF, i]
         w[_TE, i] = tau[i] - w[_FS, i] * sgn[i]
@@ -42,10 +45,28 @@ def rk4_begin(q, v, tau, sgn, dt, w):  # type: ignore[no-untyped-def]
 
 
 @jit
+def rk4_begin_smooth(q, v, tau, dt, w):  # type: ignore[no-untyped-def]
+    """:func:`rk4_begin` with the Coulomb signs of v; False (and nothing done) when a joint
+    is at rest under Coulomb friction, whose sign then needs the acceleration."""
+    if w[_CO, 0] != 0.0 and (v[0] == 0.0 or v[1] == 0.0):
+        return False
+    w[_DT, 0] = dt
+    for i in range(2):
+        s = 1.0 if v[i] > 0.0 else (-1.0 if v[i] < 0.0 else 0.0)
+        w[_SGN, i] = s
+        w[_V, i] = v[i]
+        w[_QP, i] = q[i] - w[_OFF, i]
+        w[_TE, i] = tau[i] - w[_FS, i] * s
+        w[_T1, i] = w[_TE, i] - w[_FV, i] * v[i]
+    return True
+
+
+@jit
 def rk4_stage(stage, a, w):  # type: ignore[no-untyped-def]
     """Accumulate RK4 stage ``stage`` (1..4) with acceleration ``a`` and prepare the next
     stage's state and torque (te − F_v v), or, after stage 4, the final state with the
-    offset added back (paper angles)."""
+    offset added back (paper angles). Returns, after stage 4, whether a joint's velocity
+    crossed zero against its held Coulomb sign (with Coulomb friction only)."""
     dt = w[_DT, 0]
     wt = 1.0 if stage == 1 or stage == 4 else 2.0
     for i in range(2):
@@ -62,7 +83,12 @@ def rk4_stage(stage, a, w):  # type: ignore[no-untyped-def]
             w[_QN, i] = w[_QP, i] + c * vs
             w[_VN, i] = w[_V, i] + c * a[i]
             w[_TN, i] = w[_TE, i] - w[_FV, i] * w[_VN, i]
-    else:
-        for i in range(2):
-            w[_QN, i] = w[_QP, i] + dt / 6.0 * w[_QA, i] + w[_OFF, i]
-            w[_VN, i] = w[_V, i] + dt / 6.0 * w[_VA, i]
+        return False
+    crossed = False
+    for i in range(2):
+        w[_QN, i] = w[_QP, i] + dt / 6.0 * w[_QA, i] + w[_OFF, i]
+        w[_VN, i] = w[_V, i] + dt / 6.0 * w[_VA, i]
+        s = w[_SGN, i]
+        if s != 0.0 and w[_VN, i] * s < 0.0:
+            crossed = True
+    return crossed and w[_CO, 0] != 0.0

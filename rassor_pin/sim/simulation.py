@@ -188,6 +188,7 @@ class _Plant:
         self._w[rows["offset"]] = self.offset
         self._w[rows["fv"]] = self.fv
         self._w[rows["fs"]] = self.fs
+        self._w[rows["coulomb"], 0] = float(self.has_coulomb)
         w = self._w
         self._views = (w[rows["qp"]], w[rows["tau1"]], w[rows["q_next"]], w[rows["v_next"]])
         self._tn = w[rows["tau_next"]]
@@ -226,6 +227,21 @@ class _Plant:
         return q, v
 
     def _step_one(self, q, v, tau, dt):  # type: ignore[no-untyped-def]
+        """One RK4 step; the common case (no joint at rest or reversing) in five compiled
+        calls, else :meth:`_step_switching` from the start (the same arithmetic)."""
+        w, stage, aba, m, d = self._w, _k.rk4_stage, pin.aba, self.model, self.data
+        qp, t1, qn, vn = self._views
+        if _k.rk4_begin_smooth(q, v, tau, dt, w):
+            tn = self._tn
+            stage(1, aba(m, d, qp, v, t1), w)
+            stage(2, aba(m, d, qn, vn, tn), w)
+            stage(3, aba(m, d, qn, vn, tn), w)
+            if not stage(4, aba(m, d, qn, vn, tn), w):
+                return qn.copy(), vn.copy()
+        return self._step_switching(q, v, tau, dt)
+
+    def _step_switching(self, q, v, tau, dt):  # type: ignore[no-untyped-def]
+        """One step through every Coulomb sign switch inside it."""
         sgn = self._start_sign(q, v, tau)
         remaining = dt
         for _ in range(4):  # at most a few switches per step
