@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .._jit import jit as _jit
 
 __all__ = [
     "F_H",
@@ -29,8 +30,6 @@ __all__ = [
     "stack_add",
     "window_push",
 ]
-
-_jit = njit(cache=True, nogil=True)
 
 # --- int header slots ----------------------------------------------------------------------
 H_NJ, H_NP, H_N = 0, 1, 2

@@ -8,15 +8,10 @@ renamed), so a failure or Ctrl-C never leaves a truncated file behind.
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import json
 import math
-import os
-import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import IO, Any
 
 import numpy as np
 
@@ -24,6 +19,7 @@ from ..estimation.log import LogEstimate
 from ..params import THETA_NAMES, THETA_UNITS, column_unit
 from ..sim.simulation import SimulationResult
 from ..sim.summary import mass_history
+from .jsonio import atomic_open, jsonable, write_json
 
 __all__ = [
     "atomic_open",
@@ -33,43 +29,6 @@ __all__ = [
     "write_json",
     "write_timeseries",
 ]
-
-
-@contextlib.contextmanager
-def atomic_open(path: str | Path, newline: str | None = None) -> Iterator[IO[str]]:
-    """Open a text file for writing under a temporary name in the same folder; renamed onto
-    ``path`` when the block ends without an exception, removed otherwise."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as fh:
-            yield fh
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def jsonable(value: Any) -> Any:
-    """Plain JSON types: numpy → Python, non-finite floats → ``None`` (for every JSON output)."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def write_json(path: str | Path, obj: Any) -> None:
-    """``obj`` as indented JSON (non-finite floats as ``null``), atomically."""
-    with atomic_open(path) as fh:
-        fh.write(json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
 def write_csv(path: str | Path, header: Sequence[str], data: np.ndarray) -> None:
