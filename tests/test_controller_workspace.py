@@ -9,7 +9,6 @@ import tracemalloc
 
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from rassor_pin.control.controller import Gains, ICLController
 from rassor_pin.control.trajectory import Trajectory, paper_trajectory
@@ -116,11 +115,6 @@ def test_controller_arithmetic_allocates_nothing(robot):
     _check(robot, stub_update=True, tau_limit=np.array([40.0, 40.0]))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ICLEstimator.update allocates θ̂⁺ and its kernels' scratch every period "
-    "(being made allocation-free in control/icl.py)",
-)
 def test_step_with_icl_update_allocates_nothing(robot):
     _check(robot, stub_update=False)
 

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 from ..exceptions import RassorError
 
-#: Subcommand modules, in the order ``rassor-pin --help`` lists them.
+#: Subcommands, in the order ``rassor-pin --help`` lists them (module: the name with "_").
 SUBCOMMANDS: tuple[str, ...] = (
     "theta",
     "simulate",
@@ -28,7 +28,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "excite",
     "sweep",
     "view",
-    "base_params",
+    "base-params",
 )
 
 #: The one-line help of each subcommand (what its module's ``register`` passes as ``help``).
@@ -40,6 +40,7 @@ COMMAND_HELP: dict[str, str] = {
     "excite": "design a trajectory that identifies the regolith mass from the start",
     "sweep": "Monte Carlo over seeds and scenario fields; runs.csv + errors.png",
     "view": "replay a run saved by `simulate --out DIR` in a live meshcat viewer",
+    "base-params": "print the identifiable (base) parameters of any fixed-base URDF",
 }
 
 
@@ -61,7 +62,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in SUBCOMMANDS:
         if only is None or name == only:
-            importlib.import_module(f"{__name__}.{name}").register(sub)
+            importlib.import_module(f"{__name__}.{name.replace('-', '_')}").register(sub)
         else:
             sub.add_parser(name, help=COMMAND_HELP[name], add_help=False)
     return parser
