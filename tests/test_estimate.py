@@ -216,7 +216,9 @@ def test_a_torque_sensor_offset_is_estimated_not_weighed(ship, tmp_path):
     assert d["tau_offset1_Nm"] == pytest.approx(TAU_BIAS[0], abs=ATOL_TAU_OFFSET_NM)
     assert d["tau_offset2_Nm"] == pytest.approx(TAU_BIAS[1], abs=ATOL_TAU_OFFSET_NM)
     plain = estimate_log(log, ship, run_icl=False, tau_offsets=False)
-    assert abs(plain.mass.kg - ship.m_reg) > 0.1  # the offset read as ~170 g of regolith
+    # without offset columns the offset makes θ_LS unphysical (p2 = 0.0011 for 0.068 kg·m²):
+    # no mass rather than a wrong one (the physical estimator would read ~170 g too much)
+    assert not plain.mass.identifiable and "not a physical arm" in plain.advice, plain.advice
 
 
 def test_a_gap_splits_but_the_estimate_holds(clean_run, ship, tmp_path):

@@ -72,7 +72,7 @@ from ..control.icl import (
 from ..dynamics.regressor import RegressorBlocks, batch_regressors
 from ..model.loading import KnownConstants, RobotModel
 from ..params import N_THETA, THETA_NAMES, THETA_UNITS, format_with_std, theta_to_dict
-from . import payload
+from . import payload, plausibility
 from .restack import OFFSET_COLUMNS
 
 __all__ = [
@@ -440,7 +440,8 @@ class _Setup:
 
 
 def _setup(log: SampledLog, robot: RobotModel, gains: Gains, window: float | None) -> _Setup:
-    """Window length, point weight, regressor blocks; notes on rounding, speed, limits."""
+    """Window length, point weight, regressor blocks; notes on rounding, speed, limits; the
+    torques' scale checked against the URDF (:func:`plausibility.check_torque_scale`)."""
     h = float(log.dt)
     want = float(gains.window if window is None else window)
     if not (want > 0 and math.isfinite(want)):
@@ -457,6 +458,9 @@ def _setup(log: SampledLog, robot: RobotModel, gains: Gains, window: float | Non
             f"(fit error {blocks.fit_error:.2g}): evaluated by Pinocchio sample by sample (slow)"
         )
     _check_limits(log, robot, notes)
+    plausibility.check_torque_scale(
+        log, robot.effort_limit, plausibility.gravity_torque(log, robot, blocks)
+    )
     policy = gains.policy
     return _Setup(n, win, h, policy.weight(h), policy, blocks, notes, list(log.warnings))
 
@@ -822,6 +826,115 @@ def _method_notes(
     return notes
 
 
+@dataclass(frozen=True)
+class _Verdict:
+    """Whether θ_LS determines the mass, and why not."""
+
+    fit_ok: bool  # enough windows, well conditioned, a physical arm: masses are computed
+    identifiable: bool  # ... and consistent with the given g
+    reason: str
+    advice: str
+    warnings: tuple[str, ...] = ()
+    gravity_problem: str = ""
+
+
+NOT_PHYSICAL_ADVICE = (
+    "spikes or outliers in the log (read_log drops them unless outliers='keep'), a "
+    "torque-sensor offset (estimated unless --no-offsets / tau_offsets=False), torques not in "
+    "N·m, the wrong URDF or q_offset, or forces the model lacks (contact, backlash)"
+)
+
+
+def _verdict(
+    log: SampledLog,
+    robot: RobotModel,
+    win: float,
+    ls: _StreamLS,
+    cv: _Covariance,
+    cond: float,
+    weakest: list[str],
+) -> _Verdict:
+    """Enough windows and conditioning (:func:`_advice`), then a θ̂ (fitted with the torque
+    offsets when they are estimated) that is a physical arm and agrees with the given g
+    (:mod:`rassor_pin.estimation.plausibility`)."""
+    N = ls.points
+    ok = bool(cv.ok and N >= MIN_WINDOWS and cond <= COND_MAX)
+    reason, advice = _advice(log, N, win, ok, cond, weakest)
+    if not ok:
+        return _Verdict(False, False, reason, advice)
+    theta = _theta_with_offsets(ls, cv.theta)
+    bad = plausibility.theta_problem(theta, cv.cov)
+    if bad:
+        what = f"the least-squares fit is not a physical arm ({bad})"
+        return _Verdict(
+            False,
+            False,
+            "the least-squares θ̂ is not a physical arm (see the advice)",
+            f"not identifiable: {what}: look for {NOT_PHYSICAL_ADVICE}",
+            (f"{what}: no mass is reported; look for {NOT_PHYSICAL_ADVICE}",),
+        )
+    g_bad = plausibility.gravity_problem(theta, cv.cov, robot)
+    if g_bad:
+        reason = f"the fit contradicts the given g = {robot.gravity:g} m/s² (see the advice)"
+        return _Verdict(True, False, reason, f"not identifiable: {g_bad}", (), g_bad)
+    return _Verdict(True, True, reason, advice)
+
+
+def _theta_with_offsets(ls: _StreamLS, theta: np.ndarray) -> np.ndarray:
+    """θ of the least squares over θ and the constant torque offsets (a torque-sensor zero
+    error makes the plain θ_LS unphysical), or ``theta`` when there are no offset columns or
+    the data cannot separate them (condition number of the scaled normal equations above
+    COND_MAX²)."""
+    if ls.n_cols == N_THETA:
+        return theta
+    d = np.sqrt(np.diag(ls.S))
+    if not np.all(d > 0):
+        return theta
+    Ss = ls.S / np.outer(d, d)
+    if np.linalg.cond(Ss) > COND_MAX**2:
+        return theta
+    return np.asarray(np.linalg.solve(Ss, ls.b / d) / d)[:N_THETA]
+
+
+def _judge_masses(
+    masses: dict[str, payload.MassEstimate],
+    masses_icl: dict[str, payload.MassEstimate],
+    v: _Verdict,
+    robot: RobotModel,
+) -> tuple[dict[str, payload.MassEstimate], dict[str, payload.MassEstimate], tuple[str, ...]]:
+    """Masses outside the URDF's plausible range, or too uncertain, made not identifiable
+    (with the reason); all of them when the given g contradicts the fit (a warning then
+    quotes the estimators that do not use g)."""
+    if v.gravity_problem:
+        free = [
+            f"{name} {format_with_std(m.kg, m.std_kg, 'kg')}"
+            for name, m in masses.items()
+            if name in plausibility.GRAVITY_FREE_ESTIMATORS and m.identifiable
+        ]
+        quoted = (
+            f"; the estimators that do not use g give {', '.join(free)} (right if the URDF's "
+            "a1 is)"
+            if free
+            else ""
+        )
+        out = {n: _not_identifiable(m, v.reason) for n, m in masses.items()}
+        return out, {}, (f"{v.gravity_problem}; no mass is reported{quoted}",)
+    limit = plausibility.payload_limit(robot)
+
+    def judged(ms: dict[str, payload.MassEstimate]) -> dict[str, payload.MassEstimate]:
+        out = {}
+        for name, m in ms.items():
+            bad = plausibility.mass_problem(m.kg, m.std_kg, limit) if m.identifiable else ""
+            out[name] = _not_identifiable(m, f"implausible: {bad}") if bad else m
+        return out
+
+    return judged(masses), judged(masses_icl), ()
+
+
+def _not_identifiable(m: payload.MassEstimate, reason: str) -> payload.MassEstimate:
+    return payload.MassEstimate(m.name, math.nan, math.nan, False, reason, m.details)
+
+
 def _finish(
     log: SampledLog,
     robot: RobotModel,
@@ -835,12 +948,12 @@ def _finish(
     N = acc.ls.points
     cv = _covariance(acc.ls, acc.batches, setup.n)
     cond, cond_raw, weakest = _conditioning(acc.ls)
-    identifiable = bool(cv.ok and N >= MIN_WINDOWS and cond <= COND_MAX)
-    reason, advice = _advice(log, N, setup.win, identifiable, cond, weakest)
+    v = _verdict(log, robot, setup.win, acc.ls, cv, cond, weakest)
     theta = cv.theta if cv.ok else np.full(N_THETA, np.nan)
     extra = OFFSET_COLUMNS if tau_offsets else ()
     stack = StackData(acc.ls.S.copy(), acc.ls.b.copy(), N, extra, acc.ls.tss)
-    masses, masses_icl = _masses(theta, cv.cov, stack, acc.est, constants, identifiable, reason)
+    masses, masses_icl = _masses(theta, cv.cov, stack, acc.est, constants, v.fit_ok, v.reason)
+    masses, masses_icl, mass_warns = _judge_masses(masses, masses_icl, v, robot)
     residuals, r_rms = _residuals(acc, theta, setup.win)
     notes = setup.notes + _method_notes(setup, acc, cv, gains, tau_offsets)
     return LogEstimate(
@@ -851,8 +964,8 @@ def _finish(
         masses=masses,
         masses_icl=masses_icl,
         default_estimator=payload.DEFAULT_ESTIMATOR,
-        identifiable=identifiable,
-        advice=advice,
+        identifiable=v.identifiable,
+        advice=v.advice,
         lambda_min=setup.weight * float(np.linalg.eigvalsh(acc.S_theta)[0]),
         lambda_min_icl_stack=None if acc.est is None else float(acc.est.stack.lambda_min()),
         excitation_time=acc.excitation,
@@ -873,7 +986,7 @@ def _finish(
         history=_histories(acc, stack, constants),
         residuals=residuals,
         notes=tuple(notes),
-        warnings=tuple(setup.warns),
+        warnings=tuple(setup.warns) + v.warnings + mass_warns,
         log_path=log.path,
         urdf=robot.urdf_path,
         gravity=robot.gravity,

@@ -45,7 +45,8 @@ What :func:`read_log` does with imperfect logs (every action is reported in
 * torques beyond :data:`MAX_TORQUE_NM` (no excavator joint produces them: a scale or unit
   error), or a Savitzky–Golay window longer than the log's longest stretch:
   :class:`~rassor_pin.exceptions.LogError` with the numbers; :func:`check_torque_scale`
-  compares the torques with a URDF's effort limits and gravity torque (mN·m, kN·m);
+  (from :mod:`rassor_pin.estimation.plausibility`, which ``estimate_log`` calls) compares the
+  torques with a URDF's effort limits and gravity torque (mN·m, kN·m);
 * a folder, FIFO or device given as the log, or a binary file: :class:`LogError` saying so;
 * gaps longer than ``max_gap_s`` (default 0.2 s, the paper's window): the log is split there
   into segments; an integral window never spans a gap (segments shorter than needed are
@@ -80,14 +81,17 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..estimation.plausibility import EFFORT_FACTOR, TORQUE_SCALE_FACTOR, check_torque_scale
 from ..exceptions import LogError, input_file_problem
 
 __all__ = [
     "ANGLE_LIMIT_RAD",
     "COLUMNS",
+    "EFFORT_FACTOR",
     "OPTIONAL_COLUMNS",
     "RATE_LIMIT_RAD_S",
     "REQUIRED_COLUMNS",
+    "TORQUE_SCALE_FACTOR",
     "LogWarning",
     "RobotLog",
     "check_torque_scale",
@@ -151,8 +155,6 @@ OUTLIER_REL = 1e-6
 """... and further than this fraction of the signal's median magnitude (rounding)."""
 MAX_OUTLIER_FRACTION = 0.01
 """More outliers than this fraction of the rows is refused: the log is not spiky, it is wrong."""
-EFFORT_FACTOR = 10.0
-"""A joint's |τ| beyond this many times the URDF's effort limit is refused (a unit error)."""
 DEG = math.pi / 180.0
 
 
@@ -882,76 +884,6 @@ def _check_torque_magnitude(raw: _Signals, path: Path) -> None:
                 column=f"tau{j + 1}_Nm",
                 value=peak,
             )
-
-
-def check_torque_scale(
-    log: RobotLog,
-    effort_limit: Sequence[float],
-    gravity_torque: np.ndarray | None = None,
-) -> None:
-    """Refuse a log whose torques are not in N·m for this robot.
-
-    Args:
-        log: The log.
-        effort_limit: The URDF's joint effort limits [N·m], shape (2,) (a limit that is not
-            finite and > 0 is not checked).
-        gravity_torque: Optional: the model's gravity torque at the logged angles [N·m],
-            shape (n, 2); the log's typical |τ| is compared with its typical |G(q)|.
-
-    Raises:
-        LogError: a joint's 99th-percentile |τ| above EFFORT_FACTOR × its effort limit, or
-            the typical |τ| more than TORQUE_SCALE_FACTOR times off the typical |G(q)|, with
-            the factor and the unit it suggests.
-    """
-    limits = np.asarray(effort_limit, dtype=float).reshape(2)
-    for j in (0, 1):
-        typical = float(np.percentile(np.abs(log.tau[:, j]), 99.0))
-        lim = float(limits[j])
-        if math.isfinite(lim) and lim > 0 and typical > EFFORT_FACTOR * lim:
-            raise _error(
-                f"column 'tau{j + 1}_Nm': 99 % of |τ{j + 1}| reach {typical:.4g} N·m, "
-                f"{typical / lim:.3g} × the URDF's effort limit {lim:g} N·m"
-                f"{_milli_hint(typical, lim)}; the torques must be in N·m (or is it the wrong "
-                "URDF?)",
-                log.path,
-                column=f"tau{j + 1}_Nm",
-                value=typical,
-            )
-    if gravity_torque is None:
-        return
-    G = np.asarray(gravity_torque, dtype=float).reshape(-1, 2)
-    tau_typ = float(np.median(np.abs(log.tau[:, 0])))
-    g_typ = float(np.median(np.abs(G[:, 0])))
-    if g_typ > 0 and tau_typ > 0:
-        ratio = tau_typ / g_typ
-        if not 1 / TORQUE_SCALE_FACTOR <= ratio <= TORQUE_SCALE_FACTOR:
-            raise _error(
-                f"column 'tau1_Nm': the typical |τ1| {tau_typ:.4g} N·m is {ratio:.3g} × the "
-                f"URDF's gravity torque at the logged angles ({g_typ:.4g} N·m)"
-                f"{_scale_hint(ratio)}; the torques must be in N·m (or is it the wrong URDF, "
-                "gravity or q_offset?)",
-                log.path,
-                column="tau1_Nm",
-                value=tau_typ,
-            )
-
-
-TORQUE_SCALE_FACTOR = 30.0
-"""Largest accepted factor between a log's typical |τ1| and the model's typical |G1(q)|
-(a robot that holds its arm up applies about its gravity torque)."""
-
-
-def _milli_hint(typical: float, limit: float) -> str:
-    if typical / 1000.0 <= limit:
-        return f" (in mN·m? ÷ 1000 gives {typical / 1000:.4g} N·m, within the limit)"
-    return " (scaled, or corrupt?)"
-
-
-def _scale_hint(ratio: float) -> str:
-    for factor, unit in ((1000.0, "mN·m"), (1e-3, "kN·m"), (1e6, "µN·m")):
-        if 0.3 * factor <= ratio <= 3 * factor:
-            return f" (in {unit}? × {1 / factor:g} gives N·m)"
-    return ""
 
 
 def _signals(table: _Table, keep: np.ndarray, angles: str, rep: _Report) -> _Signals:

@@ -1,0 +1,259 @@
+"""Plausibility of a log and of what the estimate made of it, against the robot's URDF.
+
+Three kinds of check, each with a named tolerance:
+
+* **torque scale** (:func:`check_torque_scale`, before any work): a log whose torques are not
+  in N·m for this robot (mN·m, kN·m, a wrong URDF) is refused with the factor and the unit it
+  suggests: the 99th-percentile |τ| against the URDF's effort limits, and the typical |τ1|
+  against the model's gravity torque at the logged angles (:func:`gravity_torque`).
+* **θ̂ a physical arm** (:func:`theta_problem`): M(q) = [[p1 + 2 p3 c2, p2 + p3 c2],
+  [p2 + p3 c2, p2]] (eq. 2) is positive definite for every q2 iff p2 > 0 and
+  det M = (p1 − p2) p2 − p3² c2² > 0 for all c2 ∈ [−1, 1], i.e. (p1 − p2) p2 > p3² (which
+  with p2 > 0 also gives p1 > p2). Every rigid arm satisfies it: p1 − p2 = I1 + m2 a1²,
+  p2 = I2 and p3 = a1 h2, and h2² ≤ m2 I2 (Cauchy–Schwarz on the drum's mass distribution), so
+  p3² = a1² h2² ≤ (m2 a1²) I2 ≤ (p1 − p2) p2, with equality only for a massless arm and a
+  point-mass drum. p1 ≥ m2 a1² > 0 always.
+* **g** (:func:`gravity_problem`): p3 = a1 h2 and G2 = g h2 for any drum, so the fit implies
+  g = a1 Ĝ2 / p̂3 independently of the g given; a contradiction beyond its uncertainty and
+  :data:`GRAVITY_REL_TOL` means the log was recorded under another gravity (or the URDF's a1
+  is wrong).
+* **masses** (:func:`mass_problem`): within the URDF's plausible payload range
+  [0, :func:`payload_limit`] (beyond its uncertainty), and determined to better than
+  :data:`MASS_STD_FRACTION` of that range.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..dynamics.regressor import RegressorBlocks
+from ..exceptions import LogError
+from ..model.loading import RobotModel
+from ..model.validation import MAX_LINK_MASS_KG
+from ..params import I_G1, I_G2, I_P1, I_P2, I_P3
+
+if TYPE_CHECKING:
+    from .log import SampledLog
+
+__all__ = [
+    "EFFORT_FACTOR",
+    "GRAVITY_FREE_ESTIMATORS",
+    "GRAVITY_REL_TOL",
+    "GRAVITY_SIGMAS",
+    "MASS_SIGMAS",
+    "MASS_STD_FRACTION",
+    "PD_REL_TOL",
+    "PD_SIGMAS",
+    "TORQUE_SCALE_FACTOR",
+    "check_torque_scale",
+    "gravity_problem",
+    "gravity_torque",
+    "implied_gravity",
+    "mass_problem",
+    "payload_limit",
+    "theta_problem",
+]
+
+EFFORT_FACTOR = 10.0
+"""A joint's 99th-percentile |τ| above this multiple of its URDF effort limit is refused."""
+TORQUE_SCALE_FACTOR = 30.0
+"""Largest accepted factor between a log's typical |τ1| and the model's typical |G1(q)|
+(a robot that holds its arm up applies about its gravity torque)."""
+MAX_GRAVITY_SAMPLES = 20000
+"""Rows (evenly spaced) at which the gravity torque is evaluated for the scale check."""
+PD_SIGMAS = 3.0
+"""A violation of M(q) > 0 by θ̂ is forgiven only within this many σ (from θ's covariance) ..."""
+PD_REL_TOL = 1e-3
+"""... and within this fraction of p̂1 (for p2) or p̂1² (for det M): the noise of a massless
+arm with a point-mass drum, whose det M is 0 (measured on the shipped robot: det M / p1² =
+0.02 with σ 6e-7 on a clean 10 s log)."""
+GRAVITY_SIGMAS = 5.0
+"""The fit's g = a1 Ĝ2 / p̂3 contradicts the given g when further than this many σ ..."""
+GRAVITY_REL_TOL = 0.05
+"""... and further than this fraction of g (lunar 1.62 vs 1.65 passes; Earth vs Moon is a
+factor 6; measured on clean logs: 1e-6 relative, σ 4e-6)."""
+MASS_SIGMAS = 3.0
+"""A mass outside [0, payload_limit] by more than this many of its σ is implausible."""
+MASS_STD_FRACTION = 0.1
+"""A mass whose σ exceeds this fraction of [0, payload_limit] is not determined by the data."""
+GRAVITY_FREE_ESTIMATORS = ("eq17_p3", "inertia")
+"""Estimators of :mod:`rassor_pin.estimation.payload` that do not use g."""
+
+
+# --- torque scale ---------------------------------------------------------------------------
+
+
+def gravity_torque(log: SampledLog, robot: RobotModel, blocks: RegressorBlocks) -> np.ndarray:
+    """The URDF's gravity torque G(q) at (at most MAX_GRAVITY_SAMPLES of) the logged angles
+    [N·m], shape (m, 2)."""
+    q = np.asarray(log.q)
+    stride = max(1, -(-q.shape[0] // MAX_GRAVITY_SAMPLES))
+    _, grav = blocks(q[::stride])
+    return np.asarray(grav @ robot.theta[I_G1 : I_G2 + 1])
+
+
+def check_torque_scale(
+    log: SampledLog,
+    effort_limit: Sequence[float] | np.ndarray,
+    gravity_torque: np.ndarray | None = None,
+) -> None:
+    """Refuse a log whose torques are not in N·m for this robot.
+
+    Args:
+        log: The log.
+        effort_limit: The URDF's joint effort limits [N·m], shape (2,) (a limit that is not
+            finite and > 0 is not checked).
+        gravity_torque: Optional: the model's gravity torque at the logged angles [N·m],
+            shape (m, 2); the log's typical |τ| is compared with its typical |G(q)|.
+
+    Raises:
+        LogError: a joint's 99th-percentile |τ| above EFFORT_FACTOR × its effort limit, or
+            the typical |τ1| more than TORQUE_SCALE_FACTOR times off the typical |G1(q)|, with
+            the factor and the unit it suggests.
+    """
+    tau = np.asarray(log.tau)
+    limits = np.asarray(effort_limit, dtype=float).reshape(2)
+    for j in (0, 1):
+        typical = float(np.percentile(np.abs(tau[:, j]), 99.0))
+        lim = float(limits[j])
+        if math.isfinite(lim) and lim > 0 and typical > EFFORT_FACTOR * lim:
+            raise LogError(
+                f"column 'tau{j + 1}_Nm': 99 % of |τ{j + 1}| reach {typical:.4g} N·m, "
+                f"{typical / lim:.3g} × the URDF's effort limit {lim:g} N·m"
+                f"{_milli_hint(typical, lim)}; the torques must be in N·m (or is it the wrong "
+                "URDF?)",
+                log.path,
+                f"tau{j + 1}_Nm",
+                None,
+                typical,
+            )
+    if gravity_torque is None:
+        return
+    G = np.asarray(gravity_torque, dtype=float).reshape(-1, 2)
+    tau_typ = float(np.median(np.abs(tau[:, 0])))
+    g_typ = float(np.median(np.abs(G[:, 0])))
+    if g_typ > 0 and tau_typ > 0:
+        ratio = tau_typ / g_typ
+        if not 1 / TORQUE_SCALE_FACTOR <= ratio <= TORQUE_SCALE_FACTOR:
+            raise LogError(
+                f"column 'tau1_Nm': the typical |τ1| {tau_typ:.4g} N·m is {ratio:.3g} × the "
+                f"URDF's gravity torque at the logged angles ({g_typ:.4g} N·m)"
+                f"{_scale_hint(ratio)}; the torques must be in N·m (or is it the wrong URDF, "
+                "gravity or q_offset?)",
+                log.path,
+                "tau1_Nm",
+                None,
+                tau_typ,
+            )
+
+
+def _milli_hint(typical: float, limit: float) -> str:
+    if typical / 1000.0 <= limit:
+        return f" (in mN·m? ÷ 1000 gives {typical / 1000:.4g} N·m, within the limit)"
+    return " (scaled, or corrupt?)"
+
+
+def _scale_hint(ratio: float) -> str:
+    for factor, unit in ((1000.0, "mN·m"), (1e-3, "kN·m"), (1e6, "µN·m")):
+        if 0.3 * factor <= ratio <= 3 * factor:
+            return f" (in {unit}? × {1 / factor:g} gives N·m)"
+    return ""
+
+
+# --- θ̂ and g --------------------------------------------------------------------------------
+
+
+def _std(grad: np.ndarray, cov: np.ndarray) -> float:
+    """First-order σ of a function of θ with gradient ``grad`` (0 if the covariance is NaN)."""
+    var = float(grad @ cov @ grad)
+    return math.sqrt(var) if math.isfinite(var) and var > 0 else 0.0
+
+
+def theta_problem(theta: np.ndarray, cov: np.ndarray) -> str:
+    """Why θ̂ is not a physical arm (M(q) not positive definite for some q2), or ``""``."""
+    p1, p2, p3 = (float(theta[i]) for i in (I_P1, I_P2, I_P3))
+    shown = f"θ̂ has p1 = {p1:.4g}, p2 = {p2:.4g}, p3 = {p3:.4g} kg·m²"
+    if not p1 > 0:
+        return f"{shown}: p1 ≤ 0, which no arm has (p1 ≥ m2 a1²)"
+    g_p2 = np.zeros(theta.size)
+    g_p2[I_P2] = 1.0
+    if p2 <= 0 and not _forgiven(p2, _std(g_p2, cov), p1):
+        return f"{shown}: p2 = I2 ≤ 0, so M(q) is not positive definite"
+    det = (p1 - p2) * p2 - p3**2
+    g_det = np.zeros(theta.size)
+    g_det[[I_P1, I_P2, I_P3]] = (p2, p1 - 2 * p2, -2 * p3)
+    if det <= 0 and not _forgiven(det, _std(g_det, cov), p1**2):
+        return (
+            f"{shown}: (p1 − p2) p2 − p3² = {det:.3g} ≤ 0, so M(q) is not positive definite "
+            "for every drum angle"
+        )
+    return ""
+
+
+def _forgiven(margin: float, std: float, scale: float) -> bool:
+    """A small violation within the noise (a degenerate but physical arm)."""
+    return -margin <= PD_SIGMAS * std and -margin <= PD_REL_TOL * scale
+
+
+def implied_gravity(theta: np.ndarray, cov: np.ndarray, a1: float) -> tuple[float, float]:
+    """(g, σ) implied by the fit: a1 Ĝ2 / p̂3 [m/s²] (NaN if p̂3 = 0)."""
+    p3, G2 = float(theta[I_P3]), float(theta[I_G2])
+    if p3 == 0 or not math.isfinite(p3):
+        return math.nan, math.nan
+    grad = np.zeros(theta.size)
+    grad[I_G2], grad[I_P3] = a1 / p3, -a1 * G2 / p3**2
+    return a1 * G2 / p3, _std(grad, cov)
+
+
+def gravity_problem(theta: np.ndarray, cov: np.ndarray, robot: RobotModel) -> str:
+    """Why the given g contradicts the fit's own a1 Ĝ2 / p̂3, or ``""``."""
+    g = robot.gravity
+    g_fit, std = implied_gravity(theta, cov, robot.constants.a1)
+    if not math.isfinite(g_fit):
+        return ""
+    off = abs(g_fit - g)
+    if off <= GRAVITY_SIGMAS * std or off <= GRAVITY_REL_TOL * g:
+        return ""
+    return (
+        f"the fit implies g = a1·Ĝ2/p̂3 = {g_fit:.4g} ± {std:.2g} m/s², but g = {g:g} m/s² was "
+        f"given: pass --gravity {g_fit:.3g} (the gravity the log was recorded under), or check "
+        "the URDF's arm length a1"
+    )
+
+
+# --- masses ---------------------------------------------------------------------------------
+
+
+def payload_limit(robot: RobotModel) -> float:
+    """The heaviest regolith [kg] the arm's effort limit can hold with the arm horizontal:
+    effort1 = g (m1 lc1 + (m_ex + m) a1) (the drum's own lever arm left out, so this is an upper
+    bound); :data:`MAX_LINK_MASS_KG` if the URDF gives no usable limit."""
+    c = robot.constants
+    effort = float(robot.effort_limit[0])
+    if not (math.isfinite(effort) and effort > 0 and c.a1 > 0 and c.g > 0):
+        return MAX_LINK_MASS_KG
+    m_max = (effort / c.g - c.m1_lc1) / c.a1 - c.m_ex
+    return m_max if m_max > 0 else MAX_LINK_MASS_KG
+
+
+def mass_problem(kg: float, std_kg: float, limit: float) -> str:
+    """Why a regolith mass is not plausible (outside [0, limit] or too uncertain), or ``""``."""
+    std = std_kg if math.isfinite(std_kg) else 0.0
+    shown = f"{kg:.4g} ± {std:.2g} kg"
+    if kg < -MASS_SIGMAS * std:
+        return f"{shown} is negative beyond its uncertainty"
+    if kg > limit + MASS_SIGMAS * std:
+        return (
+            f"{shown} is more than the {limit:.4g} kg the URDF's joint-1 effort limit can hold "
+            "with the arm horizontal"
+        )
+    if std > MASS_STD_FRACTION * limit:
+        return (
+            f"{shown}: σ is more than {MASS_STD_FRACTION:g} of the plausible range "
+            f"0–{limit:.4g} kg"
+        )
+    return ""
