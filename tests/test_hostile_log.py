@@ -16,6 +16,13 @@ from test_hostile_urdf import refused, snapshot
 
 from rassor_pin.cli import main
 from rassor_pin.control.trajectory import paper_trajectory
+from rassor_pin.estimation.log import estimate_log
+from rassor_pin.estimation.plausibility import (
+    MASS_STD_FRACTION,
+    mass_problem,
+    payload_limit,
+    theta_problem,
+)
 from rassor_pin.exceptions import LogError
 from rassor_pin.io.datalog import (
     MAX_TORQUE_NM,
@@ -249,3 +256,159 @@ def test_log_with_a_byte_order_mark_is_read(capfd, tmp_path, base_csv):
     path.write_bytes(b"\xef\xbb\xbf" + base_csv.encode("utf-8"))
     result, _ = estimate_ok(capfd, tmp_path, ["estimate", str(path), *FAST])
     assert result["identifiable"] is True
+
+
+# --- what the estimate makes of the log: plausibility against the URDF -----------------------
+
+
+def test_torques_in_mNm_are_refused_by_estimate(capfd, tmp_path, base_csv):
+    def milli(data, header):
+        data[:, header.index("tau1_Nm")] *= 1000
+        data[:, header.index("tau2_Nm")] *= 1000
+
+    path = write(tmp_path, edit_rows(base_csv, milli))
+    refused(
+        capfd,
+        tmp_path,
+        ["estimate", str(path), *FAST],
+        "column 'tau1_Nm'",
+        "effort limit 80 N·m",
+        "in mN·m? ÷ 1000 gives",
+    )
+
+
+def test_torques_in_kNm_are_refused_by_estimate(capfd, tmp_path, base_csv):
+    def kilo(data, header):
+        data[:, header.index("tau1_Nm")] /= 1000
+        data[:, header.index("tau2_Nm")] /= 1000
+
+    path = write(tmp_path, edit_rows(base_csv, kilo))
+    refused(capfd, tmp_path, ["estimate", str(path), *FAST], "gravity torque", "in kN·m? × 1000")
+
+
+@pytest.fixture(scope="module")
+def earth_csv(tmp_path_factory) -> str:
+    earth = load_model(gravity=EARTH_GRAVITY, with_geometry=False)
+    run = simulate(earth, paper_trajectory(), duration=DURATION_S)
+    path = write_log(run, tmp_path_factory.mktemp("earth") / "log.csv")
+    return path.read_text(encoding="utf-8")
+
+
+EARTH_GRAVITY = 9.81
+"""g of the Earth-made log [m/s²]."""
+
+
+@pytest.mark.parametrize(
+    ("which", "given", "implied"), [("earth", None, "9.81"), ("moon", "9.81", "1.65")]
+)
+def test_the_wrong_gravity_is_named_and_no_mass_reported(
+    capfd, tmp_path, base_csv, earth_csv, which, given, implied
+):
+    """A log recorded under one g, estimated with another (the default is lunar)."""
+    path = write(tmp_path, earth_csv if which == "earth" else base_csv)
+    extra = [] if given is None else ["--gravity", given]
+    result, err = estimate_ok(capfd, tmp_path, ["estimate", str(path), *FAST, *extra])
+    assert result["identifiable"] is False and result["m_reg_hat_kg"] is None, result
+    given_g = "1.65" if given is None else given
+    assert f"the fit implies g = a1·Ĝ2/p̂3 = {implied}" in err, err
+    assert f"g = {given_g} m/s² was given: pass --gravity {implied}" in err, err
+    assert "the estimators that do not use g give eq17_p3 " in err, err
+    assert all(not m["identifiable"] for m in result["estimators"].values()), result["estimators"]
+
+
+def test_the_wrong_gravity_text_says_not_identifiable(capfd, tmp_path, earth_csv):
+    path = write(tmp_path, earth_csv)
+    before = snapshot(tmp_path)
+    status = main(["estimate", str(path), "--no-icl", "--no-figures", "--quiet"])
+    out, err = capfd.readouterr()
+    assert status == 0 and "Traceback" not in err, err
+    assert "regolith mass: NOT IDENTIFIABLE (the fit contradicts the given g = 1.65" in out, out
+    assert "pass --gravity 9.81" in out, out
+    assert snapshot(tmp_path) == before
+
+
+def test_many_spikes_kept_give_no_mass(tmp_path, robot, base_csv):
+    """5 % of the rows spiked to 500 N·m and kept (outliers='keep'): θ̂ has p1 = −160."""
+    rng = np.random.default_rng(3)
+
+    def spikes(data, header):
+        rows = rng.choice(np.arange(10, data.shape[0] - 10), size=data.shape[0] // 20)
+        data[rows, header.index("tau2_Nm")] = 500.0
+
+    path = write(tmp_path, edit_rows(base_csv, spikes))
+    log = read_log(path, outliers="keep")
+    e = estimate_log(log, robot, run_icl=False)
+    assert e.theta_ls[0] < 0, e.theta_ls
+    assert not e.identifiable and not e.mass.identifiable, e.mass
+    assert not any(m.identifiable for m in e.masses.values()), e.masses
+    assert "not a physical arm" in e.advice and "M(q) is not positive definite" in e.advice
+    assert any("no mass is reported" in w for w in e.warnings), e.warnings
+    assert "NOT IDENTIFIABLE" in e.text()
+
+
+HEAVY_REGOLITH_KG = 200.0
+"""A regolith mass beyond what the shipped URDF's 80 N·m joint 1 can hold on the Moon with the
+arm horizontal (151.6 kg)."""
+
+
+def test_a_mass_the_urdf_cannot_lift_is_not_reported(capfd, tmp_path, robot):
+    run = simulate(
+        robot.with_regolith_mass(HEAVY_REGOLITH_KG), paper_trajectory(), duration=DURATION_S
+    )
+    path = write_log(run, tmp_path / "heavy.csv")
+    result, _ = estimate_ok(capfd, tmp_path, ["estimate", str(path), *FAST])
+    assert result["m_reg_hat_kg"] is None and result["identifiable"] is False, result
+    reason = result["estimators"]["physical"]["reason"]
+    assert reason.startswith("implausible: 200 ± ") and "151.6 kg" in reason, reason
+
+
+# --- the plausibility rules themselves -------------------------------------------------------
+
+
+def test_theta_problem_is_the_positive_definiteness_of_M(robot):
+    """p2 > 0 and (p1 − p2) p2 > p3²: M(q) > 0 for every q2 (checked on a grid of q2)."""
+    from rassor_pin.dynamics.paper import inertia_matrix
+
+    th = robot.theta.copy()
+    cov = np.zeros((9, 9))
+    assert theta_problem(th, cov) == ""
+    p1, p2 = th[0], th[1]
+    grid = np.linspace(-np.pi, np.pi, 721)
+    for p3, expect_ok in ((0.99 * np.sqrt((p1 - p2) * p2), True), (1.01 * th[2] * 2, False)):
+        bad = th.copy()
+        bad[2] = p3
+        pd = all(np.linalg.eigvalsh(inertia_matrix(bad, np.array([0.0, c])))[0] > 0 for c in grid)
+        assert pd == expect_ok and (theta_problem(bad, cov) == "") == expect_ok, p3
+    for i, v, words in ((0, -1.0, "p1 ≤ 0"), (1, -0.01, "p2 = I2 ≤ 0")):
+        bad = th.copy()
+        bad[i] = v
+        assert words in theta_problem(bad, cov)
+
+
+def test_a_degenerate_arm_within_its_noise_is_forgiven(robot):
+    """det M = 0 (massless arm, point drum) crossed by less than 3 σ and PD_REL_TOL."""
+    th = robot.theta.copy()
+    p1, p2 = th[0], th[1]
+    th[2] = np.sqrt((p1 - p2) * p2) * (1 + 1e-7)  # det M ≈ −1e-8
+    sd = 1e-5
+    cov = np.diag([sd**2] * 3 + [0.0] * 6)
+    assert theta_problem(th, cov) == ""
+    assert "not positive definite" in theta_problem(th, np.zeros((9, 9)))
+
+
+def test_mass_problem_names_the_range_and_the_uncertainty():
+    limit = 150.0
+    assert mass_problem(3.0, 0.01, limit) == ""
+    assert mass_problem(-0.01, 0.01, limit) == ""  # within its uncertainty of 0
+    assert "negative" in mass_problem(-1.0, 0.01, limit)
+    assert "more than the 150 kg" in mass_problem(200.0, 1.0, limit)
+    assert f"more than {MASS_STD_FRACTION:g} of the plausible range" in mass_problem(
+        3.0, 0.2 * limit, limit
+    )
+
+
+def test_payload_limit_is_what_joint_1_holds_horizontal(robot):
+    c = robot.constants
+    m = payload_limit(robot)
+    g_torque = c.g * (c.m1_lc1 + (c.m_ex + m) * c.a1)
+    assert g_torque == pytest.approx(robot.effort_limit[0], rel=1e-12)

@@ -863,7 +863,8 @@ def _verdict(
     if not ok:
         return _Verdict(False, False, reason, advice)
     theta = _theta_with_offsets(ls, cv.theta)
-    bad = plausibility.theta_problem(theta, cv.cov)
+    label = "θ̂" if theta is cv.theta else "θ̂ (fitted with the torque offsets)"
+    bad = plausibility.theta_problem(theta, cv.cov, label)
     if bad:
         what = f"the least-squares fit is not a physical arm ({bad})"
         return _Verdict(
@@ -912,8 +913,7 @@ def _judge_masses(
             if name in plausibility.GRAVITY_FREE_ESTIMATORS and m.identifiable
         ]
         quoted = (
-            f"; the estimators that do not use g give {', '.join(free)} (right if the URDF's "
-            "a1 is)"
+            f"; the estimators that do not use g give {', '.join(free)} (right if the URDF's a1 is)"
             if free
             else ""
         )

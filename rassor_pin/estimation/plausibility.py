@@ -173,12 +173,12 @@ def _std(grad: np.ndarray, cov: np.ndarray) -> float:
     return math.sqrt(var) if math.isfinite(var) and var > 0 else 0.0
 
 
-def theta_problem(theta: np.ndarray, cov: np.ndarray) -> str:
+def theta_problem(theta: np.ndarray, cov: np.ndarray, label: str = "θ̂") -> str:
     """Why θ̂ is not a physical arm (M(q) not positive definite for some q2), or ``""``."""
     p1, p2, p3 = (float(theta[i]) for i in (I_P1, I_P2, I_P3))
-    shown = f"θ̂ has p1 = {p1:.4g}, p2 = {p2:.4g}, p3 = {p3:.4g} kg·m²"
+    shown = f"{label} has p1 = {p1:.4g}, p2 = {p2:.4g}, p3 = {p3:.4g} kg·m²"
     if not p1 > 0:
-        return f"{shown}: p1 ≤ 0, which no arm has (p1 ≥ m2 a1²)"
+        return f"{shown}: p1 ≤ 0 (no arm has it: p1 ≥ m2 a1²), so M(q) is not positive definite"
     g_p2 = np.zeros(theta.size)
     g_p2[I_P2] = 1.0
     if p2 <= 0 and not _forgiven(p2, _std(g_p2, cov), p1):
@@ -253,7 +253,6 @@ def mass_problem(kg: float, std_kg: float, limit: float) -> str:
         )
     if std > MASS_STD_FRACTION * limit:
         return (
-            f"{shown}: σ is more than {MASS_STD_FRACTION:g} of the plausible range "
-            f"0–{limit:.4g} kg"
+            f"{shown}: σ is more than {MASS_STD_FRACTION:g} of the plausible range 0–{limit:.4g} kg"
         )
     return ""
