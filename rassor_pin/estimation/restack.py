@@ -12,25 +12,64 @@ points, same weights; to rounding).
 
 The replay is vectorized (:class:`~rassor_pin.dynamics.regressor.RegressorBlocks`, the same
 blocks as :meth:`rassor_pin.dynamics.regressor.Regressor.basis`), the rest in numpy.
+
+**Logs without a rate sensor** (an encoder's quantized angles, q̇ differentiated) are replayed
+with a velocity-free formulation instead (:func:`weighted_window_data`): each window is
+weighted by a Hann window w(σ) that vanishes at both ends and integrated by parts,
+
+    ∫ w τ dσ = −∫ ẇ M(q) q̇ dσ + ∫ w Y4(q, q̇) dσ,
+
+so there is no boundary momentum M(q) q̇ at the window's ends, and the terms linear in q̇
+(−ẇ M(q) q̇ and F_v q̇) are Stieltjes sums Σ f(q̄_j) Δq_j over the measured position
+increments: no differentiation, no errors in variables (a quantization error e of q enters
+as −Σ Δf_j e_j, second order). Only the Coriolis term of the drum's row, p3 sin q2 (q̇1² +
+q̇1 q̇2), and the Coulomb signs need a rate: the zero-phase Savitzky–Golay rate of
+:mod:`rassor_pin.estimation.smoothing`. Its error is the plant's real high-frequency jitter
+(the controller's k r feeds the differentiated, quantized q̇ back into τ), which the smoother
+cannot see; its size is estimated from the torque (the high-pass part of ∫ M(q)⁻¹ τ dσ with
+the empty arm's M from the URDF), and a joint's row is dropped from a window when the smoothed
+|q̇| comes within :data:`DEADBAND_K` of that size of 0 anywhere in it (a dead band around the
+reversals, where the plant's Coulomb sign flips with the jitter).
 """
 
 from __future__ import annotations
 
 from typing import Protocol
 
+import math
+
 import numpy as np
 
-from ..control.icl import StackData, StackPolicy, is_excited, mask_reversals, window_batch
+from ..control.icl import StackData, StackPolicy, is_excited, window_batch
 from ..dynamics.regressor import RegressorBlocks, batch_regressors
 from ..model.loading import RobotModel
+from ..params import KnownConstants
+from . import smoothing
 
 __all__ = [
     "DRIFT_COLUMNS",
     "OFFSET_COLUMNS",
     "MeasuredRun",
+    "VELOCITY_MODES",
+    "empty_arm_theta",
+    "hann_kernels",
+    "is_quantized",
     "rebuild_stack",
+    "torque_jitter",
+    "weighted_window_data",
     "window_data",
 ]
+
+VELOCITY_MODES = ("auto", "measured", "integrated")
+"""How :func:`rebuild_stack` uses the rates: the logged q̇ in the boundary formulation
+(``"measured"``), the velocity-free formulation (``"integrated"``), or the latter when q_meas
+is quantized or there is no q̇ (``"auto"``)."""
+HANN_WINDOW_S = 0.4
+"""Length of the Hann-weighted windows of the velocity-free formulation [s]."""
+DEADBAND_K = 1.0
+"""Dead band around q̇ = 0, in units of the estimated rate jitter (see the module doc)."""
+QUANTUM_TOL = 1e-6
+"""Relative tolerance to which the angle increments of a quantized log are whole counts."""
 
 
 class _StackGains(Protocol):
@@ -89,55 +128,212 @@ def window_data(result: MeasuredRun) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return ks, calY, calT, rev
 
 
-def rebuild_stack(result: MeasuredRun, *, offsets: bool = True, drift: bool = False) -> StackData:
+def rebuild_stack(
+    result: MeasuredRun,
+    *,
+    offsets: bool = True,
+    drift: bool = False,
+    velocity: str = "auto",
+    online: bool = False,
+) -> StackData:
     """The history stack of a run, rebuilt from its measured log, with nuisance columns.
 
     Args:
         result: A :class:`~rassor_pin.sim.simulation.SimulationResult` (or anything with ``robot``,
-            ``gains``, ``rate``, ``t``, ``q_meas``, ``dq_meas``, ``tau_meas``).
+            ``gains``, ``rate``, ``t``, ``q_meas``, ``dq_meas``, ``tau_meas``; ``dq_meas`` may
+            be ``None`` for a log without rates).
         offsets: Append a constant torque-offset column per joint [N·m].
         drift: Append a linear torque-drift column per joint [N·m/s].
+        velocity: One of :data:`VELOCITY_MODES`.
+        online: Velocity-free formulation only: leave out the windows whose smoothed state
+            needs samples after the end of the log (what an online estimator with the lag of
+            :class:`~rassor_pin.estimation.smoothing.FixedLagSmoother` has at that time).
 
     Returns:
         S, b over 9 + k columns; ``extra`` names the k nuisance columns.
+
+    Raises:
+        ValueError: an unknown ``velocity``, or ``"measured"`` without rates.
     """
+    if velocity not in VELOCITY_MODES:
+        raise ValueError(f"velocity = {velocity!r} must be one of {VELOCITY_MODES}")
+    dq = getattr(result, "dq_meas", None)
+    if velocity == "measured" and dq is None:
+        raise ValueError("velocity = 'measured' needs the log's rates (dq_meas is None)")
+    integrated = velocity == "integrated" or (
+        velocity == "auto" and (dq is None or is_quantized(result.q_meas))
+    )
     policy = result.gains.policy
     h = 1.0 / float(result.rate)
-    nw = round(result.gains.window / h)
-    ks, calY, calT, rev = window_data(result)
-    rows = np.ones((ks.size, 2), dtype=bool)
-    if policy.skips_reversals:
-        calY, calT, rows, keep = mask_reversals(calY, calT, rev)
-        ks, calY, calT, rows = ks[keep], calY[keep], calT[keep], rows[keep]
-    weight = policy.weight(h)
-    if policy.freezes and ks.size:
-        last = _freeze_index(calY, weight, policy.lambda_stop)
-        if last is not None:
-            ks, calY, calT, rows = (
-                ks[: last + 1],
-                calY[: last + 1],
-                calT[: last + 1],
-                rows[: last + 1],
-            )
-    extra: tuple[str, ...] = ()
-    cols = [calY]
-    m = ks.size
-    if offsets:
-        extra += OFFSET_COLUMNS
-        cols.append(np.eye(2)[None] * (nw * h) * rows[:, :, None])
-    if drift:
-        extra += DRIFT_COLUMNS
+    if integrated:
+        ks, calY, calT, rows, wsum, tint = weighted_window_data(result, online=online)
+    else:
+        nw = round(result.gains.window / h)
+        ks, calY, calT, rev = window_data(result)
+        rows = np.ones((ks.size, 2), dtype=bool)
+        if policy.skips_reversals:
+            rows = rev == 0
+        wsum = np.full(ks.size, nw * h)
         t = np.asarray(result.t, dtype=float)
         ct = np.concatenate([[0.0], np.cumsum(t)])
         # τ_meas[j] is read at t_j and held over [t_{j−1}, t_j]: ∫ σ dσ ≈ h Σ t_j (exact for
         # the sensor model's drift d t_j).
         tint = h * (ct[ks + 1] - ct[ks + 1 - nw])
+    calY, calT = calY * rows[:, :, None], calT * rows
+    keep = rows.any(axis=1)
+    ks, calY, calT, rows, wsum, tint = (x[keep] for x in (ks, calY, calT, rows, wsum, tint))
+    weight = policy.weight(h)
+    if policy.freezes and ks.size:
+        last = _freeze_index(calY, weight, policy.lambda_stop)
+        if last is not None:
+            ks, calY, calT, rows, wsum, tint = (
+                x[: last + 1] for x in (ks, calY, calT, rows, wsum, tint)
+            )
+    return _stack(calY, calT, rows, wsum, tint, weight, offsets, drift)
+
+
+def _stack(
+    calY: np.ndarray,
+    calT: np.ndarray,
+    rows: np.ndarray,
+    wsum: np.ndarray,
+    tint: np.ndarray,
+    weight: float,
+    offsets: bool,
+    drift: bool,
+) -> StackData:
+    """S, b of the kept windows with the offset (∫ w dσ) and drift (∫ w σ dσ) columns."""
+    extra: tuple[str, ...] = ()
+    cols = [calY]
+    if offsets:
+        extra += OFFSET_COLUMNS
+        cols.append(np.eye(2)[None] * wsum[:, None, None] * rows[:, :, None])
+    if drift:
+        extra += DRIFT_COLUMNS
         cols.append(np.eye(2)[None] * tint[:, None, None] * rows[:, :, None])
     Ya = np.concatenate(cols, axis=2)
     S = weight * np.einsum("pri,prj->ij", Ya, Ya)
     b = weight * np.einsum("pri,pr->i", Ya, calT)
     tss = weight * float(np.einsum("pr,pr->", calT, calT))
-    return StackData(S, b, int(m), extra, tss, weight)
+    return StackData(S, b, int(calY.shape[0]), extra, tss, weight)
+
+
+def is_quantized(q: np.ndarray) -> bool:
+    """Whether every angle increment of a log is a whole number of one count per joint (an
+    encoder's readings), the count being the smallest nonzero |Δq|."""
+    d = np.abs(np.diff(np.asarray(q, dtype=float), axis=0))
+    for j in range(d.shape[1]):
+        nz = d[:, j][d[:, j] > 0]
+        if nz.size < 2:
+            continue
+        c = float(nz.min())
+        r = nz / c
+        if np.max(np.abs(r - np.round(r))) > QUANTUM_TOL * max(1.0, float(r.max())):
+            return False
+    return bool(np.any(d > 0))
+
+
+def empty_arm_theta(constants: KnownConstants) -> np.ndarray:
+    """θ of the arm with the empty drum (no regolith, no friction), from the URDF's known
+    constants: the model the rate-jitter estimate uses."""
+    from .payload import physical_map
+
+    A, c = physical_map(constants)
+    phi = np.array([constants.m_ex, constants.drum_first_moment, constants.drum_inertia, 0, 0, 0, 0])
+    return A @ phi + c
+
+
+def inertia_matrices(theta: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """M(q) of eq. (2) for many drum angles q2 [rad], shape (n, 2, 2)."""
+    p1, p2, p3 = float(theta[0]), float(theta[1]), float(theta[2])
+    c = np.cos(np.asarray(q2, dtype=float))
+    M = np.empty((c.size, 2, 2))
+    M[:, 0, 0] = p1 + 2.0 * p3 * c
+    M[:, 0, 1] = M[:, 1, 0] = p2 + p3 * c
+    M[:, 1, 1] = p2
+    return M
+
+
+def torque_jitter(
+    theta: np.ndarray, q: np.ndarray, tau_interval: np.ndarray, h: float, half: int
+) -> np.ndarray:
+    """The rate the applied torque drives faster than a Savitzky–Golay smoother over 2·half + 1
+    samples follows: the high-pass part of ∫ M(q)⁻¹ τ dσ, shape (n, 2) [rad/s].
+
+    At those frequencies the arm is inertia-dominated, so this is the plant's jitter about
+    the smoothed rate (to the error of M(θ) and of the neglected slow terms).
+    """
+    from scipy.signal import savgol_filter
+
+    M = inertia_matrices(theta, q[:-1, 1])
+    acc = np.linalg.solve(M, np.asarray(tau_interval, dtype=float)[:, :, None])[:, :, 0]
+    I0 = np.concatenate([np.zeros((1, 2)), np.cumsum(acc * h, axis=0)])
+    m = min(2 * half + 1, I0.shape[0] - (1 - I0.shape[0] % 2))
+    return I0 - savgol_filter(I0, m, smoothing.DEFAULT_ORDER, axis=0, mode="interp")
+
+
+def hann_kernels(n: int, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-period weights of the Hann window w(s) = sin²(π s / (n h)) over n periods:
+    W_i = ∫ w over period i (exact) and D_i = w(s_{i+1}) − w(s_i), shapes (n,)."""
+    T = n * h
+    s = np.arange(n + 1) * h
+    w = np.sin(math.pi * s / T) ** 2
+    W = 0.5 * h - T / (4.0 * math.pi) * np.diff(np.sin(2.0 * math.pi * s / T))
+    return W, np.diff(w)
+
+
+def _correlate(x: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """Σ_i kernel_i x_{m+i} for every m with the whole kernel inside x (axis 0)."""
+    from scipy.signal import fftconvolve
+
+    flat = x.reshape(x.shape[0], -1)
+    out = fftconvolve(flat, kernel[::-1, None], mode="valid", axes=0)
+    return out.reshape(out.shape[0], *x.shape[1:])
+
+
+def weighted_window_data(
+    result: MeasuredRun,
+    *,
+    window_s: float = HANN_WINDOW_S,
+    lag_s: float = smoothing.DEFAULT_LAG_S,
+    online: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The velocity-free ICL data of a log (see the module doc).
+
+    Returns:
+        (k, calY, calT, rows, wsum, tint): window-end samples (m,), 𝒴 (m, 2, 9), 𝒯 = ∫ w τ
+        (m, 2), the rows outside the dead band (m, 2), ∫ w dσ (m,) and ∫ w σ dσ (m,).
+    """
+    h = 1.0 / float(result.rate)
+    n = max(4, round(window_s / h))
+    q = np.asarray(result.q_meas, dtype=float)
+    t = np.asarray(result.t, dtype=float)
+    tau = np.asarray(result.tau_meas, dtype=float)[1:]  # interval j → j + 1
+    _, v, _ = smoothing.smooth_log(t, q, lag_s=lag_s)
+    half = max(round(lag_s / h), 2)
+    qb, dq, vb = 0.5 * (q[:-1] + q[1:]), np.diff(q, axis=0), 0.5 * (v[:-1] + v[1:])
+    inertial, gravity = RegressorBlocks(result.robot)(qb)
+    Pm, _ = batch_regressors(inertial, gravity, dq)  # M(q̄) Δq
+    _, R = batch_regressors(inertial, gravity, vb)  # Coriolis and gravity; then F_v, F_s
+    R[:, 0, 5], R[:, 1, 6] = dq[:, 0] / h, dq[:, 1] / h
+    R[:, 0, 7], R[:, 1, 8] = np.sign(vb[:, 0]), np.sign(vb[:, 1])
+    W, D = hann_kernels(n, h)
+    calY = _correlate(R, W) - _correlate(Pm, D / h)
+    calT = _correlate(tau, W)
+    ks = np.arange(n, q.shape[0])
+    jit = torque_jitter(empty_arm_theta(result.robot.constants), q, tau, h, half)
+    c2 = np.cumsum(jit**2, axis=0) / np.arange(1, jit.shape[0] + 1)[:, None]
+    band = DEADBAND_K * np.sqrt(c2[np.minimum(ks + half, q.shape[0] - 1)])  # causal at lag L
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    vmin = sliding_window_view(np.abs(vb), n, axis=0).min(axis=-1)
+    rows = vmin > band
+    tint = _correlate(t[1:], W)
+    wsum = np.full(ks.size, float(W.sum()))
+    if online:
+        ok = ks + half <= q.shape[0] - 1
+        return ks[ok], calY[ok], calT[ok], rows[ok], wsum[ok], tint[ok]
+    return ks, calY, calT, rows, wsum, tint
 
 
 def _freeze_index(calY: np.ndarray, weight: float, stop: float) -> int | None:
