@@ -66,7 +66,7 @@ VELOCITY_MODES = ("auto", "measured", "integrated")
 is quantized or there is no q̇ (``"auto"``)."""
 HANN_WINDOW_S = 0.4
 """Length of the Hann-weighted windows of the velocity-free formulation [s]."""
-DEADBAND_K = 1.0
+DEADBAND_K = 1.5
 """Dead band around q̇ = 0, in units of the estimated rate jitter (see the module doc)."""
 QUANTUM_TOL = 1e-6
 """Relative tolerance to which the angle increments of a quantized log are whole counts."""
