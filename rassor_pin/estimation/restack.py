@@ -34,9 +34,9 @@ reversals, where the plant's Coulomb sign flips with the jitter).
 
 from __future__ import annotations
 
-from typing import Protocol
-
 import math
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -49,11 +49,13 @@ from . import smoothing
 __all__ = [
     "DRIFT_COLUMNS",
     "OFFSET_COLUMNS",
-    "MeasuredRun",
     "VELOCITY_MODES",
+    "LogSegment",
+    "MeasuredRun",
     "empty_arm_theta",
     "hann_kernels",
     "is_quantized",
+    "log_stack",
     "rebuild_stack",
     "torque_jitter",
     "weighted_window_data",
@@ -238,9 +240,10 @@ def empty_arm_theta(constants: KnownConstants) -> np.ndarray:
     constants: the model the rate-jitter estimate uses."""
     from .payload import physical_map
 
-    A, c = physical_map(constants)
-    phi = np.array([constants.m_ex, constants.drum_first_moment, constants.drum_inertia, 0, 0, 0, 0])
-    return A @ phi + c
+    A, c0 = physical_map(constants)
+    c = constants
+    phi = np.array([c.m_ex, c.drum_first_moment, c.drum_inertia, 0.0, 0.0, 0.0, 0.0])
+    return A @ phi + c0
 
 
 def inertia_matrices(theta: np.ndarray, q2: np.ndarray) -> np.ndarray:
@@ -350,3 +353,63 @@ def _freeze_index(calY: np.ndarray, weight: float, stop: float) -> int | None:
         else:
             lo = mid + 1
     return lo
+
+
+@dataclass(frozen=True, eq=False)
+class LogSegment:
+    """One contiguous segment of a recorded log as a :class:`MeasuredRun` (no rates)."""
+
+    robot: RobotModel
+    gains: _StackGains
+    rate: float
+    t: np.ndarray
+    q_meas: np.ndarray
+    tau_meas: np.ndarray
+    dq_meas: np.ndarray | None = None
+
+
+def log_stack(
+    log: Any, robot: RobotModel, gains: _StackGains, *, offsets: bool = True, drift: bool = False
+) -> StackData:
+    """The velocity-free stack (:func:`weighted_window_data`) of a recorded log, summed over
+    its segments; the log's rate columns, if any, are not used.
+
+    Args:
+        log: A :class:`rassor_pin.io.datalog.RobotLog` (``t``, ``q``, ``tau`` applied over
+            [t_k, t_{k+1}), ``dt``, ``segments``).
+        robot: The robot's model.
+        gains: The ICL window and stack policy (e.g. :class:`rassor_pin.control.controller.Gains`).
+        offsets, drift: Nuisance columns, as :func:`rebuild_stack`.
+
+    Raises:
+        ValueError: no segment is longer than one window.
+    """
+    total: StackData | None = None
+    n_min = round(HANN_WINDOW_S / float(log.dt)) + 2
+    for a, b in log.segments:
+        if b - a < n_min:
+            continue
+        tau = np.asarray(log.tau[a:b], dtype=float)
+        seg = LogSegment(
+            robot,
+            gains,
+            1.0 / float(log.dt),
+            np.asarray(log.t[a:b], dtype=float),
+            np.asarray(log.q[a:b], dtype=float),
+            np.concatenate([np.zeros((1, tau.shape[1])), tau[:-1]]),  # over [t_{k−1}, t_k]
+        )
+        st = rebuild_stack(seg, offsets=offsets, drift=drift, velocity="integrated")
+        if total is None:
+            total = st
+        else:
+            total = StackData(
+                total.S + st.S,
+                total.b + st.b,
+                total.points + st.points,
+                st.extra,
+                (total.tss or 0.0) + (st.tss or 0.0),
+                st.weight,
+            )
+    if total is None:
+        raise ValueError(f"no segment of the log is longer than {n_min} samples")
+    return total
