@@ -63,7 +63,7 @@ def run_seed(args: tuple[int, int, float]) -> dict[str, tuple[float, float]]:
     out = {"online": err(payload.physical(None, robot.constants, stack=_online(res)))}
     with tempfile.TemporaryDirectory() as d:
         path = write_log(res, Path(d) / "run.csv", velocity=False)
-        log = read_log(path)
+        log = read_log(path, outliers="keep")  # the chatter of τ is real, not outliers
     st = log_stack(log, robot, res.gains, offsets=True, drift=True)
     out["offline log"] = err(payload.physical(None, robot.constants, stack=st))
     est = estimate_log(log, robot, run_icl=False)
@@ -80,10 +80,7 @@ def summarize(runs: list[dict[str, tuple[float, float]]], route: str) -> str:
     a = np.array([r[route] for r in runs], dtype=float)
     err, std = a[:, 0], a[:, 1]
     ok = int(np.sum(np.abs(err) <= 3 * std))
-    return (
-        f"{err.mean():+.3g} / {np.abs(err).max():.3g} | {np.median(std):.3g} | "
-        f"{ok}/{len(err)}"
-    )
+    return f"{err.mean():+.3g} / {np.abs(err).max():.3g} | {np.median(std):.3g} | {ok}/{len(err)}"
 
 
 def main(argv: list[str] | None = None) -> int:
