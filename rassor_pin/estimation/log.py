@@ -140,6 +140,8 @@ class SampledLog(Protocol):
     @property
     def duration(self) -> float: ...  # time covered by the segments [s]
     @property
+    def velocity_source(self) -> str: ...  # "log" (rate columns) or how q̇ was estimated
+    @property
     def notes(self) -> tuple[str, ...]: ...
     @property
     def warnings(self) -> tuple[str, ...]: ...
@@ -850,19 +852,20 @@ def _verdict(
     robot: RobotModel,
     win: float,
     ls: _StreamLS,
+    stack: StackData,
     cv: _Covariance,
     cond: float,
     weakest: list[str],
 ) -> _Verdict:
-    """Enough windows and conditioning (:func:`_advice`), then a θ̂ (fitted with the torque
-    offsets when they are estimated) that is a physical arm and agrees with the given g
-    (:mod:`rassor_pin.estimation.plausibility`)."""
+    """Enough windows and conditioning (:func:`_advice`), then a θ̂ of the payload
+    estimators' stack (fitted with the torque offsets when they are estimated) that is a
+    physical arm and agrees with the given g (:mod:`rassor_pin.estimation.plausibility`)."""
     N = ls.points
     ok = bool(cv.ok and N >= MIN_WINDOWS and cond <= COND_MAX)
     reason, advice = _advice(log, N, win, ok, cond, weakest)
     if not ok:
         return _Verdict(False, False, reason, advice)
-    theta = _theta_with_offsets(ls, cv.theta)
+    theta = _theta_of_stack(stack, cv.theta)
     label = "θ̂" if theta is cv.theta else "θ̂ (fitted with the torque offsets)"
     bad = plausibility.theta_problem(theta, cv.cov, label)
     if bad:
@@ -881,20 +884,18 @@ def _verdict(
     return _Verdict(True, True, reason, advice)
 
 
-def _theta_with_offsets(ls: _StreamLS, theta: np.ndarray) -> np.ndarray:
-    """θ of the least squares over θ and the constant torque offsets (a torque-sensor zero
-    error makes the plain θ_LS unphysical), or ``theta`` when there are no offset columns or
-    the data cannot separate them (condition number of the scaled normal equations above
-    COND_MAX²)."""
-    if ls.n_cols == N_THETA:
-        return theta
-    d = np.sqrt(np.diag(ls.S))
+def _theta_of_stack(stack: StackData, theta: np.ndarray) -> np.ndarray:
+    """θ of the unconstrained least squares on the payload estimators' stack, over θ and its
+    nuisance columns (a torque-sensor zero error makes the plain θ_LS unphysical), or
+    ``theta`` when the stack cannot separate them (condition number of the scaled normal
+    equations above COND_MAX²)."""
+    d = np.sqrt(np.diag(stack.S))
     if not np.all(d > 0):
         return theta
-    Ss = ls.S / np.outer(d, d)
+    Ss = stack.S / np.outer(d, d)
     if np.linalg.cond(Ss) > COND_MAX**2:
         return theta
-    return np.asarray(np.linalg.solve(Ss, ls.b / d) / d)[:N_THETA]
+    return np.asarray(np.linalg.solve(Ss, stack.b / d) / d)[:N_THETA]
 
 
 def _judge_masses(
@@ -935,6 +936,30 @@ def _not_identifiable(m: payload.MassEstimate, reason: str) -> payload.MassEstim
     return payload.MassEstimate(m.name, math.nan, math.nan, False, reason, m.details)
 
 
+def _payload_stack(
+    log: SampledLog, robot: RobotModel, gains: Gains, acc: _Accumulator, tau_offsets: bool
+) -> tuple[StackData, list[str]]:
+    """The stack the payload estimators see: the windows of the least squares when the log
+    has rate columns; without them (q̇ estimated from q), the velocity-free Hann-weighted
+    windows of :func:`rassor_pin.estimation.restack.log_stack`, which never differentiate q
+    (and fall back to the plain windows if no segment is long enough)."""
+    extra = OFFSET_COLUMNS if tau_offsets else ()
+    plain = StackData(acc.ls.S.copy(), acc.ls.b.copy(), acc.ls.points, extra, acc.ls.tss)
+    if log.velocity_source == "log":
+        return plain, []
+    from .restack import log_stack
+
+    try:
+        st = log_stack(log, robot, gains, offsets=tau_offsets)
+    except ValueError as exc:
+        return plain, [f"velocity-free stack not used ({exc}); windows on estimated rates"]
+    return st, [
+        "no rate columns: the mass estimators use velocity-free Hann-weighted windows "
+        f"(restack.log_stack, {st.points} windows; rates only in the Coriolis and Coulomb "
+        "terms, from a zero-phase Savitzky–Golay fit of q)"
+    ]
+
+
 def _finish(
     log: SampledLog,
     robot: RobotModel,
@@ -948,14 +973,13 @@ def _finish(
     N = acc.ls.points
     cv = _covariance(acc.ls, acc.batches, setup.n)
     cond, cond_raw, weakest = _conditioning(acc.ls)
-    v = _verdict(log, robot, setup.win, acc.ls, cv, cond, weakest)
+    stack, stack_note = _payload_stack(log, robot, gains, acc, tau_offsets)
+    v = _verdict(log, robot, setup.win, acc.ls, stack, cv, cond, weakest)
     theta = cv.theta if cv.ok else np.full(N_THETA, np.nan)
-    extra = OFFSET_COLUMNS if tau_offsets else ()
-    stack = StackData(acc.ls.S.copy(), acc.ls.b.copy(), N, extra, acc.ls.tss)
     masses, masses_icl = _masses(theta, cv.cov, stack, acc.est, constants, v.fit_ok, v.reason)
     masses, masses_icl, mass_warns = _judge_masses(masses, masses_icl, v, robot)
     residuals, r_rms = _residuals(acc, theta, setup.win)
-    notes = setup.notes + _method_notes(setup, acc, cv, gains, tau_offsets)
+    notes = setup.notes + _method_notes(setup, acc, cv, gains, tau_offsets) + stack_note
     return LogEstimate(
         theta_ls=theta,
         theta_cov=cv.cov,

@@ -148,9 +148,10 @@ OUTLIER_WINDOW = 7
 OUTLIER_SIGMAS = 12.0
 """A sample is an outlier when it is further than this many robust σ (1.4826 MAD of the
 residuals from the running median) from the running median ..."""
-OUTLIER_SPREAD = 1.0
-"""... and further than this fraction of the signal's spread (10th to 90th percentile; the
-largest ratio in the simulated paper runs, with sensor noise, is 0.59) ..."""
+OUTLIER_SPREAD = 5.0
+"""... and further than this multiple of the signal's spread (10th to 90th percentile). The
+controller's own torque chatter behind a 12-bit encoder reaches 2.1 × the spread (30 s of the
+paper's run; 1.4 × at 14 bits, 0.6 × with a rate sensor), which must not count ..."""
 OUTLIER_REL = 1e-6
 """... and further than this fraction of the signal's median magnitude (rounding)."""
 MAX_OUTLIER_FRACTION = 0.01

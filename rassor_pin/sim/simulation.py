@@ -14,6 +14,7 @@ Divergence (a non-finite or runaway state) raises :class:`SimulationDivergedErro
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -44,6 +45,10 @@ MAX_ANGLE = 1e4
 """|q| [rad] beyond which the run is declared diverged."""
 
 
+PAPER_Q0 = (math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2)
+"""The paper's initial angles q(0) [rad] (§V)."""
+
+
 @dataclass(frozen=True)
 class SensorModel:
     """What the controller measures (defaults: perfect sensors).
@@ -54,9 +59,12 @@ class SensorModel:
         tau_noise_std: White noise on the measured torque [N·m].
         tau_bias: Constant torque-sensor bias per joint [N·m].
         tau_drift: Linear torque-sensor drift per joint [N·m/s].
-        encoder_counts_per_rev: Quantize q to this many counts per revolution; q̇ is then
-            the backward difference of the (noisy, quantized) readings, low-pass filtered
-            (``dq_noise_std`` does not apply: there is no q̇ sensor). The filter starts at 0.
+        encoder_counts_per_rev: Quantize q to this many counts per revolution.
+        rate_sensor: Whether q̇ is sensed (with ``dq_noise_std``). Without a rate sensor —
+            and always with an encoder — the controller gets the library's own velocity
+            estimate: the backward difference of the (noisy, quantized) readings through a
+            first-order low-pass filter at ``velocity_filter_hz``, starting at rest. (The mass
+            estimate does not use it: see :mod:`rassor_pin.estimation.smoothing`.)
         velocity_filter_hz: Cut-off of the first-order filter on differentiated q̇ [Hz].
         seed: Seed of the noise generator.
     """
@@ -67,6 +75,7 @@ class SensorModel:
     tau_bias: tuple[float, float] = (0.0, 0.0)
     tau_drift: tuple[float, float] = (0.0, 0.0)
     encoder_counts_per_rev: int | None = None
+    rate_sensor: bool = True
     velocity_filter_hz: float = 50.0
     seed: int = 0
 
@@ -80,6 +89,7 @@ class SensorModel:
             and not any(self.tau_bias)
             and not any(self.tau_drift)
             and self.encoder_counts_per_rev is None
+            and self.rate_sensor
         )
 
 
@@ -134,6 +144,9 @@ class SimulationResult:
         gains: The gains used.
         rate: Control rate [Hz].
         wall_s: Wall-clock time of the run [s].
+        rate_sensed: Whether ``dq_meas`` came from a rate sensor (``False``: the library's
+            velocity estimate from encoder readings; the mass estimate then uses the
+            velocity-free windows of :mod:`rassor_pin.estimation.restack`).
     """
 
     t: np.ndarray
@@ -159,6 +172,7 @@ class SimulationResult:
     gains: Gains
     rate: float
     wall_s: float
+    rate_sensed: bool = True
 
     @property
     def duration(self) -> float:
@@ -311,8 +325,9 @@ class _Sensors:
         if self.perfect:
             return q, dq
         qm = q + self.rng.normal(0.0, m.q_noise_std, 2) if m.q_noise_std > 0 else q.copy()
-        if self.count_rad is not None:
-            qm = np.round(qm / self.count_rad) * self.count_rad
+        if self.count_rad is not None or not m.rate_sensor:
+            if self.count_rad is not None:
+                qm = np.round(qm / self.count_rad) * self.count_rad
             if self._prev_q is None:
                 self._dq_f = np.zeros(2)  # no derivative yet: assume at rest
             else:
@@ -379,7 +394,7 @@ def simulate(
     if substeps < 1:
         raise ValueError(f"substeps = {substeps!r} must be >= 1")
     if q0 is None:
-        q0 = np.array([math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2])
+        q0 = np.array(PAPER_Q0)
     state = (np.array(q0, dtype=float), np.zeros(2) if dq0 is None else np.array(dq0, float))
     limits = (actuators or ActuatorModel()).limits(robot)
     controller = ICLController(
@@ -390,7 +405,10 @@ def simulate(
     start = time.perf_counter()
     with compile_notice(progress is not None):
         _loop(controller, _Plant(robot), sens, rec, state, substeps, lambda_every, progress)
-    return rec.result(robot, controller, gains, float(rate), time.perf_counter() - start)
+    res = rec.result(robot, controller, gains, float(rate), time.perf_counter() - start)
+    sm = sens.m
+    sensed = sm.rate_sensor and sm.encoder_counts_per_rev is None
+    return res if sensed else dataclasses.replace(res, rate_sensed=False)
 
 
 class _Record:

@@ -14,11 +14,12 @@ import numpy as np
 
 from ..control.icl import StackData
 from ..estimation import payload
-from ..params import THETA_NAMES, theta_to_dict
+from ..params import I_G2, I_P2, THETA_NAMES, theta_to_dict
 from .simulation import SimulationResult
 
 __all__ = [
     "RunSummary",
+    "eq17_rms_after",
     "final_stack",
     "mass_history",
     "settle_time",
@@ -57,6 +58,7 @@ class RunSummary:
     m_reg_hat_final_kg: float | None
     default_estimator: str
     mass_rms_after_7s_g: float | None
+    eq17_rms_after_7s_g: float | None
     mass_abs_error_final_g: float | None
     lambda_min_final: float
     excitation_time_s: float | None
@@ -102,7 +104,8 @@ class RunSummary:
             f"(real-time factor {self.real_time_factor:.1f}×), policy {self.policy!r}",
             f"regolith mass: true {self.m_reg_true_kg:.4g} kg, estimated "
             f"{g(self.m_reg_hat_final_kg, ' kg', '.6f')} ({self.default_estimator})",
-            f"  RMS error after 7 s: {g(self.mass_rms_after_7s_g, ' g')}; final error "
+            f"  RMS error after 7 s: {g(self.mass_rms_after_7s_g, ' g')} (eq. 17, the paper's "
+            f"estimate: {g(self.eq17_rms_after_7s_g, ' g')}); final error "
             f"{g(self.mass_abs_error_final_g, ' g')}",
             f"  error below 1 % from {g(self.time_to_1pct_s, ' s')}, below 0.1 % from "
             f"{g(self.time_to_0p1pct_s, ' s')}",
@@ -124,6 +127,20 @@ class RunSummary:
             hat, true = self.theta_hat_final[name], self.theta_true[name]
             lines.append(f"  {name:4s} {hat:+.8f}  (true {true:+.8f})")
         return "\n".join(lines)
+
+
+def eq17_rms_after(result: SimulationResult, t_from: float = RMS_FROM_S) -> float | None:
+    """The paper's figure of merit [g]: RMS over t >= t_from of eq. (17) as written,
+    m̂_reg = Ĝ2² / (p̂2 g²) − m_ex, along θ̂(t) (no guard: near p̂2 = 0 it is what the paper's
+    Fig. 7 would show); ``None`` if not finite."""
+    c = result.robot.constants
+    th = result.theta_hat[result.t >= t_from]
+    if not th.size:
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = th[:, I_G2] ** 2 / (th[:, I_P2] * c.g**2) - c.m_ex
+        rms = float(np.sqrt(np.mean((m - result.robot.m_reg) ** 2))) * 1000.0
+    return rms if math.isfinite(rms) else None
 
 
 def summarize(result: SimulationResult) -> RunSummary:
@@ -150,6 +167,7 @@ def summarize(result: SimulationResult) -> RunSummary:
         m_reg_hat_final_kg=final_kg,
         default_estimator=payload.DEFAULT_ESTIMATOR,
         mass_rms_after_7s_g=rms,
+        eq17_rms_after_7s_g=eq17_rms_after(result),
         mass_abs_error_final_g=None if final_kg is None else abs(final_kg - m_true) * 1000.0,
         lambda_min_final=float(result.lambda_min[-1]) if result.lambda_min.size else 0.0,
         excitation_time_s=result.excitation_time,
@@ -180,7 +198,8 @@ def final_stack(result: SimulationResult) -> StackData:
     if the run is too short for that."""
     from ..estimation.restack import rebuild_stack
 
+    velocity = "auto" if result.rate_sensed else "integrated"
     try:
-        return rebuild_stack(result, offsets=True, drift=True)
+        return rebuild_stack(result, offsets=True, drift=True, velocity=velocity)
     except (ValueError, np.linalg.LinAlgError):
         return StackData(np.array(result.S), np.array(result.b), int(result.stack_points))
