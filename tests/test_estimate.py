@@ -364,7 +364,7 @@ def test_cli_reports_log_warnings_on_stderr(tmp_path, capsys):
 def test_estimate_json_roundtrips_through_file(clean_estimate, tmp_path):
     from rassor_pin.io.results import write_estimate
 
-    paths = write_estimate(clean_estimate, tmp_path, figures=False)
+    paths = write_estimate(clean_estimate, tmp_path)
     assert [p.name for p in paths] == ["estimate.json"]
     obj = json.loads(Path(paths[0]).read_text())
     assert obj["samples_used"] == clean_estimate.samples_used

@@ -8,7 +8,7 @@ import math
 import sys
 import warnings
 
-from ..control.controller import Gains
+from ..control.gains import Gains
 from ..control.icl import POLICIES, StackPolicy
 from ..estimation.log import estimate_log
 from ..exceptions import ScenarioError
@@ -154,7 +154,10 @@ def run(args: argparse.Namespace) -> int:
             "--gravity 9.81 for a log recorded on Earth",
         )
         result = dataclasses.replace(result, notes=result.notes + extra)
-    written = write_estimate(result, args.out, figures=not args.no_figures) if args.out else []
+    from ..viz.log_figures import save_figures
+
+    figures = None if args.no_figures else save_figures
+    written = write_estimate(result, args.out, figures) if args.out else []
     for w in result.warnings:
         print(f"rassor-pin estimate: warning: {w}", file=sys.stderr)
     if args.json:

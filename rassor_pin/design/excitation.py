@@ -17,7 +17,8 @@ w 𝒴_kᵀ𝒴_k with the weight w of a :class:`rassor_pin.control.icl.StackPol
 containing a velocity reversal skips them here too.
 
 Everything is vectorized over the samples (closed-form batch regressors of
-:mod:`rassor_pin.dynamics.paper`, valid for every URDF that :func:`rassor_pin.model.loading.load_model`
+:mod:`rassor_pin.dynamics.paper`, valid for every URDF that
+:func:`rassor_pin.model.loading.load_model`
 accepts): a 20 s trajectory at 1 kHz takes a few milliseconds, fast enough for the
 optimizer of :mod:`rassor_pin.design.trajectory_design`.
 

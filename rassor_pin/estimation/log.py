@@ -9,8 +9,10 @@ at every sample t_k after the first window of each segment, the paper's integral
 With these it computes two estimates of θ:
 
 * **ICL replay** (``theta_icl``): the update law (26) run through
-  :class:`~rassor_pin.control.icl.ICLEstimator` (its :class:`~rassor_pin.control.icl.IntegralWindow` and
-  :class:`~rassor_pin.control.icl.HistoryStack`), sample by sample, from θ̂(0) = 0 with the gains and
+  :class:`~rassor_pin.control.icl.ICLEstimator` (its
+  :class:`~rassor_pin.control.icl.IntegralWindow` and
+  :class:`~rassor_pin.control.icl.HistoryStack`), sample by sample, from θ̂(0) = 0 with the gains
+  and
   stack policy given (paper Table 1 by default). Its gradient term Γ Y2ᵀ r needs the desired
   trajectory q_d(t) of the controller, which a log does not record: the replay uses the ICL
   term alone (gradient = 0). θ̂_ICL(t) is what the online estimator would have learnt from the
@@ -59,7 +61,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ..control.controller import Gains
+from ..control.gains import Gains
 from ..control.icl import (
     ICLEstimator,
     StackData,
@@ -222,7 +224,8 @@ class LogEstimate:
         theta_cov: Its covariance (overlap-corrected, module docstring).
         theta_cov_naive: σ² S⁻¹ treating the overlapping windows as independent (too small).
         theta_icl: θ̂ of the ICL replay at the end (``None`` if not run).
-        masses: Every estimator of :mod:`rassor_pin.estimation.payload` on θ_LS (with ``theta_cov`` and
+        masses: Every estimator of :mod:`rassor_pin.estimation.payload` on θ_LS (with ``theta_cov``
+        and
             the stack).
         masses_icl: The same on θ̂_ICL (no covariance; ``{}`` if not run).
         default_estimator: The estimator reported as m̂_reg.

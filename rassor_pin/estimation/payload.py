@@ -35,7 +35,8 @@ from the known constants (:func:`physical_map`). The estimators of :data:`ESTIMA
     S-metric projection of the unconstrained solution S⁻¹ b onto the physically consistent θ.
     It imposes p3 = a1 G2 / g and the m2 coupling of p1 and G1, so p̂2 no longer decides the
     mass. When the stack carries nuisance columns (torque-sensor offset, drift: see
-    :func:`rassor_pin.estimation.restack.rebuild_stack`), they are estimated along with φ; when the data
+    :func:`rassor_pin.estimation.restack.rebuild_stack`), they are estimated along with φ; when the
+    data
     cannot separate them (a run of a few seconds), the drift columns, then all of them, are
     dropped (``details["nuisance_columns"]`` says how many were used). Without a stack it
     projects θ̂ in the metric θ_cov⁻¹ (or the identity in SI units).

@@ -378,7 +378,7 @@ def log_stack(
         log: A :class:`rassor_pin.io.datalog.RobotLog` (``t``, ``q``, ``tau`` applied over
             [t_k, t_{k+1}), ``dt``, ``segments``).
         robot: The robot's model.
-        gains: The ICL window and stack policy (e.g. :class:`rassor_pin.control.controller.Gains`).
+        gains: The ICL window and stack policy (e.g. :class:`rassor_pin.control.gains.Gains`).
         offsets, drift: Nuisance columns, as :func:`rebuild_stack`.
 
     Raises:

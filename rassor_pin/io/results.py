@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -71,14 +71,17 @@ def write_timeseries(result: SimulationResult, path: str | Path) -> None:
     write_csv(path, [c[0] for c in cols], np.column_stack([c[1] for c in cols]))
 
 
-def write_estimate(estimate: LogEstimate, out_dir: str | Path, figures: bool = True) -> list[Path]:
-    """The figures and then ``estimate.json`` (the object of ``--json``) in ``out_dir``
-    (JSON last: it exists only if everything before it was written)."""
-    from ..viz.log_figures import save_figures
-
+def write_estimate(
+    estimate: LogEstimate,
+    out_dir: str | Path,
+    save_figures: Callable[[LogEstimate, Path], list[Path]] | None = None,
+) -> list[Path]:
+    """The figures (``save_figures``, e.g. :func:`rassor_pin.viz.log_figures.save_figures`)
+    and then ``estimate.json`` (the object of ``--json``) in ``out_dir``: the JSON is written
+    last, so it exists only if everything before it was written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = save_figures(estimate, out) if figures else []
+    paths = save_figures(estimate, out) if save_figures is not None else []
     path = out / "estimate.json"
     write_json(path, estimate.to_dict())
     return [path, *paths]

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..control.controller import Gains
+from ..control.gains import Gains
 from ..control.trajectory import CosineTrajectory
 from ..estimation import payload
 from ..model.loading import RobotModel
@@ -184,7 +184,8 @@ class GradientOnlyResult:
 
     Attributes:
         result: The closed-loop run (k_icl = :data:`GRADIENT_ONLY_K_ICL`).
-        estimates: Every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` on the final θ̂
+        estimates: Every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` on the final
+        θ̂
             alone (no history stack: the gradient law has none).
     """
 

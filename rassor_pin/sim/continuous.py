@@ -29,7 +29,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..control.controller import Gains
+from ..control.gains import Gains
 from ..control.icl import HistoryStack, sign_changes, window_samples
 from ..control.trajectory import CosineTrajectory
 from ..dynamics.regressor import Regressor, RegressorBasis
@@ -156,7 +156,12 @@ def simulate_continuous(
         x = loop.step(t, x, h)
         if not (np.all(np.isfinite(x)) and np.abs(x[_V]).max() < MAX_RATE):
             raise SimulationDivergedError(
-                f"the continuous closed loop diverged at t = {t + h:.4f} s", t + h, x[_Q], x[_V]
+                f"the continuous closed loop diverged at t = {t + h:.4f} s (q = "
+                f"{x[_Q].tolist()} rad, q̇ = {x[_V].tolist()} rad/s); lower the gains",
+                t + h,
+                x[_Q],
+                x[_V],
+                x[_TH],
             )
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
@@ -233,10 +238,10 @@ def _offer(
     j, j0 = k % m, (k - n_win) % m
     calY = rec.P[j] - rec.P[j0] + (rec.IY[j] - rec.IY[j0]).reshape(2, N_THETA)
     calT = rec.IT[j] - rec.IT[j0]
-    rows = None
+    rows: np.ndarray | None = None
     if gains.policy.skips_reversals:
         dq = rec.arr["dq"][k - n_win : k + 1]
-        rows = ~sign_changes(dq[:-1], dq[1:]).any(axis=0)
+        rows = np.asarray(~sign_changes(dq[:-1], dq[1:]).any(axis=0))
         if not rows.any():
             return
     if loop.stack.add(calY, calT, t, rows):

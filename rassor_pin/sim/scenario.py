@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.controller import Gains
+from ..control.gains import Gains
 from ..control.icl import POLICIES, StackPolicy
 from ..control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
 from ..exceptions import NonPhysicalParameterError, RassorError, ScenarioError

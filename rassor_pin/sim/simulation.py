@@ -430,7 +430,15 @@ class _Record:
         a, stack = self.a, controller.stack
         return SimulationResult(
             t=self.t,
-            **{name: a[name] for name in self.NAMES},
+            q=a["q"],
+            dq=a["dq"],
+            q_meas=a["q_meas"],
+            dq_meas=a["dq_meas"],
+            qd=a["qd"],
+            dqd=a["dqd"],
+            tau_cmd=a["tau_cmd"],
+            tau=a["tau"],
+            tau_meas=a["tau_meas"],
             e=a["qd"] - a["q"],
             theta_hat=self.theta,
             theta=robot.theta.copy(),
