@@ -133,8 +133,7 @@ class PayloadTracker:
         self._c = c.copy()
         proj = np.linalg.pinv(DA / col, rcond=RCOND_MAP) @ (DA / col)
         self.identifiable_from_theta = tuple(
-            bool(abs(proj[r, r] - 1.0) < 1e-6 and np.linalg.norm(proj[r]) < 1 + 1e-6)
-            for r in rows
+            bool(abs(proj[r, r] - 1.0) < 1e-6 and np.linalg.norm(proj[r]) < 1 + 1e-6) for r in rows
         )
         self._buf = np.empty(len(self._c))
 
@@ -299,7 +298,10 @@ class _Plant:
             crossed = (sgn != 0) & (vn * sgn < 0)
             if not self.has_coulomb or not crossed.any():
                 return qn, vn
-            fs = {int(j): self._crossing(q, v, vn, tau, sgn, remaining, j) for j in np.flatnonzero(crossed)}
+            fs = {
+                int(j): self._crossing(q, v, vn, tau, sgn, remaining, j)
+                for j in np.flatnonzero(crossed)
+            }
             j_best = min(fs, key=fs.__getitem__)
             q, v = self.rk4(q, v, tau, sgn, fs[j_best] * remaining)
             v[j_best] = 0.0
