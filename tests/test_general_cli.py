@@ -15,8 +15,8 @@ from rassor_pin.exceptions import LogError, OutputExistsError, ScenarioError
 from rassor_pin.model.loading import urdf_path
 from rassor_pin.sim.general_scenario import load_general_scenario, parse_general_scenario
 
-MASS_TOL = 0.01
-"""Every payload within 1 % by 10 s, noise-free (measured: settled by 1.8–2.6 s)."""
+NOISY_TOL = 1e-3
+"""Relative error with the standard noise, 4 s (measured 9e-5; σ of the fit 7.6e-4)."""
 FINAL_TOL = 1e-5
 """Relative error of the final noise-free estimate (measured ≤ 3e-6)."""
 
@@ -47,11 +47,13 @@ def test_excite_then_simulate(tmp_path: Path, name: str, gravity: float, links: 
     assert np.all(traj >= lo) and np.all(traj <= hi)
 
 
-def test_run_simulate_prints_one_json_object(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_simulate_prints_one_json_object(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "s.toml"
     cli.excite_result(urdf_path("rassor.urdf"), ["regolith"], out, fast=True)
     text = out.read_text().replace("duration = 10.0", "duration = 4.0")
-    text += '\n[sensors]\nq_noise_std = 1e-4\ndq_noise_std = 1e-3\ntau_noise_std = 0.01\nseed = 3\n'
+    text += "\n[sensors]\nq_noise_std = 1e-4\ndq_noise_std = 1e-3\ntau_noise_std = 0.01\nseed = 3\n"
     text = text.replace("[robot]", "[robot]\npayload_masses = { regolith = 2.0 }", 1)
     out.write_text(text)
     assert cli.run_simulate(out, as_json=True) == 0
@@ -59,7 +61,8 @@ def test_run_simulate_prints_one_json_object(tmp_path: Path, capsys: pytest.Capt
     p = obj["payloads"]["regolith"]
     assert set(p) >= {"mass_true_kg", "mass_hat_kg", "mass_std_kg", "time_to_1pct_s"}
     assert p["mass_true_kg"] == 2.0
-    assert abs(p["mass_hat_kg"] - 2.0) < 4 * p["mass_std_kg"] + 0.02 * 2.0, f"{p=}"
+    assert abs(p["mass_hat_kg"] - 2.0) < NOISY_TOL * 2.0, f"{p=}"
+    assert p["time_to_1pct_s"] is not None and p["time_to_1pct_s"] < 4.0, f"{p=}"
     with pytest.raises(OutputExistsError):
         cli.excite_result(urdf_path("rassor.urdf"), ["regolith"], out, fast=True)
 

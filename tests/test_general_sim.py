@@ -17,11 +17,9 @@ from rassor_pin.exceptions import NonPhysicalParameterError, UrdfError
 from rassor_pin.model.loading import urdf_path
 from rassor_pin.sim.general import plant_with_payloads, simulate_general
 
-MASS_TOL = 0.01
-"""The issue's bound: every payload within 1 % by 10 s (measured: settled by 2.1–3.4 s,
-final errors below 1e-6 relative)."""
 FINAL_TOL = 1e-5
-"""Relative error of the final stack fit, noise-free (measured ≤ 5e-7 on these robots)."""
+"""Relative error of the final stack fit, noise-free (measured ≤ 3e-6 on these robots; every
+payload within 1 % from 0.6–1.2 s)."""
 
 
 def _trajectory(robot, freqs=(0.7, 1.9)):  # type: ignore[no-untyped-def]
@@ -34,7 +32,9 @@ def _trajectory(robot, freqs=(0.7, 1.9)):  # type: ignore[no-untyped-def]
     for i in range(robot.nv):
         w = (freqs[0] + 0.31 * i, freqs[1] + 0.43 * i)
         a = min(0.4 * 0.5 * (hi[i] - lo[i]), 0.6 * robot.velocity_limit[i] / sum(w), 0.6)
-        joints.append(JointCosines(0.5 * (lo[i] + hi[i]), ((0.6 * a, w[0], 0.0), (0.4 * a, w[1], 0.0))))
+        joints.append(
+            JointCosines(0.5 * (lo[i] + hi[i]), ((0.6 * a, w[0], 0.0), (0.4 * a, w[1], 0.0)))
+        )
     return MultiCosineTrajectory(joints)
 
 

@@ -221,4 +221,3 @@ def run_estimate(
     """``rassor-pin estimate LOG --urdf F --payload-link NAME …``."""
     r = estimate_result(log, urdf, payload_links, gravity=gravity)
     return _emit(r, as_json, f"{r['log']}: {r['rows']} rows at {r['period_s']:g} s ({r['rates']})")
-

@@ -136,7 +136,7 @@ def _build(offsets: np.ndarray, a: np.ndarray, omegas: np.ndarray) -> MultiCosin
             JointCosines(
                 float(offsets[i]),
                 tuple((float(a[i, k]), float(omegas[i, k]), 0.0) for k in range(a.shape[1])),
-            )  # fmt: skip
+            )
             for i in range(a.shape[0])
         ]
     )

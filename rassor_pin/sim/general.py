@@ -11,9 +11,9 @@ Each control period h = 1/rate:
    ``substeps`` steps, the Coulomb sign held per step and each velocity reversal located
    (regula falsi), as the 2-joint plant does.
 
-Payload masses (:class:`PayloadTracker`): the online estimate m̂_p(t) is read from θ̂(t) by the
-payload model's fit in the normalised metric (θ_j scaled by the RMS s_j of its regressor
-column: one linear map per payload, causal); the final estimate with σ and the identifiable
+Payload masses (:class:`PayloadTracker`): the online estimate m̂_p(t) is the payload model's
+fit of θ̂(t) in the metric of the stack S(t), every ``mass_every`` periods (held between);
+the final estimate with σ and the identifiable
 flag is :func:`~rassor_pin.estimation.payloads.fit_payloads` on the controller's history
 stack.
 """
@@ -29,12 +29,18 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..control.gains_scaling import GeneralGains, column_scales, default_gains
+from ..control.gains_scaling import GeneralGains, default_gains
 from ..control.general_controller import GeneralICLController
 from ..control.general_trajectory import MultiCosineTrajectory
 from ..control.icl import StackData
 from ..dynamics.base_params import BaseParameters, UrdfRobot, base_parameters
-from ..estimation.payloads import PayloadFit, PayloadModel, fit_payloads
+from ..estimation.payloads import (
+    IDENTIFIABLE_TOL,
+    RCOND,
+    PayloadFit,
+    PayloadModel,
+    fit_payloads,
+)
 from ..exceptions import NonPhysicalParameterError, SimulationDivergedError, UrdfError
 
 __all__ = [
@@ -50,8 +56,6 @@ MAX_RATE = 1e3
 """|q̇| [rad/s or m/s] beyond which the run is declared diverged."""
 MAX_POSITION = 1e4
 """|q| [rad or m] beyond which the run is declared diverged."""
-RCOND_MAP = 1e-10
-"""Relative singular-value cut of the normalised payload map (θ → mass)."""
 
 
 @dataclass(frozen=True)
@@ -112,35 +116,44 @@ def plant_with_payloads(robot: UrdfRobot, masses: Mapping[str, float]) -> UrdfRo
 
 
 class PayloadTracker:
-    """Payload masses from θ̂ (online, linear) and from a stack (final, with σ).
+    """Payload masses from θ̂ (online) and from the stack (final, with σ).
+
+    Online, m̂_p(t) is the payload model's least-squares fit of θ̂(t) in the metric of the
+    current stack S(t): x = argmin (A x + c − θ̂)ᵀ S (A x + c − θ̂), unconstrained, in the
+    directions S determines (relative eigenvalue cut :data:`~rassor_pin.estimation.payloads.RCOND`
+    of the Jacobi-scaled AᵀSA; NaN while a mass is not among them). The metric weights each
+    direction of θ̂ by how well the data determine it, so the poorly excited entries of θ̂
+    (which the gradient term moves with the tracking error's noise) do not leak into the
+    masses. Causal: S(t) holds data up to t only.
 
     Args:
         base: The controller's base parameters (from the URDF's structure).
         links: Payload links.
-        scales: RMS of each base-parameter column (the metric of the online map).
     """
 
-    def __init__(self, base: BaseParameters, links: Sequence[str], scales: np.ndarray) -> None:
+    def __init__(self, base: BaseParameters, links: Sequence[str]) -> None:
         self.model = PayloadModel(base, links)
         self.links = tuple(links)
-        A, c = self.model.A, self.model.c
-        DA = scales[:, None] * A
-        col = np.linalg.norm(DA, axis=0)
-        col = np.where(col > 0, col, 1.0)
-        pinv = np.linalg.pinv(DA / col, rcond=RCOND_MAP) / col[:, None]
-        rows = [10 * k for k in range(len(self.links))]
-        self._W = np.ascontiguousarray(pinv[rows] * scales[None, :])
-        self._c = c.copy()
-        proj = np.linalg.pinv(DA / col, rcond=RCOND_MAP) @ (DA / col)
-        self.identifiable_from_theta = tuple(
-            bool(abs(proj[r, r] - 1.0) < 1e-6 and np.linalg.norm(proj[r]) < 1 + 1e-6) for r in rows
-        )
-        self._buf = np.empty(len(self._c))
+        self._rows = [10 * k for k in range(len(self.links))]
 
-    def online(self, theta_hat: np.ndarray, out: np.ndarray) -> None:
-        """Write m̂_p = w_pᵀ (θ̂ − c) of every payload into ``out`` (shape (P,))."""
-        np.subtract(theta_hat, self._c, out=self._buf)
-        np.dot(self._W, self._buf, out=out)
+    def online(self, theta_hat: np.ndarray, S: np.ndarray, out: np.ndarray) -> None:
+        """Write m̂_p of every payload into ``out`` (shape (P,)), NaN if not determined."""
+        A, c, x0 = self.model.A, self.model.c, self.model.nominal
+        H = A.T @ S @ A
+        d = np.sqrt(np.clip(np.diag(H), 0.0, None))
+        d = np.where(d > 0, d, 1.0)
+        w, V = np.linalg.eigh(0.5 * (H + H.T) / np.outer(d, d))
+        keep = w > RCOND * max(float(w[-1]), 0.0) if w[-1] > 0 else np.zeros(w.size, dtype=bool)
+        if not keep.any():
+            out[:] = np.nan
+            return
+        U, lam = V[:, keep], w[keep]
+        r = A.T @ (S @ (theta_hat - c)) - H @ x0
+        x = x0 + (U @ ((U.T @ (r / d)) / lam)) / d
+        null = V[:, ~keep]
+        for k, row in enumerate(self._rows):
+            ok = not null.size or float(np.linalg.norm(null[row])) < IDENTIFIABLE_TOL
+            out[k] = x[row] if ok else np.nan
 
     def final(self, stack: StackData) -> PayloadFit:
         """The constrained physical fit on the stack."""
@@ -363,6 +376,7 @@ def simulate_general(
     saturate: bool = False,
     substeps: int = 1,
     lambda_every: int = 10,
+    mass_every: int = 100,
     base: BaseParameters | None = None,
 ) -> GeneralResult:
     """Run the general closed loop and estimate the payload masses.
@@ -381,6 +395,7 @@ def simulate_general(
         saturate: Clip τ at the URDF's effort limits.
         substeps: RK4 steps per control period.
         lambda_every: Record λ_min every this many periods.
+        mass_every: Update the online masses every this many periods (held between).
         base: Precomputed base parameters of ``robot`` (found if ``None``).
 
     Raises:
@@ -397,7 +412,7 @@ def simulate_general(
     truth = plant_with_payloads(robot, payload_masses or {})
     limits = np.asarray(robot.effort_limit, dtype=float) if saturate else None
     ctl = GeneralICLController(base, trajectory, gains, rate, theta_hat0, tau_limit=limits)
-    tracker = PayloadTracker(base, payload_links, column_scales(base))
+    tracker = PayloadTracker(base, payload_links)
     plant, h, N = _Plant(truth), ctl.dt, ctl.n
     q = np.array(trajectory(0.0)[0] if q0 is None else q0, dtype=float).reshape(N)
     dq = np.zeros(N) if dq0 is None else np.array(dq0, dtype=float).reshape(N)
@@ -409,7 +424,10 @@ def simulate_general(
     for k in range(n):
         t = k * h
         log.theta[k] = ctl.theta_hat
-        tracker.online(ctl.theta_hat, log.mass[k])
+        if k % mass_every == 0:
+            tracker.online(ctl.theta_hat, ctl.stack.S_raw, log.mass[k])
+        else:
+            log.mass[k] = log.mass[k - 1]
         qm, dqm = q, dq
         if not sensors.perfect:
             qm = q + rng.normal(0.0, sensors.q_noise_std, N)

@@ -110,8 +110,11 @@ class GeneralScenario:
         )
         if "data_gain" in g and "k_icl" not in g:  # keep the ICL rate of the defaults
             d = dataclasses.replace(d, k_icl=d.k_icl * d.policy.data_gain / policy.data_gain)
-        changes = {k: (tuple(v) if isinstance(v, list) else v) for k, v in g.items()
-                   if k in ("k", "alpha", "gamma", "k_icl")}  # fmt: skip
+        changes: dict[str, Any] = {
+            k: (tuple(v) if isinstance(v, list) else v)
+            for k, v in g.items()
+            if k in ("k", "alpha", "gamma", "k_icl")
+        }
         try:
             return dataclasses.replace(d, policy=policy, **changes)
         except ValueError as exc:
