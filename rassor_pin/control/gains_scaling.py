@@ -5,16 +5,23 @@ under lunar gravity; on a 1-tonne excavator k = 50 is no feedback at all, and on
 manipulator's wrist (M_77 ≈ 0.01 kg·m²) it is an unstable discrete loop. :func:`default_gains`
 scales them from the robot's own joint-space inertia M(q), its effort limits and the control
 rate (M̄ = the largest M_ii(q) over random states within the position limits, M_i = the
-smallest M_ii(q) of joint i, h = 1/rate):
+smallest effective inertia 1/(M(q)⁻¹)_ii of joint i — its inertia when every other joint is
+free —, h = 1/rate):
 
-* **Feedback** k_i = min(ω_k M̄, κ M_i / h, τ_max,i / r_sat). ω_k = :data:`OMEGA_K` is the
-  paper's k on its RASSOR as a bandwidth (50 / M̄_RASSOR, M̄_RASSOR = 1.679 kg·m², the arm
-  joint at full reach); κ = :data:`KAPPA` keeps the discrete loop r_{k+1} ≈ (1 − h k_i/M_ii) r_k
-  well inside its stability bound h k_i / M_ii < 2 (and non-oscillating, < 1); r_sat =
-  :data:`R_SAT` is the filtered error at which feedback alone reaches the effort limit.
-  For the paper's RASSOR at 1 kHz this gives k = (50, 50) N·m·s/rad: the arm joint by the
-  calibration, the drum joint because κ M_22 / h = 0.75 · 0.0677 / 0.001 = 50.8 just exceeds
-  it (the paper's k on the drum runs at h k / M_22 = 0.74).
+* **Feedback** (:func:`feedback_gains`) k_i = min(ω_k M̄, κ M_i / h, τ_max,i / r_sat), then
+  all scaled down together if h λ_max(M(q)⁻¹ K) exceeds :data:`KAPPA_LOOP` at a reference
+  state. ω_k = :data:`OMEGA_K` is the paper's k on its RASSOR as a bandwidth (50 / M̄_RASSOR,
+  M̄_RASSOR = 1.679 kg·m², the arm joint at full reach); κ = :data:`KAPPA` keeps each joint's
+  discrete loop r_{k+1} ≈ (1 − h k_i / M_i) r_k well inside its stability bound (< 2) and
+  non-ringing (< 1); r_sat = :data:`R_SAT` is the filtered error at which feedback alone
+  reaches the effort limit.
+  For the paper's RASSOR at 1 kHz this gives k = (50, 9.08) N·m·s/rad, not the paper's
+  (50, 50): the arm joint matches by the calibration, but the drum's effective inertia falls
+  to 0.0182 kg·m² where its centre of mass is across the arm (M_22 − M_12²/M_11), and there
+  the paper's k = 50 gives h λ_max(M⁻¹ K) = 2.84 > 2 — a discretely unstable loop at 1 kHz
+  that the paper's trajectory happens to avoid (measured along random states within the
+  limits; rassor_full's rear drum, on a generic trajectory, does diverge with k = 50).
+  :class:`GeneralGains` () is the paper's Table 1 for whoever wants it.
 * **α** = 1 /s (the paper's): it sets the error filter r = ė + α e, a property of the
   trajectory's time scale (rad/s), not of the robot's size.
 * **Γ** = γ₀ diag(1/s_j²), s_j the RMS of base-parameter column j of Y1 over the same states

@@ -81,6 +81,31 @@ def _columns(
     return q, ([idx[r] for r in rates] if all(have) else None), tau
 
 
+def _cells(rows: list[list[str]], p: Path) -> np.ndarray:
+    """The data rows as floats; a LogError names the row and column of a bad cell."""
+    header = rows[0]
+    data = np.empty((len(rows) - 1, len(header)))
+    for r, row in enumerate(rows[1:], start=1):
+        if len(row) != len(header):
+            raise LogError(f"row {r} has {len(row)} fields, the header {len(header)}", p, None, r)
+        for c, cell in enumerate(row):
+            try:
+                data[r - 1, c] = float(cell)
+            except ValueError:
+                raise LogError(
+                    f"row {r}, column {header[c]!r}: {cell!r} is not a number",
+                    p,
+                    header[c],
+                    r,
+                    cell,
+                ) from None
+            if not math.isfinite(data[r - 1, c]):
+                raise LogError(
+                    f"row {r}, column {header[c]!r}: {cell!r} is not finite", p, header[c], r, cell
+                )
+    return data
+
+
 def read_general_log(path: str | Path, n_joints: int) -> GeneralLog:
     """Read and check a log (module doc).
 
@@ -102,25 +127,7 @@ def read_general_log(path: str | Path, n_joints: int) -> GeneralLog:
     rows = list(csv.reader(lines))
     header = rows[0]
     qcols, dqcols, taucols = _columns(header, n_joints, p)
-    data = np.empty((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:], start=1):
-        if len(row) != len(header):
-            raise LogError(f"row {r} has {len(row)} fields, the header {len(header)}", p, None, r)
-        for c, cell in enumerate(row):
-            try:
-                data[r - 1, c] = float(cell)
-            except ValueError:
-                raise LogError(
-                    f"row {r}, column {header[c]!r}: {cell!r} is not a number",
-                    p,
-                    header[c],
-                    r,
-                    cell,
-                ) from None
-            if not math.isfinite(data[r - 1, c]):
-                raise LogError(
-                    f"row {r}, column {header[c]!r}: {cell!r} is not finite", p, header[c], r, cell
-                )
+    data = _cells(rows, p)
     t = data[:, qcols[0]]
     dt = np.diff(t)
     if np.any(dt <= 0):

@@ -360,6 +360,38 @@ def _check_diverged(k: int, h: float, q: np.ndarray, dq: np.ndarray, ctl: Any) -
         )
 
 
+def _loop(  # type: ignore[no-untyped-def]
+    ctl, plant, tracker, sensors, limits, q, dq, n, substeps, lambda_every, mass_every
+) -> tuple[_Log, float]:
+    """The closed loop of :func:`simulate_general`: n control periods from (q, q̇)."""
+    h, N = ctl.dt, ctl.n
+    log = _Log(n, N, ctl.p, len(tracker.links))
+    rng = np.random.default_rng(sensors.seed)
+    tau_applied, tau_meas = np.zeros(N), np.zeros(N)
+    start = time.perf_counter()
+    for k in range(n):
+        t = k * h
+        log.theta[k] = ctl.theta_hat
+        if k % mass_every == 0:
+            tracker.online(ctl.theta_hat, ctl.stack.S_raw, log.mass[k])
+        else:
+            log.mass[k] = log.mass[k - 1]
+        qm, dqm = q, dq
+        if not sensors.perfect:
+            qm = q + rng.normal(0.0, sensors.q_noise_std, N)
+            dqm = dq + rng.normal(0.0, sensors.dq_noise_std, N)
+            tau_meas[:] = tau_applied + rng.normal(0.0, sensors.tau_noise_std, N)
+        tau_cmd = ctl.step(t, qm, dqm, tau_meas if (k > 0 and not sensors.perfect) else None)
+        tau_applied = tau_cmd.copy() if limits is None else np.clip(tau_cmd, -limits, limits)
+        log.q[k], log.dq[k], log.qd[k], log.tau[k] = q, dq, ctl.trajectory.q, tau_applied
+        if k % lambda_every == 0:
+            log.lam_t.append(t)
+            log.lam.append(ctl.stack.lambda_min())
+        q, dq = plant.step(q, dq, tau_applied, h, substeps)
+        _check_diverged(k, h, q, dq, ctl)
+    return log, time.perf_counter() - start
+
+
 def simulate_general(
     robot: UrdfRobot,
     trajectory: MultiCosineTrajectory,
@@ -417,31 +449,9 @@ def simulate_general(
     q = np.array(trajectory(0.0)[0] if q0 is None else q0, dtype=float).reshape(N)
     dq = np.zeros(N) if dq0 is None else np.array(dq0, dtype=float).reshape(N)
     n = round(duration * rate) + 1
-    log = _Log(n, N, ctl.p, len(tracker.links))
-    rng = np.random.default_rng(sensors.seed)
-    tau_applied, tau_meas = np.zeros(N), np.zeros(N)
-    start = time.perf_counter()
-    for k in range(n):
-        t = k * h
-        log.theta[k] = ctl.theta_hat
-        if k % mass_every == 0:
-            tracker.online(ctl.theta_hat, ctl.stack.S_raw, log.mass[k])
-        else:
-            log.mass[k] = log.mass[k - 1]
-        qm, dqm = q, dq
-        if not sensors.perfect:
-            qm = q + rng.normal(0.0, sensors.q_noise_std, N)
-            dqm = dq + rng.normal(0.0, sensors.dq_noise_std, N)
-            tau_meas[:] = tau_applied + rng.normal(0.0, sensors.tau_noise_std, N)
-        tau_cmd = ctl.step(t, qm, dqm, tau_meas if (k > 0 and not sensors.perfect) else None)
-        tau_applied = tau_cmd.copy() if limits is None else np.clip(tau_cmd, -limits, limits)
-        log.q[k], log.dq[k], log.qd[k], log.tau[k] = q, dq, ctl.trajectory.q, tau_applied
-        if k % lambda_every == 0:
-            log.lam_t.append(t)
-            log.lam.append(ctl.stack.lambda_min())
-        q, dq = plant.step(q, dq, tau_applied, h, substeps)
-        _check_diverged(k, h, q, dq, ctl)
-    wall = time.perf_counter() - start
+    log, wall = _loop(
+        ctl, plant, tracker, sensors, limits, q, dq, n, substeps, lambda_every, mass_every
+    )
     stack = ctl.stack.snapshot()
     masses = [truth.link_inertials[link][0] for link in tracker.links]
     return GeneralResult(
