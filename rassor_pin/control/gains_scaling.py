@@ -19,7 +19,7 @@ free —, h = 1/rate):
   (50, 50): the arm joint matches by the calibration, but the drum's effective inertia falls
   to 0.0182 kg·m² where its centre of mass is across the arm (M_22 − M_12²/M_11), and there
   the paper's k = 50 gives h λ_max(M⁻¹ K) = 2.84 > 2 — a discretely unstable loop at 1 kHz
-  that the paper's trajectory happens to avoid (measured along random states within the
+  that the paper's trajectory avoids (at most 1.14 along it; measured on random states within the
   limits; rassor_full's rear drum, on a generic trajectory, does diverge with k = 50).
   :class:`GeneralGains` () is the paper's Table 1 for whoever wants it.
 * **α** = 1 /s (the paper's): it sets the error filter r = ė + α e, a property of the
