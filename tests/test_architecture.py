@@ -30,12 +30,12 @@ FORBIDDEN = {
     ("estimation", "control.controller"),
     ("design", "control.controller"),
     ("estimation", "design"),
-    ("design", "estimation"),
     ("io", "viz"),
     ("viz", "io"),
 }
 """(importer, imported) pairs that the layer order alone would allow but the house plan does
-not: estimation and design never use a controller object, and siblings stay independent."""
+not: estimation and design never use a controller object; design may score a trajectory
+with estimation's fits, never the other way round; io and viz stay independent."""
 MAX_FUNCTION_LINES = 100
 MAX_TOP_LEVEL_MODULES = 8
 
