@@ -11,8 +11,9 @@ default estimator ``physical`` on:
 * **offline log**: the run written as a CSV log without rate columns
   (:func:`rassor_pin.io.datalog.write_log` with ``velocity=False``), read back and replayed by
   :func:`rassor_pin.estimation.restack.log_stack`;
-* **estimate (boundary form)**: the same log through :func:`rassor_pin.estimation.log.estimate_log`
-  as it stands (Savitzky–Golay q̇ in the boundary formulation), for comparison.
+* **rassor-pin estimate**: the same log through :func:`rassor_pin.estimation.log.estimate_log`
+  (what the CLI does: its payload estimators use the velocity-free stack when the log has no
+  rate columns; with the plausibility checks).
 
 Prints the table (mean / worst |error| [g], median σ [g], seeds with |error| <= 3σ) and writes
 it into docs/robustness.md between the BEGIN/END encoder markers::
@@ -42,7 +43,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "robustness.md"
 BEGIN, END = "<!-- BEGIN encoder table -->", "<!-- END encoder table -->"
 COUNTS = {"12-bit": 4096, "14-bit": 16384}
-ROUTES = ("online", "offline log", "estimate (boundary form)")
+ROUTES = ("online", "offline log", "rassor-pin estimate")
 
 
 def run_seed(args: tuple[int, int, float]) -> dict[str, tuple[float, float]]:
@@ -63,11 +64,11 @@ def run_seed(args: tuple[int, int, float]) -> dict[str, tuple[float, float]]:
     out = {"online": err(payload.physical(None, robot.constants, stack=_online(res)))}
     with tempfile.TemporaryDirectory() as d:
         path = write_log(res, Path(d) / "run.csv", velocity=False)
-        log = read_log(path, outliers="keep")  # the chatter of τ is real, not outliers
+        log = read_log(path)  # default checks: the chatter of τ is not taken for outliers
     st = log_stack(log, robot, res.gains, offsets=True, drift=True)
     out["offline log"] = err(payload.physical(None, robot.constants, stack=st))
     est = estimate_log(log, robot, run_icl=False)
-    out["estimate (boundary form)"] = err(est.masses[payload.DEFAULT_ESTIMATOR])
+    out["rassor-pin estimate"] = err(est.masses[payload.DEFAULT_ESTIMATOR])
     return out
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -25,7 +26,37 @@ from .gains import Gains
 from .icl import ICLEstimator
 from .trajectory import Trajectory
 
-__all__ = ["Gains", "ICLController"]
+__all__ = ["Gains", "ICLController", "StepObserver"]
+
+
+class MassReadingLike(Protocol):
+    """What a mass observer answers (see :class:`rassor_pin.estimation.online.MassReading`)."""
+
+    @property
+    def kg(self) -> float: ...
+    @property
+    def std_kg(self) -> float: ...
+    @property
+    def identifiable(self) -> bool: ...
+    @property
+    def since_change_s(self) -> float: ...
+
+
+class StepObserver(Protocol):
+    """An object fed every control period with what the controller measured (e.g. the
+    online mass tracker); the controller owns it and answers :meth:`ICLController.
+    mass_estimate` through it."""
+
+    def push(
+        self,
+        t: float,
+        q: np.ndarray,
+        dq: np.ndarray,
+        tau_prev: np.ndarray,
+        excavating: bool | None = None,
+    ) -> None: ...
+
+    def mass_estimate(self) -> MassReadingLike: ...
 
 
 class ICLController:
@@ -61,6 +92,7 @@ class ICLController:
         theta_hat0: Sequence[float] | np.ndarray | None = None,
         implicit: bool = True,
         tau_limit: np.ndarray | None = None,
+        observer: StepObserver | None = None,
     ) -> None:
         gains = gains or Gains()
         if not (rate > 0 and math.isfinite(rate)):
@@ -83,6 +115,7 @@ class ICLController:
         self._torque_regressor = pin.computeJointTorqueRegressor
         self._pin = (regressor.pin_model, regressor.pin_data)
         self._has_offset = bool(np.any(regressor.q_offset != 0.0))
+        self.observer = observer
 
     def _init_workspace(self, gains: Gains) -> None:
         self._ws = np.zeros(_k.WORKSPACE_SIZE)
@@ -122,6 +155,7 @@ class ICLController:
         q: np.ndarray,
         dq: np.ndarray,
         tau_measured: np.ndarray | None = None,
+        excavating: bool | None = None,
     ) -> np.ndarray:
         """One control period: measurements at time t in, torque for [t, t + h) out.
 
@@ -131,6 +165,8 @@ class ICLController:
             dq: Measured joint rates [rad/s], float64 (2,).
             tau_measured: Torque actually applied over the previous period [N·m] (e.g. from
                 motor currents); defaults to the previous command, clipped to ``tau_limit``.
+            excavating: Whether the drum is digging or dumping now, if known (passed to the
+                :attr:`observer`).
 
         Returns:
             τ [N·m], shape (2,): the workspace's :attr:`tau`, overwritten by the next step.
@@ -163,4 +199,21 @@ class ICLController:
         self.theta_hat = self.estimator.update(
             t, self._mom, self._Y4, dq, self._applied_prev, self._grad
         )
+        if self.observer is not None:
+            self.observer.push(t, q, dq, self._applied_prev, excavating)
         return self.tau
+
+    def mass_estimate(self) -> MassReadingLike:
+        """The regolith mass now, from the :attr:`observer` (e.g. a
+        :class:`rassor_pin.estimation.online.MassTracker`: mass, σ, identifiable flag and
+        time since the last change).
+
+        Raises:
+            ValueError: the controller has no observer.
+        """
+        if self.observer is None:
+            raise ValueError(
+                "this controller has no mass observer: build it with "
+                "observer=MassTracker(robot, rate) (rassor_pin.estimation.online)"
+            )
+        return self.observer.mass_estimate()

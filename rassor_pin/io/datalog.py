@@ -88,6 +88,7 @@ __all__ = [
     "ANGLE_LIMIT_RAD",
     "COLUMNS",
     "EFFORT_FACTOR",
+    "EXCAVATING_COLUMN",
     "OPTIONAL_COLUMNS",
     "RATE_LIMIT_RAD_S",
     "REQUIRED_COLUMNS",
@@ -95,6 +96,7 @@ __all__ = [
     "LogWarning",
     "RobotLog",
     "check_torque_scale",
+    "read_excavating",
     "read_log",
     "write_log",
     "write_log_arrays",
@@ -103,6 +105,8 @@ __all__ = [
 REQUIRED_COLUMNS: tuple[str, ...] = ("t_s", "q1_rad", "q2_rad", "tau1_Nm", "tau2_Nm")
 """Columns every log must have."""
 OPTIONAL_COLUMNS: tuple[str, ...] = ("dq1_rad_s", "dq2_rad_s")
+EXCAVATING_COLUMN = "excavating"
+"""Optional log column: 1 while the drum digs or dumps, else 0 (for ``estimate --track``)."""
 """Joint rates: both or neither."""
 COLUMNS: tuple[str, ...] = (
     "t_s",
@@ -222,6 +226,7 @@ def write_log_arrays(
     dq: np.ndarray | None = None,
     *,
     digits: int = 17,
+    excavating: np.ndarray | None = None,
 ) -> Path:
     """Write arrays as a log (see the module docstring for the format).
 
@@ -232,6 +237,7 @@ def write_log_arrays(
         tau: Torques applied over [t_k, t_{k+1}) [N·m], shape (n, 2).
         dq: Joint rates [rad/s], shape (n, 2), or ``None`` to leave the rate columns out.
         digits: Significant digits (17 round-trips doubles exactly).
+        excavating: Optional 0/1 flags per row (the ``excavating`` column).
 
     Returns:
         The path written.
@@ -245,6 +251,9 @@ def write_log_arrays(
         names += ["dq1_rad_s", "dq2_rad_s"]
     parts.append(np.asarray(tau, dtype=float).reshape(-1, 2))
     names += ["tau1_Nm", "tau2_Nm"]
+    if excavating is not None:
+        parts.append(np.asarray(excavating, dtype=float).reshape(-1, 1))
+        names.append(EXCAVATING_COLUMN)
     if len({p.shape[0] for p in parts}) != 1:
         raise ValueError(
             f"t, q, dq and tau need the same number of rows, got {[len(p) for p in parts]}"
@@ -282,6 +291,7 @@ def write_log(result: Any, path: str | Path, *, velocity: bool = True, digits: i
         result.tau_meas[1:n],
         result.dq_meas[: n - 1] if velocity else None,
         digits=digits,
+        excavating=None if result.excavating is None else result.excavating[: n - 1],
     )
 
 
@@ -1256,3 +1266,45 @@ def _check_rates(dq_log: list[np.ndarray], dq_est: list[np.ndarray], warns: list
                 f"column 'dq{j + 1}_rad_s' is {ratio:.4g} × the derivative of q{j + 1}_rad"
                 f"{likely} Fix its unit, or read with velocity='savgol' (--velocity savgol)"
             )
+
+
+def read_excavating(path: str | Path, log: RobotLog) -> np.ndarray | None:
+    """The log's optional ``excavating`` 0/1 column at the rows of ``log`` (matched by time:
+    each of ``log.t`` takes the flag of the file's nearest earlier row), or ``None`` if the
+    file has no such column.
+
+    Raises:
+        LogError: a cell that is not 0 or 1 (naming the row and the value).
+    """
+    path = Path(path)
+    with open(path, encoding="utf-8-sig", newline="") as fh:
+        reader = csv.reader(fh)
+        header = [h.strip() for h in next(reader, [])]
+        if EXCAVATING_COLUMN not in header:
+            return None
+        it, ie = header.index("t_s"), header.index(EXCAVATING_COLUMN)
+        ts, flags = [], []
+        for row_no, row in enumerate(reader, start=1):
+            if len(row) <= max(it, ie) or not row[ie].strip():
+                continue
+            cell = row[ie].strip()
+            if cell not in ("0", "1", "0.0", "1.0"):
+                raise LogError(
+                    f"{path}: column {EXCAVATING_COLUMN!r} must be 0 or 1, got {cell!r} at data "
+                    f"row {row_no}; write 1 while the drum digs or dumps, 0 otherwise",
+                    path,
+                    EXCAVATING_COLUMN,
+                    row_no,
+                    cell,
+                )
+            try:
+                ts.append(float(row[it]))
+            except ValueError:
+                continue
+            flags.append(cell.startswith("1"))
+    if not ts:
+        return None
+    tf = np.asarray(ts)
+    order = np.argsort(tf, kind="stable")
+    idx = np.clip(np.searchsorted(tf[order], log.t, side="right") - 1, 0, len(ts) - 1)
+    return np.asarray(flags, dtype=bool)[order][idx]

@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from ..estimation.log import LogEstimate
+from ..estimation.track import MassTrack
 from ..params import THETA_NAMES, THETA_UNITS, column_unit
 from ..sim.simulation import SimulationResult
-from ..sim.summary import mass_history
+from ..sim.summary import mass_history, true_mass
 from .jsonio import atomic_open, jsonable, write_json
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "write_estimate",
     "write_json",
     "write_timeseries",
+    "write_track",
 ]
 
 
@@ -68,6 +70,11 @@ def write_timeseries(result: SimulationResult, path: str | Path) -> None:
         cols.append((f"theta_hat_{name}_{column_unit(unit)}", result.theta_hat[:, k]))
     cols.append(("lambda_min", lam))
     cols.append(("m_reg_hat_kg", m_hat))
+    if result.m_reg_std_online is not None:
+        cols.append(("m_reg_std_kg", result.m_reg_std_online))
+    cols.append(("m_reg_true_kg", true_mass(result)))
+    if result.excavating is not None:
+        cols.append(("excavating", result.excavating.astype(float)))
     write_csv(path, [c[0] for c in cols], np.column_stack([c[1] for c in cols]))
 
 
@@ -85,3 +92,18 @@ def write_estimate(
     path = out / "estimate.json"
     write_json(path, estimate.to_dict())
     return [path, *paths]
+
+
+def write_track(track: MassTrack, out_dir: str | Path) -> list[Path]:
+    """``mass_track.csv`` (t_s, m_reg_hat_kg, m_reg_std_kg, change) and ``trips.csv`` (trip,
+    t_dump_s, dumped_kg, std_kg) of ``estimate --track`` in ``out_dir``, atomically."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    track_path, trips_path = out / "mass_track.csv", out / "trips.csv"
+    data = np.column_stack([track.t, track.kg, track.std_kg, track.change.astype(float)])
+    write_csv(track_path, ["t_s", "m_reg_hat_kg", "m_reg_std_kg", "change"], data)
+    rows = np.array(
+        [[tr.trip, tr.t_dump_s, tr.dumped_kg, tr.std_kg] for tr in track.trips], dtype=float
+    ).reshape(-1, 4)
+    write_csv(trips_path, ["trip", "t_dump_s", "dumped_kg", "std_kg"], rows)
+    return [track_path, trips_path]

@@ -246,6 +246,28 @@ class RobotModel:
         )
         return self._rebuilt(model, self.gravity, new)
 
+    def drum_parameters(self, mass: float) -> np.ndarray:
+        """Pinocchio's 10 dynamic parameters of the drum body (drum + regolith link, about
+        joint 2's frame) with a regolith mass of ``mass`` kg, scaled as
+        :meth:`with_regolith_mass` does; linear in ``mass``.
+
+        Raises:
+            UrdfError: the URDF has no regolith link.
+        """
+        if self.regolith_inertia is None:
+            raise UrdfError(
+                f"there is no link named {REGOLITH_LINK!r} (fixed to the drum) whose mass could "
+                "change; add one",
+                self.urdf_path,
+            )
+        old = self.regolith_inertia
+        pi_old = old.toDynamicParameters()
+        empty = self.model.inertias[2].toDynamicParameters() - pi_old
+        per_kg = pi_old / old.mass if old.mass > 0 else np.zeros(10)
+        if old.mass <= 0:  # a massless regolith link: a point at its lever
+            per_kg[0], per_kg[1:4] = 1.0, old.lever
+        return np.asarray(empty + mass * per_kg, dtype=float)
+
     def with_gravity(self, gravity: float) -> RobotModel:
         """The same robot under another gravity magnitude [m/s²]."""
         _check_gravity(gravity)

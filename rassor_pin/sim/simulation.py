@@ -19,12 +19,17 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from .._jit import compile_notice
 from ..control.controller import Gains, ICLController
+from .excavation import Excavation, PayloadSchedule
+
+if TYPE_CHECKING:
+    from ..estimation.online import TrackerSettings
 from ..control.trajectory import Trajectory
 from ..dynamics.regressor import Regressor
 from ..exceptions import SimulationDivergedError
@@ -144,6 +149,13 @@ class SimulationResult:
         gains: The gains used.
         rate: Control rate [Hz].
         wall_s: Wall-clock time of the run [s].
+        m_reg_true: The plant's regolith mass at each sample [kg] (``None``: constant, the
+            robot's ``m_reg``).
+        excavating: Whether each sample lies in an excavation interval (``None``: none).
+        m_reg_hat_online, m_reg_std_online: The online tracker's mass and σ [kg] (held
+            between its 10 Hz readings; ``None`` without a tracker).
+        tracker: The :class:`~rassor_pin.estimation.online.MassTracker` (its segments,
+            change times and trip ledger), or ``None``.
         rate_sensed: Whether ``dq_meas`` came from a rate sensor (``False``: the library's
             velocity estimate from encoder readings; the mass estimate then uses the
             velocity-free windows of :mod:`rassor_pin.estimation.restack`).
@@ -173,6 +185,11 @@ class SimulationResult:
     rate: float
     wall_s: float
     rate_sensed: bool = True
+    m_reg_true: np.ndarray | None = None
+    excavating: np.ndarray | None = None
+    m_reg_hat_online: np.ndarray | None = None
+    m_reg_std_online: np.ndarray | None = None
+    tracker: Any = None
 
     @property
     def duration(self) -> float:
@@ -190,9 +207,11 @@ class _Plant:
     the sign of the acceleration it would have without Coulomb friction (no stiction).
     """
 
-    def __init__(self, robot: RobotModel) -> None:
-        self.model = robot.model
-        self.data = robot.model.createData()
+    def __init__(self, robot: RobotModel, variable_payload: bool = False) -> None:
+        self.robot = robot
+        self.model = robot.model.copy() if variable_payload else robot.model
+        self.data = self.model.createData()
+        self._m_reg = robot.m_reg
         self.offset = robot.q_offset
         self.fv = np.asarray(robot.model.damping, dtype=float).copy()
         self.fs = np.asarray(robot.model.friction, dtype=float).copy()
@@ -207,6 +226,14 @@ class _Plant:
         self._views = (w[rows["qp"]], w[rows["tau1"]], w[rows["q_next"]], w[rows["v_next"]])
         self._tn = w[rows["tau_next"]]
         self._sgn = np.zeros(2)
+
+    def set_regolith_mass(self, mass: float) -> None:
+        """The drum body with ``mass`` kg of regolith (the instantaneous mass, see
+        :mod:`rassor_pin.sim.excavation`); a no-op when unchanged."""
+        if mass != self._m_reg:
+            pi = self.robot.drum_parameters(mass)
+            self.model.inertias[2] = pin.Inertia.FromDynamicParameters(pi)
+            self._m_reg = mass
 
     def accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, sgn: np.ndarray) -> np.ndarray:
         return pin.aba(self.model, self.data, q - self.offset, v, tau - self.fv * v - self.fs * sgn)
@@ -364,6 +391,10 @@ def simulate(
     lambda_every: int = 10,
     implicit: bool = True,
     progress: Callable[[int], None] | None = None,
+    payload: PayloadSchedule | None = None,
+    excavation: Excavation | None = None,
+    tracker: TrackerSettings | None = None,
+    tracker_flags: bool = True,
 ) -> SimulationResult:
     """Run the closed loop of the paper's §V (by default with its initial conditions).
 
@@ -380,7 +411,14 @@ def simulate(
         substeps: RK4 steps per control period.
         lambda_every: Record λ_min every this many periods.
         implicit: Implicit ICL update (explicit Euler if ``False``, for comparison).
-        progress: Called with the number of periods done, every 1 % of the run. When given,
+        progress: Called with the number of periods done, every 1 % of the run.
+        payload: The regolith mass over time (the plant's drum body follows it; default: the
+            robot's own, constant). See :mod:`rassor_pin.sim.excavation`.
+        excavation: Digging/dumping intervals with their unmodelled joint torques.
+        tracker: Run the online :class:`~rassor_pin.estimation.online.MassTracker` as the
+            controller's observer with these settings (its readings go into the result).
+        tracker_flags: Tell the tracker when the drum is excavating (as a scenario knows);
+            ``False`` leaves it to detect the changes. When given,
             a first run on a machine also shows a bar while numba compiles its kernels
             (:func:`rassor_pin._jit.compile_notice`).
 
@@ -397,15 +435,30 @@ def simulate(
         q0 = np.array(PAPER_Q0)
     state = (np.array(q0, dtype=float), np.zeros(2) if dq0 is None else np.array(dq0, float))
     limits = (actuators or ActuatorModel()).limits(robot)
+    observer = None
+    if tracker is not None:
+        from ..estimation.online import MassTracker
+
+        observer = MassTracker(robot, rate, tracker, gains.policy)
     controller = ICLController(
-        Regressor(robot), trajectory, gains, rate, theta_hat0, implicit=implicit, tau_limit=limits
+        Regressor(robot),
+        trajectory,
+        gains,
+        rate,
+        theta_hat0,
+        implicit=implicit,
+        tau_limit=limits,
+        observer=observer,
     )
     rec = _Record(round(duration * rate) + 1, controller.dt)
+    dig = _Dig.make(robot, rec.t, payload, excavation, tracker_flags and tracker is not None)
     sens = _Sensors(sensors or SensorModel(), controller.dt)
+    plant = _Plant(robot, variable_payload=dig is not None and dig.mass is not None)
     start = time.perf_counter()
     with compile_notice(progress is not None):
-        _loop(controller, _Plant(robot), sens, rec, state, substeps, lambda_every, progress)
+        _loop(controller, plant, sens, rec, state, substeps, lambda_every, progress, dig)
     res = rec.result(robot, controller, gains, float(rate), time.perf_counter() - start)
+    res = dataclasses.replace(res, **_dig_fields(dig, rec, observer))
     sm = sens.m
     sensed = sm.rate_sensor and sm.encoder_counts_per_rev is None
     return res if sensed else dataclasses.replace(res, rate_sensed=False)
@@ -468,6 +521,73 @@ def _diverged(t: float, q: np.ndarray, dq: np.ndarray, theta: np.ndarray) -> Non
     )
 
 
+class _Dig:
+    """Per-period payload mass, excavation torque and flag of a run (precomputed)."""
+
+    def __init__(
+        self,
+        mass: np.ndarray | None,
+        torque: np.ndarray | None,
+        excavating: np.ndarray,
+        tell: bool,
+    ) -> None:
+        self.mass, self.torque, self.excavating, self.tell = mass, torque, excavating, tell
+        self.m_hat = np.full(excavating.size, np.nan)
+        self.m_std = np.full(excavating.size, np.nan)
+
+    @classmethod
+    def make(
+        cls,
+        robot: RobotModel,
+        t: np.ndarray,
+        payload: PayloadSchedule | None,
+        excavation: Excavation | None,
+        tell: bool,
+    ) -> _Dig | None:
+        if payload is None and excavation is None and not tell:
+            return None
+        mass = None if payload is None else payload.mass(t)
+        if mass is not None and robot.regolith_inertia is None:
+            robot.drum_parameters(0.0)  # raises the no-regolith-link error
+        torque = None if excavation is None else excavation.torques(t)
+        exc = np.zeros(t.size, dtype=bool) if excavation is None else excavation.active(t)
+        return cls(mass, torque, exc, tell)
+
+    def flag(self, k: int) -> bool | None:
+        return bool(self.excavating[k]) if self.tell else None
+
+    def step(  # type: ignore[no-untyped-def]
+        self, k, plant, q, dq, tau_applied, h, substeps, controller
+    ):
+        """The plant over period k with that period's mass and excavation torque."""
+        if self.mass is not None:
+            plant.set_regolith_mass(float(self.mass[k]))
+        tau = tau_applied if self.torque is None else tau_applied + self.torque[k]
+        obs = controller.observer
+        if obs is not None and k % max(1, round(0.1 / h)) == 0:  # readings at 10 Hz
+            r = obs.mass_estimate()
+            self.m_hat[k], self.m_std[k] = r.kg, r.std_kg
+        return plant.step(q, dq, tau, h, substeps)
+
+
+def _dig_fields(dig: _Dig | None, rec: _Record, observer: Any) -> dict[str, Any]:
+    """The result's payload fields: true mass, excavation flag, the tracker's readings
+    (held between its 10 Hz readings), its change times and trips."""
+    if dig is None:
+        return {}
+    out: dict[str, Any] = {"excavating": dig.excavating}
+    if dig.mass is not None:
+        out["m_reg_true"] = dig.mass
+    if observer is not None:
+        observer.flush()
+        idx = np.maximum.accumulate(np.where(np.isfinite(dig.m_hat), np.arange(rec.n), 0))
+        seen = np.isfinite(dig.m_hat)[idx]
+        out["m_reg_hat_online"] = np.where(seen, dig.m_hat[idx], np.nan)
+        out["m_reg_std_online"] = np.where(seen, dig.m_std[idx], np.nan)
+        out["tracker"] = observer
+    return out
+
+
 def _loop(  # type: ignore[no-untyped-def]
     controller: ICLController,
     plant: _Plant,
@@ -477,8 +597,10 @@ def _loop(  # type: ignore[no-untyped-def]
     substeps: int,
     lambda_every: int,
     progress: Callable[[int], None] | None,
+    dig: _Dig | None = None,
 ) -> None:
-    """Run the closed loop over every period of ``rec``."""
+    """Run the closed loop over every period of ``rec`` (with a changing payload and
+    excavation torques when ``dig`` is given)."""
     q, dq = state
     n, h, a = rec.n, controller.dt, rec.a
     A_q, A_dq, A_qm, A_dqm = a["q"], a["dq"], a["q_meas"], a["dq_meas"]
@@ -490,7 +612,8 @@ def _loop(  # type: ignore[no-untyped-def]
         qm, dqm = sens.read(t, q, dq)
         tau_m = sens.torque(t, tau_applied)
         theta_hist[k] = controller.theta_hat
-        tau_cmd = controller.step(t, qm, dqm, tau_m if k > 0 else None)
+        flag = None if dig is None else dig.flag(k)
+        tau_cmd = controller.step(t, qm, dqm, tau_m if k > 0 else None, flag)
         tau_applied = controller.applied.copy()  # the plant's own copy (the view is rewritten)
         A_q[k], A_dq[k], A_qm[k], A_dqm[k] = q, dq, qm, dqm
         A_tc[k], A_ta[k], A_tm[k] = tau_cmd, tau_applied, tau_m
@@ -498,7 +621,10 @@ def _loop(  # type: ignore[no-untyped-def]
         if k % lambda_every == 0:
             rec.lam_t.append(t)
             rec.lam_v.append(stack.lambda_min())
-        q, dq = plant.step(q, dq, tau_applied, h, substeps)
+        if dig is None:
+            q, dq = plant.step(q, dq, tau_applied, h, substeps)
+        else:
+            q, dq = dig.step(k, plant, q, dq, tau_applied, h, substeps, controller)
         s = q[0] + q[1] + dq[0] + dq[1]
         if (
             not math.isfinite(s)

@@ -45,9 +45,19 @@ def mass_history(result: SimulationResult, estimator: str | None = None) -> np.n
     θ̂(t); NaN where not identifiable.
 
     Causal: each instant uses θ̂(t) only (the ``physical`` estimators project θ̂(t) in the
-    identity metric, not in the final stack's, which would use data from the future)."""
+    identity metric, not in the final stack's, which would use data from the future). A run
+    with the online tracker gives the tracker's readings (the default estimator, online)."""
+    if estimator is None and result.m_reg_hat_online is not None:
+        return result.m_reg_hat_online
     name = estimator or payload.DEFAULT_ESTIMATOR
     return np.asarray(payload.series(name, result.theta_hat, result.robot.constants), dtype=float)
+
+
+def true_mass(result: SimulationResult) -> np.ndarray:
+    """The plant's regolith mass at each sample [kg] (constant unless a schedule was run)."""
+    if result.m_reg_true is not None:
+        return result.m_reg_true
+    return np.full(result.t.size, result.robot.m_reg)
 
 
 @dataclass(frozen=True)
@@ -79,6 +89,8 @@ class RunSummary:
     urdf: str | None
     gravity_m_s2: float
     q_offset_rad: list[float]
+    online: dict[str, Any] | None = None
+    trips: list[dict[str, Any]] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -87,6 +99,8 @@ class RunSummary:
         for key, value in self.__dict__.items():
             if key == "extra":
                 out.update(value)
+            elif value is None and key in ("online", "trips"):
+                continue
             elif isinstance(value, float) and not math.isfinite(value):
                 out[key] = None
             else:
@@ -146,9 +160,10 @@ def eq17_rms_after(result: SimulationResult, t_from: float = RMS_FROM_S) -> floa
 def summarize(result: SimulationResult) -> RunSummary:
     """Figures of merit of a run (see the module docstring)."""
     robot = result.robot
-    m_true = robot.m_reg
+    m_true_t = true_mass(result)
+    m_true = float(m_true_t[-1])
     m_hat = mass_history(result)
-    err_g = (m_hat - m_true) * 1000.0
+    err_g = (m_hat - m_true_t) * 1000.0
     t = result.t
     after = t >= RMS_FROM_S
     rms = float(np.sqrt(np.mean(err_g[after] ** 2))) if after.any() else None
@@ -161,6 +176,20 @@ def summarize(result: SimulationResult) -> RunSummary:
     estimates = {name: est.to_dict() for name, est in found.items()}
     default = found[payload.DEFAULT_ESTIMATOR]
     final_kg = default.kg if default.identifiable and math.isfinite(default.kg) else None
+    track: dict[str, Any] = {}
+    if result.tracker is not None:
+        reading = result.tracker.mass_estimate()
+        final_kg = reading.kg if reading.identifiable else None
+        track = {
+            "online": {
+                "kg": reading.kg,
+                "std_kg": reading.std_kg,
+                "identifiable": reading.identifiable,
+                "since_change_s": reading.since_change_s,
+                "changes_s": list(result.tracker.changes),
+            },
+            "trips": [trip.to_dict() for trip in result.tracker.trips()],
+        }
     e_norm = np.linalg.norm(result.e, axis=1)
     return RunSummary(
         m_reg_true_kg=float(m_true),
@@ -171,8 +200,8 @@ def summarize(result: SimulationResult) -> RunSummary:
         mass_abs_error_final_g=None if final_kg is None else abs(final_kg - m_true) * 1000.0,
         lambda_min_final=float(result.lambda_min[-1]) if result.lambda_min.size else 0.0,
         excitation_time_s=result.excitation_time,
-        time_to_1pct_s=settle_time(t, m_hat - m_true, 0.01 * bound),
-        time_to_0p1pct_s=settle_time(t, m_hat - m_true, 0.001 * bound),
+        time_to_1pct_s=settle_time(t, m_hat - m_true_t, 0.01 * bound),
+        time_to_0p1pct_s=settle_time(t, m_hat - m_true_t, 0.001 * bound),
         tracking_error_final_rad=float(e_norm[-1]),
         tracking_error_max_after_7s_rad=float(e_norm[after].max()) if after.any() else None,
         tau_max_Nm=[float(x) for x in np.abs(result.tau).max(axis=0)],
@@ -188,6 +217,7 @@ def summarize(result: SimulationResult) -> RunSummary:
         urdf=str(robot.urdf_path) if robot.urdf_path else None,
         gravity_m_s2=robot.gravity,
         q_offset_rad=[float(x) for x in robot.q_offset],
+        **track,
     )
 
 
