@@ -28,6 +28,7 @@ column of each joint given (default: the paper's θ, 2 × 9, columns
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -204,8 +205,11 @@ class StackData:
         b: Shape (n_theta + k,).
         points: Number of data points (windows) in the sums.
         extra: Names of the k nuisance columns, SI unit in the name.
-        tss: Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ if known (not needed by the estimators).
+        tss: Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ if known (with ``rows``, gives the residual variance).
         weight: The weight w of each point.
+        overlap: Points per independent window (n when every sample ends a window of n
+            periods): the residuals of overlapping windows are correlated.
+        rows: Rows (joint equations) in the sums, if known (``None``: unknown).
     """
 
     S: np.ndarray
@@ -214,6 +218,8 @@ class StackData:
     extra: tuple[str, ...] = ()
     tss: float | None = None
     weight: float = 1.0
+    overlap: float = 1.0
+    rows: int | None = None
 
     def __post_init__(self) -> None:
         n = self.S.shape[0] if self.S.ndim == 2 else -1
@@ -233,7 +239,7 @@ class StackData:
         if not self.extra:
             return self
         k = self.n_theta
-        return StackData(self.S[:k, :k].copy(), self.b[:k].copy(), self.points, weight=self.weight)
+        return dataclasses.replace(self, S=self.S[:k, :k].copy(), b=self.b[:k].copy(), extra=())
 
     def lambda_min(self) -> float:
         """λ_min of the θ block."""

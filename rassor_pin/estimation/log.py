@@ -889,16 +889,18 @@ def _verdict(
 
 def _theta_of_stack(stack: StackData, theta: np.ndarray) -> np.ndarray:
     """θ of the unconstrained least squares on the payload estimators' stack, over θ and its
-    nuisance columns (a torque-sensor zero error makes the plain θ_LS unphysical), or
-    ``theta`` when the stack cannot separate them (condition number of the scaled normal
-    equations above COND_MAX²)."""
-    d = np.sqrt(np.diag(stack.S))
-    if not np.all(d > 0):
-        return theta
-    Ss = stack.S / np.outer(d, d)
-    if np.linalg.cond(Ss) > COND_MAX**2:
-        return theta
-    return np.asarray(np.linalg.solve(Ss, stack.b / d) / d)[:N_THETA]
+    nuisance columns (a torque-sensor zero error makes the plain θ_LS unphysical); over θ
+    alone when the stack cannot separate the nuisance columns (condition number of the scaled
+    normal equations above COND_MAX²); ``theta`` when neither is solvable."""
+    for k in (stack.S.shape[0], stack.n_theta):
+        S, b = stack.S[:k, :k], stack.b[:k]
+        d = np.sqrt(np.diag(S))
+        if not np.all(d > 0):
+            continue
+        Ss = S / np.outer(d, d)
+        if np.linalg.cond(Ss) <= COND_MAX**2:
+            return np.asarray(np.linalg.solve(Ss, b / d) / d)[:N_THETA]
+    return theta
 
 
 def _judge_masses(

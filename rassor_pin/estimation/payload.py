@@ -218,6 +218,18 @@ def _spd_solve(H: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, fl
     return H_inv @ r, H_inv, rcond
 
 
+def _residual_scale(stack: StackData, x: np.ndarray, p: int) -> float:
+    """s² from the residual of the fit, overlap · RSS / (rows − p), when the stack knows its
+    Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ and its rows (0 otherwise). With 2 degrees of freedom the constraint excess
+    alone is an unreliable scale (it can be many times too small on a given run); the larger
+    of the two is used. RSS is from the normal equations, so it carries the point weight w
+    as S and b do."""
+    if stack.tss is None or stack.rows is None or stack.rows <= p:
+        return 0.0
+    rss = float(stack.tss - 2.0 * x @ stack.b + x @ stack.S @ x)
+    return max(rss, 0.0) * stack.overlap / (stack.rows - p)
+
+
 spd_solve = _spd_solve
 """Public name of the Jacobi-scaled SPD solve (x, H⁻¹, rcond) used by the estimators."""
 
@@ -252,6 +264,7 @@ def fit_physical(stack: StackData, constants: KnownConstants) -> PhysicalFit | N
         excess = math.nan
     dof = n - (N_PHYSICAL + k)
     s2 = excess / dof if dof > 0 and math.isfinite(excess) else math.nan
+    s2 = max(s2, _residual_scale(stack, xa, N_PHYSICAL + k)) if math.isfinite(s2) else s2
     cov = s2 * H_inv if math.isfinite(s2) else np.full_like(H_inv, np.nan)
     return PhysicalFit(
         phi=x[:N_PHYSICAL],
@@ -274,6 +287,9 @@ def _sub_stack(stack: StackData, extra_cols: Sequence[int]) -> StackData:
         stack.points,
         tuple(stack.extra[i] for i in extra_cols),
         stack.tss,
+        stack.weight,
+        stack.overlap,
+        stack.rows,
     )
 
 

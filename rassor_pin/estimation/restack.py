@@ -34,6 +34,8 @@ reversals, where the plant's Coulomb sign flips with the jitter).
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -191,7 +193,9 @@ def rebuild_stack(
             ks, calY, calT, rows, wsum, tint = (
                 x[: last + 1] for x in (ks, calY, calT, rows, wsum, tint)
             )
-    return _stack(calY, calT, rows, wsum, tint, weight, offsets, drift)
+    n_window = round((HANN_WINDOW_S if integrated else result.gains.window) / h)
+    st = _stack(calY, calT, rows, wsum, tint, weight, offsets, drift)
+    return dataclasses.replace(st, overlap=float(n_window), rows=int(rows.sum()))
 
 
 def _stack(
@@ -409,6 +413,8 @@ def log_stack(
                 st.extra,
                 (total.tss or 0.0) + (st.tss or 0.0),
                 st.weight,
+                st.overlap,
+                (total.rows or 0) + (st.rows or 0),
             )
     if total is None:
         raise ValueError(f"no segment of the log is longer than {n_min} samples")
