@@ -123,16 +123,52 @@ def test_no_orphan_server_when_python_ends_without_close(ending: str) -> None:
 # --- showing ---------------------------------------------------------------------------------
 
 
+class FakeClock:
+    """A wall clock that moves only when slept on (or by ``cost`` [s] per reading)."""
+
+    def __init__(self, cost: float = 0.0) -> None:
+        self.now = 0.0
+        self.cost = cost
+        self.slept = 0.0
+
+    def __call__(self) -> float:
+        self.now += self.cost
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        assert seconds > 0
+        self.slept += seconds
+        self.now += seconds
+
+
+FPS = 30.0
+"""Frames per second of simulated time in the playback tests [1/s]."""
+
+
 def test_show_and_play_at_speed(robot: RobotModel, run: SimulationResult) -> None:
     with Viewer(robot) as viewer:
         viewer.show([1.0, -2.5], [1.1, -2.6], run.theta[:], 3.0)
         viewer.show_at(run, 1.5)
         speed = 10.0
-        start = time.perf_counter()
-        sent = viewer.play(run, speed=speed, fps=30.0)
-        wall = time.perf_counter() - start
-        assert DURATION / speed * 0.9 <= wall <= DURATION / speed + 1.5
-        assert 10 <= sent <= 91
+        clock = FakeClock()
+        shown: list[float] = []
+        sent = viewer.play(
+            run,
+            speed=speed,
+            fps=FPS,
+            progress=lambda t, m: shown.append(t),
+            clock=clock,
+            sleep=clock.sleep,
+        )
+        # On time: every frame, in order, at the sample at or just after k/fps, and the wall
+        # clock waited exactly the run's span / speed.
+        n_frames = round(DURATION * FPS) + 1
+        assert sent == len(shown) == n_frames
+        sample = float(run.t[1] - run.t[0])
+        frame_times = np.arange(n_frames) / FPS
+        assert np.all(np.diff(shown) > 0)
+        assert np.all((np.array(shown) >= frame_times - 1e-9) & (shown < frame_times + sample))
+        assert math.isclose(clock.now, DURATION / speed, rel_tol=1e-9)
         assert viewer.play(run, speed=100.0, t_start=1.0, t_end=1.2) >= 1
         with pytest.raises(ValueError, match="speed"):
             viewer.play(run, speed=0.0)
@@ -141,6 +177,28 @@ def test_show_and_play_at_speed(robot: RobotModel, run: SimulationResult) -> Non
         with pytest.raises(ValueError, match="fps"):
             viewer.play(run, fps=0.0)
         viewer.load_animation(run, speed=2.0)
+
+
+def test_play_skips_late_frames_and_keeps_to_the_clock(
+    robot: RobotModel, run: SimulationResult
+) -> None:
+    """A slow sender (each frame takes 2.5 frame periods to show) skips frames, keeps the
+    order, still ends on the run's last frame, and ends on time (to one frame's cost)."""
+    cost = 2.5 / FPS
+    with Viewer(robot) as viewer:
+        clock = FakeClock()
+        shown: list[float] = []
+
+        def slow(t: float, m: float) -> None:
+            shown.append(t)
+            clock.now += cost
+
+        sent = viewer.play(run, fps=FPS, progress=slow, clock=clock, sleep=clock.sleep)
+        n_frames = round(DURATION * FPS) + 1
+        assert n_frames / 4 < sent == len(shown) < n_frames / 2
+        assert np.all(np.diff(shown) > 0)
+        assert math.isclose(shown[-1], float(run.t[-1]))
+        assert DURATION <= clock.now <= DURATION + cost + 1e-9
 
 
 def test_markers_at_true_theta_sit_on_the_true_centre_of_mass(robot: RobotModel) -> None:

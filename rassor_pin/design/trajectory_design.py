@@ -1,4 +1,4 @@
-"""Exciting trajectories for RASSOR within its §V constraints (issue 7).
+"""Exciting trajectories for RASSOR within its §V constraints.
 
 Starting on the paper's trajectory, a robot never identifies the regolith mass: along
 q = q_d the drum's absolute angle φ = q1 + q2 + π/2 is a single slow cosine, so its
@@ -110,6 +110,46 @@ def _pair(value: float | Sequence[float], name: str) -> tuple[float, float]:
     return out
 
 
+def _checked_q1_range(q1_range: Sequence[float]) -> tuple[float, float]:
+    lo_hi = _pair(q1_range, "q1_range")  # type: ignore[arg-type]
+    lo, hi = lo_hi
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise NonPhysicalParameterError(
+            f"q1_range = {q1_range!r} rad must be two finite angles", "q1_range", lo_hi
+        )
+    if not lo < hi:
+        raise NonPhysicalParameterError(
+            f"q1_range = ({math.degrees(lo):.4g}°, {math.degrees(hi):.4g}°) is empty or "
+            "inverted: give the lowest arm angle first, then a strictly higher one "
+            "(e.g. 52 63)",
+            "q1_range",
+            lo_hi,
+        )
+    return lo_hi
+
+
+def _checked_tilt(drum_tilt: float) -> float:
+    tilt = float(drum_tilt)
+    if not (math.isfinite(tilt) and 0.0 < tilt < 0.5 * math.pi):
+        raise NonPhysicalParameterError(
+            f"drum_tilt = {math.degrees(tilt) if math.isfinite(tilt) else tilt!r}° must be "
+            "> 0 and < 90°: the largest angle of the drum's centre of mass from vertical "
+            "(a drum held exactly vertical cannot identify G2, hence the mass)",
+            "drum_tilt",
+            tilt,
+        )
+    return tilt
+
+
+def _checked_limit(values: float | Sequence[float], name: str) -> tuple[float, float]:
+    pair = _pair(values, name)
+    if not all(v > 0 and not math.isnan(v) for v in pair):
+        raise NonPhysicalParameterError(
+            f"{name} = {values!r} must be > 0 for both joints", name, values
+        )
+    return pair
+
+
 @dataclass(frozen=True)
 class DesignConstraints:
     """What a RASSOR excitation trajectory must respect (paper §V by default).
@@ -136,45 +176,12 @@ class DesignConstraints:
     max_torque: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        lo_hi = _pair(self.q1_range, "q1_range")
-        lo, hi = lo_hi
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise NonPhysicalParameterError(
-                f"q1_range = {self.q1_range!r} rad must be two finite angles", "q1_range", lo_hi
-            )
-        if not lo < hi:
-            raise NonPhysicalParameterError(
-                f"q1_range = ({math.degrees(lo):.4g}°, {math.degrees(hi):.4g}°) is empty or "
-                "inverted: give the lowest arm angle first, then a strictly higher one "
-                "(e.g. 52 63)",
-                "q1_range",
-                lo_hi,
-            )
-        object.__setattr__(self, "q1_range", lo_hi)
-        tilt = float(self.drum_tilt)
-        if not (math.isfinite(tilt) and 0.0 < tilt < 0.5 * math.pi):
-            raise NonPhysicalParameterError(
-                f"drum_tilt = {math.degrees(tilt) if math.isfinite(tilt) else tilt!r}° must be "
-                "> 0 and < 90°: the largest angle of the drum's centre of mass from vertical "
-                "(a drum held exactly vertical cannot identify G2, hence the mass)",
-                "drum_tilt",
-                tilt,
-            )
-        object.__setattr__(self, "drum_tilt", tilt)
-        acc = _pair(self.max_accel, "max_accel")
-        for name, values in (
-            ("max_accel", acc),
-            ("max_speed", self.max_speed),
-            ("max_torque", self.max_torque),
-        ):
-            if values is None:
-                continue
-            pair = _pair(values, name)
-            if not all(v > 0 and not math.isnan(v) for v in pair):
-                raise NonPhysicalParameterError(
-                    f"{name} = {values!r} must be > 0 for both joints", name, values
-                )
-            object.__setattr__(self, name, pair)
+        object.__setattr__(self, "q1_range", _checked_q1_range(self.q1_range))
+        object.__setattr__(self, "drum_tilt", _checked_tilt(self.drum_tilt))
+        for name in ("max_accel", "max_speed", "max_torque"):
+            values = getattr(self, name)
+            if values is not None:
+                object.__setattr__(self, name, _checked_limit(values, name))
 
     @classmethod
     def from_degrees(
@@ -495,6 +502,80 @@ class DesignResult:
     scan: tuple[tuple[float, float], ...] = field(default=())
 
 
+def _q1_band(robot: RobotModel, c: DesignConstraints) -> tuple[float, float]:
+    """The q1 range allowed by both the constraints and the URDF's joint limits [rad]."""
+    plo, phi_ = robot.position_limits
+    lo, hi = max(c.q1_range[0], float(plo[0])), min(c.q1_range[1], float(phi_[0]))
+    if not lo < hi:
+        raise NonPhysicalParameterError(
+            f"q1_range {[math.degrees(v) for v in c.q1_range]}° lies outside the URDF's "
+            f"joint limits {[math.degrees(float(plo[0])), math.degrees(float(phi_[0]))]}°",
+            "q1_range",
+            c.q1_range,
+        )
+    return lo, hi
+
+
+def _adjoint_weights(
+    R: np.ndarray, n: int, m: int, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weights of the samples' P and Y4 in d tr(W Σ), from R_k = 𝒴_k W (shape (n − m, 2, 9),
+    zero in skipped windows), for n samples, windows of m periods h [s]: (aP, aY, Ω), Ω_l the
+    sum of R over the windows that hold the interval [t_{l−1}, t_l]."""
+    # Weights of P_j: +R_{j−m} (j >= m), −R_j (j <= n − m − 1).
+    aP = np.zeros((n, 2, 9))
+    aP[m:] += R
+    aP[: n - m] -= R
+    # Interval l = [t_{l−1}, t_l] (l = 1..n−1) is in windows i = l − m .. l − 1.
+    cs = np.zeros((n - m + 1, 2, 9))
+    np.cumsum(R, axis=0, out=cs[1:])
+    l = np.arange(1, n)
+    stop_i = np.clip(l - 1, -1, n - m - 1) + 1
+    start_i = np.minimum(np.clip(l - m, 0, n - m), stop_i)
+    Om = cs[stop_i] - cs[start_i]
+    aY = np.zeros((n, 2, 9))
+    aY[:-1] += 0.5 * h * Om
+    aY[1:] += 0.5 * h * Om
+    return aP, aY, Om
+
+
+def _state_gradient(
+    q: np.ndarray, dq: np.ndarray, aP: np.ndarray, aY: np.ndarray, Om: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """∂/∂(q1, q2, q̇1, q̇2) of ⟨aP, P⟩ + ⟨aY, Y4⟩ per sample (the paper's P and Y4 of eq. 25,
+    with the Coulomb columns' exact integration over sign changes)."""
+    q1, q2 = q[:, 0], q[:, 1]
+    v1, v2 = dq[:, 0], dq[:, 1]
+    c2, s2 = np.cos(q2), np.sin(q2)
+    s1, s12 = np.sin(q1), np.sin(q1 + q2)
+    g_q1 = -s1 * aY[:, 0, 3] - s12 * (aY[:, 0, 4] + aY[:, 1, 4])
+    g_q2 = (
+        -s2 * (2 * v1 + v2) * aP[:, 0, 2]
+        - s2 * v1 * aP[:, 1, 2]
+        - s12 * (aY[:, 0, 4] + aY[:, 1, 4])
+        + c2 * v1 * (v1 + v2) * aY[:, 1, 2]
+    )
+    g_v1 = (
+        aP[:, 0, 0]
+        + 2 * c2 * aP[:, 0, 2]
+        + aP[:, 1, 1]
+        + c2 * aP[:, 1, 2]
+        + s2 * (2 * v1 + v2) * aY[:, 1, 2]
+        + aY[:, 0, 5]
+    )
+    g_v2 = aP[:, 0, 1] + c2 * aP[:, 0, 2] + aP[:, 1, 1] + s2 * v1 * aY[:, 1, 2] + aY[:, 1, 6]
+    # Coulomb columns in an interval where q̇_i changes sign: h σ0 (2f − 1) with
+    # f = |v0| / (|v0| + |v1|) (the crossing's position), a function of v0 and v1.
+    for i, g_v in enumerate((g_v1, g_v2)):
+        a0, b0 = np.abs(dq[:-1, i]), np.abs(dq[1:, i])
+        cross = dq[:-1, i] * dq[1:, i] < 0.0
+        if cross.any():
+            wgt = Om[:, i, 7 + i] * cross * 2 * h / np.where(cross, (a0 + b0) ** 2, 1.0)
+            g_v[:-1] += wgt * b0
+            g_v[1:] += wgt * a0
+    return g_q1, g_q2, g_v1, g_v2
+
+
 class _Problem:
     """The coefficient problem at one ω0: linear constraints, torque, objective."""
 
@@ -508,37 +589,43 @@ class _Problem:
     ) -> None:
         self.settings = settings
         self.omega = omega
-        self.K = K = settings.harmonics
-        self.nc = 1 + 2 * K
-        c = constraints
-        lo, hi = c.q1_range
-        plo, phi_ = robot.position_limits
-        lo, hi = max(lo, float(plo[0])), min(hi, float(phi_[0]))
-        if not lo < hi:
-            raise NonPhysicalParameterError(
-                f"q1_range {[math.degrees(v) for v in c.q1_range]}° lies outside the URDF's "
-                f"joint limits {[math.degrees(float(plo[0])), math.degrees(float(phi_[0]))]}°",
-                "q1_range",
-                c.q1_range,
-            )
+        self.kappa = kappa
+        self.K = settings.harmonics
+        self.nc = 1 + 2 * self.K
+        lo, hi = _q1_band(robot, constraints)
         self.c1, self.h1 = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        self.tilt = c.drum_tilt
+        self.tilt = constraints.drum_tilt
         self.theta = robot.theta
-        lim = c.limits(robot)
-        N = settings.grid
-        s = 2 * math.pi * np.arange(N) / N
-        B, dB, ddB = _basis(s, K)
-        ds = 2 * math.pi / N
-        bern = (ds * K) ** 2 / 8  # Bernstein: |f''| <= K² ||f||, worst between samples
+        lim = constraints.limits(robot)
+        s = 2 * math.pi * np.arange(settings.grid) / settings.grid
+        self._grid = _basis(s, self.K)
+        self.G, self.g, self.E = self._linear_constraints(robot, lim, s, (lo, hi))
+        # Torque on the grid: τ_i(x) must stay within (1 − margin) of its limit.
+        self.tau_lim = lim["torque"] * (1 - TORQUE_MARGIN)
+        self._objective_samples()
+        self._grad_m = mass_gradient(self.theta, robot.constants.g)
+        self.evaluations = 0
+
+    def _linear_constraints(
+        self,
+        robot: RobotModel,
+        lim: dict[str, np.ndarray],
+        s: np.ndarray,
+        q1_band: tuple[float, float],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Rows G x + g >= 0 (unit normals) and equalities E x = 0 of every linear constraint
+        on the grid s: q1 and tilt bands, speed and acceleration, q2's joint limits, the
+        synchronized reversals; Bernstein's bound keeps them between samples."""
+        N, K = s.size, self.K
+        B, dB, ddB = self._grid
+        bern = (2 * math.pi / N * K) ** 2 / 8  # Bernstein: |f''| <= K² ||f||, between samples
         Z = np.zeros_like(B)
-        L1 = np.hstack([self.h1 * B, Z])
-        Lp = np.hstack([Z, self.tilt * B])
-        w, w2 = omega, omega**2
+        L1, Lp = np.hstack([self.h1 * B, Z]), np.hstack([Z, self.tilt * B])
+        w, w2 = self.omega, self.omega**2
         D1 = w * np.hstack([self.h1 * dB, Z])
-        Dp = w * np.hstack([Z, self.tilt * dB])
         A1 = w2 * np.hstack([self.h1 * ddB, Z])
-        Ap = w2 * np.hstack([Z, self.tilt * ddB])
-        D2, A2 = Dp - D1, Ap - A1
+        D2 = w * np.hstack([Z, self.tilt * dB]) - D1
+        A2 = w2 * np.hstack([Z, self.tilt * ddB]) - A1
         rows: list[np.ndarray] = []
         rhs: list[np.ndarray] = []
 
@@ -555,57 +642,58 @@ class _Problem:
             band(D, float(lim["speed"][i]) * (1 - bern))
             band(A, float(lim["accel"][i]) * (1 - bern))
         # q2 = −π/2 − c1 + L2 x within the URDF's limits, if the bands alone do not ensure it.
-        q2_lo = -0.5 * math.pi - hi - self.tilt
-        q2_hi = -0.5 * math.pi - lo + self.tilt
-        if q2_lo < float(plo[1]) or q2_hi > float(phi_[1]):
-            L2 = Lp - L1
-            mid2 = 0.5 * (float(plo[1]) + float(phi_[1]))
-            half2 = 0.5 * (float(phi_[1]) - float(plo[1]))
-            band(L2, half2 * (1 - 2 * bern), offset=-0.5 * math.pi - self.c1 - mid2)
-        eq_rows: list[np.ndarray] = []
-        if settings.reversals == "sync":
-            sn = np.sin(s)[:, None]
-            eps = settings.reversal_margin * omega * min(self.h1, self.tilt)
-            for D, sign in ((D1, 1.0), (D2, kappa)):
-                rows.append(sign * D * sn)
-                rhs.append(-eps * sn[:, 0] ** 2)
-            # q̇(0) = q̇(π) = 0 exactly for both joints.
-            _, dB0, _ = _basis(np.array([0.0, math.pi]), K)
-            z0 = np.zeros_like(dB0)
-            eq_rows.append(np.hstack([dB0, z0]))
-            eq_rows.append(np.hstack([z0, dB0]))
-        G = np.vstack(rows)
-        g = np.concatenate(rhs)
+        lo, hi = q1_band
+        plo, phi_ = (float(v[1]) for v in robot.position_limits)
+        if -0.5 * math.pi - hi - self.tilt < plo or -0.5 * math.pi - lo + self.tilt > phi_:
+            mid2, half2 = 0.5 * (plo + phi_), 0.5 * (phi_ - plo)
+            band(Lp - L1, half2 * (1 - 2 * bern), offset=-0.5 * math.pi - self.c1 - mid2)
+        E = None
+        if self.settings.reversals == "sync":
+            E = self._sync_reversals(s, D1, D2, rows, rhs)
+        G, g = np.vstack(rows), np.concatenate(rhs)
         # Unit rows, without the empty ones (sin s = 0): SLSQP's subproblem is then well scaled.
         norm = np.linalg.norm(G, axis=1)
         used = norm > 1e-9 * norm.max()
-        self.G = G[used] / norm[used, None]
-        self.g = g[used] / norm[used]
-        if eq_rows:
-            E = np.vstack(eq_rows)
-            E[np.abs(E) < 1e-12] = 0.0
-            self.E: np.ndarray | None = E
-        else:
-            self.E = None
-        self.kappa = kappa
-        # Torque on the grid: τ_i(x) must stay within (1 − margin) of its limit.
-        self.tau_lim = lim["torque"] * (1 - TORQUE_MARGIN)
-        self._grid = (B, dB, ddB)
-        # The objective's samples in time.
-        dt = 1.0 / settings.rate
-        n = int(math.floor(settings.horizon * settings.rate + 1e-9)) + 1
+        return G[used] / norm[used, None], g[used] / norm[used], E
+
+    def _sync_reversals(
+        self,
+        s: np.ndarray,
+        D1: np.ndarray,
+        D2: np.ndarray,
+        rows: list[np.ndarray],
+        rhs: list[np.ndarray],
+    ) -> np.ndarray:
+        """Append the rows "q̇_i has the sign of κ_i sin s, and leaves 0 promptly"; return the
+        equalities q̇(0) = q̇(π) = 0 for both joints."""
+        sn = np.sin(s)[:, None]
+        eps = self.settings.reversal_margin * self.omega * min(self.h1, self.tilt)
+        for D, sign in ((D1, 1.0), (D2, self.kappa)):
+            rows.append(sign * D * sn)
+            rhs.append(-eps * sn[:, 0] ** 2)
+        _, dB0, _ = _basis(np.array([0.0, math.pi]), self.K)
+        z0 = np.zeros_like(dB0)
+        E = np.vstack([np.hstack([dB0, z0]), np.hstack([z0, dB0])])
+        E[np.abs(E) < 1e-12] = 0.0
+        return E
+
+    def _objective_samples(self) -> None:
+        """The objective's samples in time, the windows it counts and how often each sample
+        ends one of them."""
+        st, omega = self.settings, self.omega
+        dt = 1.0 / st.rate
+        n = int(math.floor(st.horizon * st.rate + 1e-9)) + 1
         t = np.arange(n) * dt
-        self.Bt, self.dBt, _ = _basis(omega * t, K)
-        self.dBt = omega * self.dBt
+        self.Bt, dBt, _ = _basis(omega * t, self.K)
+        self.dBt = omega * dBt
         self.dt = dt
-        self.weight = 1000.0 / settings.rate
-        m = round(settings.window / dt)
+        self.weight = 1000.0 / st.rate
+        m = round(st.window / dt)
         keep = np.ones(n - m, dtype=bool)
-        if settings.reversals == "sync" and settings.skip_reversals:
+        if st.reversals == "sync" and st.skip_reversals:
             # Reversals at t = jπ/ω0 (j >= 1) spoil the windows ending in [t_r, t_r + Δt].
-            j = np.arange(1, int(settings.horizon * omega / math.pi) + 1)
-            t_r = j * math.pi / omega
-            k_r = np.ceil(t_r / dt - 1e-9).astype(int)
+            j = np.arange(1, int(st.horizon * omega / math.pi) + 1)
+            k_r = np.ceil(j * math.pi / omega / dt - 1e-9).astype(int)
             for k in k_r:
                 keep[max(k - m, 0) : max(k, 0)] = False
             keep[:1] = False  # the window containing the start (q̇ = 0)
@@ -615,8 +703,6 @@ class _Problem:
         np.add.at(count, kept + m, 1.0)
         np.add.at(count, kept, 1.0)
         self._count = count  # how often each sample is a window end (for N)
-        self._grad_m = mass_gradient(self.theta, robot.constants.g)
-        self.evaluations = 0
 
     # -- maps --------------------------------------------------------------------------------
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -742,60 +828,13 @@ class _Problem:
         S, calY, q, dq = self._stack(x)
         f, W, W_N = self._value(S, q)
         m = round(self.settings.window / self.dt)
-        n = q.shape[0]
-        R = calY @ W  # (n − m, 2, 9), zero in skipped windows
-        # Weights of P_j: +R_{j−m} (j >= m), −R_j (j <= n − m − 1).
-        aP = np.zeros((n, 2, 9))
-        aP[m:] += R
-        aP[: n - m] -= R
-        # Interval l = [t_{l−1}, t_l] (l = 1..n−1) is in windows i = l − m .. l − 1.
-        cs = np.zeros((n - m + 1, 2, 9))
-        np.cumsum(R, axis=0, out=cs[1:])
-        l = np.arange(1, n)
-        stop_i = np.clip(l - 1, -1, n - m - 1) + 1
-        start_i = np.minimum(np.clip(l - m, 0, n - m), stop_i)
-        Om = cs[stop_i] - cs[start_i]
-        h = self.dt
-        aY = np.zeros((n, 2, 9))
-        aY[:-1] += 0.5 * h * Om
-        aY[1:] += 0.5 * h * Om
-        q1, q2 = q[:, 0], q[:, 1]
-        v1, v2 = dq[:, 0], dq[:, 1]
-        c2, s2 = np.cos(q2), np.sin(q2)
-        s1, s12 = np.sin(q1), np.sin(q1 + q2)
-        # ∂/∂(q1, q2, q̇1, q̇2) of ⟨aP, P⟩ + ⟨aY, Y4⟩ per sample.
-        g_q1 = -s1 * aY[:, 0, 3] - s12 * (aY[:, 0, 4] + aY[:, 1, 4])
-        g_q2 = (
-            -s2 * (2 * v1 + v2) * aP[:, 0, 2]
-            - s2 * v1 * aP[:, 1, 2]
-            - s12 * (aY[:, 0, 4] + aY[:, 1, 4])
-            + c2 * v1 * (v1 + v2) * aY[:, 1, 2]
+        aP, aY, Om = _adjoint_weights(calY @ W, q.shape[0], m, self.dt)
+        g_q1, g_q2, g_v1, g_v2 = (
+            2.0 * self.weight * g for g in _state_gradient(q, dq, aP, aY, Om, self.dt)
         )
-        g_v1 = (
-            aP[:, 0, 0]
-            + 2 * c2 * aP[:, 0, 2]
-            + aP[:, 1, 1]
-            + c2 * aP[:, 1, 2]
-            + s2 * (2 * v1 + v2) * aY[:, 1, 2]
-            + aY[:, 0, 5]
-        )
-        g_v2 = aP[:, 0, 1] + c2 * aP[:, 0, 2] + aP[:, 1, 1] + s2 * v1 * aY[:, 1, 2] + aY[:, 1, 6]
-        # Coulomb columns in an interval where q̇_i changes sign: h σ0 (2f − 1) with
-        # f = |v0| / (|v0| + |v1|) (the crossing's position), a function of v0 and v1.
-        g_v = [g_v1, g_v2]
-        for i in (0, 1):
-            a0, b0 = np.abs(dq[:-1, i]), np.abs(dq[1:, i])
-            cross = dq[:-1, i] * dq[1:, i] < 0.0
-            if cross.any():
-                wgt = Om[:, i, 7 + i] * cross * 2 * h / np.where(cross, (a0 + b0) ** 2, 1.0)
-                g_v[i][:-1] += wgt * b0
-                g_v[i][1:] += wgt * a0
-        g_q1 = 2.0 * self.weight * g_q1
-        g_q2 = 2.0 * self.weight * g_q2
-        g_v1 = 2.0 * self.weight * g_v1
-        g_v2 = 2.0 * self.weight * g_v2
         if W_N is not None:
             # N depends on q2 through cos q2: tr(W_N ∂A/∂c2) = 4 W02 + 4 W12 + 12 c2 W22.
+            c2, s2 = np.cos(q[:, 1]), np.sin(q[:, 1])
             tr = 4 * W_N[0, 2] + 4 * W_N[1, 2] + 12 * c2 * W_N[2, 2]
             g_q2 = g_q2 + self.weight * self.settings.dq_noise_std**2 * self._count * tr * -s2
         # q1 = c1 + h1 B x1, q2 = −π/2 − q1 + tilt B xφ (and the same with dB for q̇).
@@ -944,70 +983,119 @@ def design_trajectory(
     st = settings or DesignSettings()
     start = time.perf_counter()
     _check_static(robot, c)
-    rng = np.random.default_rng(st.seed)
+    search = _Search(robot, c, st, progress)
     lo, hi = st.omega_range
     omegas = np.geomspace(lo, hi, st.omega_grid) if st.omega_grid > 1 else np.array([lo])
-    kappas = (-1.0, 1.0) if st.reversals == "sync" else (-1.0,)
-    evaluations = 0
-    solves = [0]
-    # (value, ω0, κ, x, problem), the value minimized
-    found: list[tuple[float, float, float, np.ndarray, _Problem]] = []
+    scan = search.scan(omegas)
+    if st.starts > 1:  # more starts where it looks best (the two best (ω0, κ) pairs)
+        for omega, kappa in search.best_pairs(2):
+            search.run(omega, kappa, (), st.starts - 1)
+    if st.polish and len(omegas) > 1:
+        search.polish(omegas)
+    val, _, _, x, prob = search.best()
+    return _result(robot, c, st, prob, x, val, search, scan, threshold, policy, start)
 
-    def run(omega: float, kappa: float, x0s: Sequence[np.ndarray], n_rand: int) -> None:
-        nonlocal evaluations
-        prob = _Problem(robot, c, st, float(omega), kappa)
-        for x0 in [*x0s, *(_initial(prob, rng) for _ in range(n_rand))]:
+
+_Found = tuple[float, float, float, np.ndarray, _Problem]
+"""(value minimized, ω0, κ, x, problem) of one successful local optimisation."""
+
+
+class _Search:
+    """The local optimisations of :func:`design_trajectory` and what they found."""
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        c: DesignConstraints,
+        st: DesignSettings,
+        progress: Callable[[int], None] | None,
+    ) -> None:
+        self.robot, self.c, self.st, self.progress = robot, c, st, progress
+        self.rng = np.random.default_rng(st.seed)
+        self.evaluations = 0
+        self.solves = 0
+        self.found: list[_Found] = []
+
+    def run(self, omega: float, kappa: float, x0s: Sequence[np.ndarray], n_rand: int) -> None:
+        """SLSQP at ω0 and κ from each of ``x0s`` and from ``n_rand`` random starts."""
+        prob = _Problem(self.robot, self.c, self.st, float(omega), kappa)
+        for x0 in [*x0s, *(_initial(prob, self.rng) for _ in range(n_rand))]:
             out = prob.solve(x0)
             if out is not None:
-                found.append((out[1], float(omega), kappa, out[0], prob))
-            solves[0] += 1
-            if progress is not None:
-                progress(solves[0])
-        evaluations += prob.evaluations
+                self.found.append((out[1], float(omega), kappa, out[0], prob))
+            self.solves += 1
+            if self.progress is not None:
+                self.progress(self.solves)
+        self.evaluations += prob.evaluations
 
-    for omega in omegas:
-        for kappa in kappas:
-            run(float(omega), kappa, (), 1)
-    if not found:
-        raise NonPhysicalParameterError(
-            "no trajectory satisfies the constraints "
-            f"{c.to_dict()} for this robot (torque limits {robot.effort_limit.tolist()} N·m, "
-            f"speed limits {robot.velocity_limit.tolist()} rad/s): widen them",
-            "constraints",
-            c.to_dict(),
-        )
-    scan = []
-    for omega in omegas:
-        vals = [f[0] for f in found if f[1] == float(omega)]
-        scan.append((float(omega), min(vals) if vals else math.inf))
-    # More starts where it looks best (two best (ω0, κ) pairs).
-    ranked = sorted(found, key=lambda f: f[0])
-    seen: list[tuple[float, float]] = []
-    for f in ranked:
-        if (f[1], f[2]) not in seen:
-            seen.append((f[1], f[2]))
-        if len(seen) == 2:
-            break
-    if st.starts > 1:
-        for omega, kappa in seen:
-            run(omega, kappa, (), st.starts - 1)
-    best = min(found, key=lambda f: f[0])
-    if st.polish and len(omegas) > 1:
+    def scan(self, omegas: np.ndarray) -> list[tuple[float, float]]:
+        """One start at every ω0 and reversal direction; (ω0, best value) per ω0."""
+        kappas = (-1.0, 1.0) if self.st.reversals == "sync" else (-1.0,)
+        for omega in omegas:
+            for kappa in kappas:
+                self.run(float(omega), kappa, (), 1)
+        if not self.found:
+            robot, c = self.robot, self.c
+            raise NonPhysicalParameterError(
+                "no trajectory satisfies the constraints "
+                f"{c.to_dict()} for this robot (torque limits {robot.effort_limit.tolist()} "
+                f"N·m, speed limits {robot.velocity_limit.tolist()} rad/s): widen them",
+                "constraints",
+                c.to_dict(),
+            )
+        scan = []
+        for omega in omegas:
+            vals = [f[0] for f in self.found if f[1] == float(omega)]
+            scan.append((float(omega), min(vals) if vals else math.inf))
+        return scan
+
+    def best_pairs(self, count: int) -> list[tuple[float, float]]:
+        """The ``count`` best distinct (ω0, κ) pairs found so far."""
+        seen: list[tuple[float, float]] = []
+        for f in sorted(self.found, key=lambda f: f[0]):
+            if (f[1], f[2]) not in seen:
+                seen.append((f[1], f[2]))
+            if len(seen) == count:
+                break
+        return seen
+
+    def best(self) -> _Found:
+        return min(self.found, key=lambda f: f[0])
+
+    def polish(self, omegas: np.ndarray) -> None:
+        """A bounded scalar search on ω0 between the best's neighbours on the grid,
+        warm-started from the best coefficients."""
+        best = self.best()
         i = int(np.argmin(np.abs(omegas - best[1])))
         a = float(omegas[max(i - 1, 0)])
         b = float(omegas[min(i + 1, len(omegas) - 1)])
         kappa, x_best = best[2], best[3]
 
         def value(omega: float) -> float:
-            n_before = len(found)
-            run(omega, kappa, (x_best,), 0)
-            return found[-1][0] if len(found) > n_before else 1e3
+            n_before = len(self.found)
+            self.run(omega, kappa, (x_best,), 0)
+            return self.found[-1][0] if len(self.found) > n_before else 1e3
 
         optimize.minimize_scalar(
             value, bounds=(a, b), method="bounded", options={"xatol": 0.01 * best[1]}
         )
-        best = min(found, key=lambda f: f[0])
-    val, omega, kappa, x, prob = best
+
+
+def _result(
+    robot: RobotModel,
+    c: DesignConstraints,
+    st: DesignSettings,
+    prob: _Problem,
+    x: np.ndarray,
+    val: float,
+    search: _Search,
+    scan: list[tuple[float, float]],
+    threshold: float,
+    policy: StackPolicy | None,
+    start: float,
+) -> DesignResult:
+    """The design result of the optimum x of ``prob``: its excitation at 1 kHz, constraint
+    report and predicted mass error."""
     fourier = prob.fourier(x)
     traj = fourier.trajectory()
     ex = excitation(traj, horizon=st.horizon, policy=policy, threshold=threshold)
@@ -1032,8 +1120,8 @@ def design_trajectory(
         constraints=c,
         report=report,
         settings=st,
-        evaluations=evaluations,
-        solves=len(found),
+        evaluations=search.evaluations,
+        solves=len(search.found),
         wall_s=time.perf_counter() - start,
         scan=tuple(scan),
     )

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .._files import not_a_regular_file
 from ..control.controller import Gains
 from ..control.icl import POLICIES, StackPolicy
 from ..control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
@@ -238,6 +239,20 @@ def _joint(key: str, value: Any, path: Path | None) -> JointCosines:
     return JointCosines(offset, parsed)  # type: ignore[arg-type]
 
 
+_SECTIONS = ("robot", "gains", "initial", "trajectory", "run", "sensors", "actuators")
+_GAIN_KEYS = {
+    "k",
+    "alpha",
+    "gamma",
+    "k_icl",
+    "window",
+    "lambda_stop",
+    "policy",
+    "data_gain",
+    "skip_reversals",
+}
+
+
 def parse_scenario(
     data: Mapping[str, Any], path: Path | None = None, base: Scenario | None = None
 ) -> Scenario:
@@ -248,92 +263,80 @@ def parse_scenario(
         ScenarioError: unknown key, wrong type or length, non-physical value.
     """
     base = base or default_scenario()
-    sections: dict[str, Callable[..., Any]] = {}
-    _check_keys(
-        "", data, {"robot", "gains", "initial", "trajectory", "run", "sensors", "actuators"}, path
-    )
+    _check_keys("", data, set(_SECTIONS), path)
     for name, section in data.items():
         if not isinstance(section, Mapping):
             raise ScenarioError("must be a table [section]", name, section, path)
-    del sections
+    robot = _parse_robot(data.get("robot", {}), base.robot, path)
+    gains = _parse_gains(data.get("gains", {}), base.gains, path)
+    initial = _parse_initial(data.get("initial", {}), base.initial, path)
+    trajectory = _parse_trajectory(data.get("trajectory", {}), base.trajectory, path)
+    run = _parse_run(data.get("run", {}), base.run, gains, path)
+    sensors = _parse_sensors(data.get("sensors", {}), base.sensors, path)
+    actuators = _parse_actuators(data.get("actuators", {}), base.actuators, path)
+    return Scenario(robot, gains, initial, trajectory, run, sensors, actuators, path)
 
-    # [robot]
-    r = data.get("robot", {})
+
+def _parse_robot(r: Mapping[str, Any], base: RobotSettings, path: Path | None) -> RobotSettings:
     _check_keys("robot", r, {"urdf", "gravity", "regolith_mass", "q_offset"}, path)
-    urdf = r.get("urdf", base.robot.urdf)
+    urdf = r.get("urdf", base.urdf)
     if urdf is not None:
         if not isinstance(urdf, str):
             raise ScenarioError("must be a path string", "robot.urdf", urdf, path)
         if path is not None and "urdf" in r and not Path(urdf).is_absolute():
             urdf = str((path.parent / urdf).resolve())
-    robot = RobotSettings(
+    m_reg = r.get("regolith_mass", base.regolith_mass)
+    return RobotSettings(
         urdf=urdf,
-        gravity=_number("robot.gravity", r.get("gravity", base.robot.gravity), path, positive=True),
+        gravity=_number("robot.gravity", r.get("gravity", base.gravity), path, positive=True),
         regolith_mass=(
-            None
-            if r.get("regolith_mass", base.robot.regolith_mass) is None
-            else _number(
-                "robot.regolith_mass",
-                r.get("regolith_mass", base.robot.regolith_mass),
-                path,
-                nonneg=True,
-            )
+            None if m_reg is None else _number("robot.regolith_mass", m_reg, path, nonneg=True)
         ),
-        q_offset=_vector("robot.q_offset", r.get("q_offset", list(base.robot.q_offset)), 2, path),  # type: ignore[arg-type]
+        q_offset=_vector("robot.q_offset", r.get("q_offset", list(base.q_offset)), 2, path),  # type: ignore[arg-type]
     )
 
-    # [gains]
-    g = data.get("gains", {})
-    bg = base.gains
-    _check_keys(
-        "gains",
-        g,
-        {
-            "k",
-            "alpha",
-            "gamma",
-            "k_icl",
-            "window",
-            "lambda_stop",
-            "policy",
-            "data_gain",
-            "skip_reversals",
-        },
-        path,
-    )
-    policy_name = g.get("policy", bg.policy.name)
+
+def _parse_policy(g: Mapping[str, Any], base: StackPolicy, path: Path | None) -> StackPolicy:
+    policy_name = g.get("policy", base.name)
     if policy_name not in POLICIES:
         raise ScenarioError(f"must be one of {list(POLICIES)}", "gains.policy", policy_name, path)
-    skip = g.get("skip_reversals", bg.policy.skip_reversals)
+    skip = g.get("skip_reversals", base.skip_reversals)
     if skip is not None and not isinstance(skip, bool):
         raise ScenarioError("must be true or false", "gains.skip_reversals", skip, path)
-    policy = StackPolicy(
+    return StackPolicy(
         name=policy_name,
         lambda_stop=_number(
-            "gains.lambda_stop", g.get("lambda_stop", bg.policy.lambda_stop), path, positive=True
+            "gains.lambda_stop", g.get("lambda_stop", base.lambda_stop), path, positive=True
         ),
         data_gain=_number(
-            "gains.data_gain", g.get("data_gain", bg.policy.data_gain), path, positive=True
+            "gains.data_gain", g.get("data_gain", base.data_gain), path, positive=True
         ),
         skip_reversals=skip,
     )
-    gamma_raw = g.get("gamma", bg.gamma)
-    gamma: Any
+
+
+def _parse_gamma(gamma_raw: Any, path: Path | None) -> Any:
+    """Γ: a scalar, 9 diagonal entries or a 9×9 matrix (rows)."""
     if isinstance(gamma_raw, list):
         if len(gamma_raw) == 9 and all(isinstance(x, list) for x in gamma_raw):
-            gamma = tuple(
+            return tuple(
                 _vector(f"gains.gamma[{i}]", row, 9, path) for i, row in enumerate(gamma_raw)
             )
-        else:
-            gamma = _vector("gains.gamma", gamma_raw, 9, path)
-            if any(x <= 0 for x in gamma):
-                raise ScenarioError("diagonal entries must be > 0", "gains.gamma", gamma_raw, path)
-    elif isinstance(gamma_raw, tuple):
-        gamma = gamma_raw
-    else:
-        gamma = _number("gains.gamma", gamma_raw, path, positive=True)
+        gamma = _vector("gains.gamma", gamma_raw, 9, path)
+        if any(x <= 0 for x in gamma):
+            raise ScenarioError("diagonal entries must be > 0", "gains.gamma", gamma_raw, path)
+        return gamma
+    if isinstance(gamma_raw, tuple):
+        return gamma_raw
+    return _number("gains.gamma", gamma_raw, path, positive=True)
+
+
+def _parse_gains(g: Mapping[str, Any], bg: Gains, path: Path | None) -> Gains:
+    _check_keys("gains", g, _GAIN_KEYS, path)
+    policy = _parse_policy(g, bg.policy, path)
+    gamma = _parse_gamma(g.get("gamma", bg.gamma), path)
     try:
-        gains = Gains(
+        return Gains(
             k=_number("gains.k", g.get("k", bg.k), path, positive=True),
             alpha=_number("gains.alpha", g.get("alpha", bg.alpha), path, positive=True),
             gamma=gamma,
@@ -346,40 +349,44 @@ def parse_scenario(
             raise
         raise ScenarioError(str(exc), "gains", None, path) from exc
 
-    # [initial]
-    i = data.get("initial", {})
+
+def _parse_initial(
+    i: Mapping[str, Any], base: InitialSettings, path: Path | None
+) -> InitialSettings:
     _check_keys("initial", i, {"q", "dq", "theta_hat"}, path)
-    th = i.get("theta_hat", base.initial.theta_hat)
-    initial = InitialSettings(
-        q=_vector("initial.q", i.get("q", list(base.initial.q)), 2, path),  # type: ignore[arg-type]
-        dq=_vector("initial.dq", i.get("dq", list(base.initial.dq)), 2, path),  # type: ignore[arg-type]
+    th = i.get("theta_hat", base.theta_hat)
+    return InitialSettings(
+        q=_vector("initial.q", i.get("q", list(base.q)), 2, path),  # type: ignore[arg-type]
+        dq=_vector("initial.dq", i.get("dq", list(base.dq)), 2, path),  # type: ignore[arg-type]
         theta_hat=None if th is None else _vector("initial.theta_hat", list(th), 9, path),
     )
 
-    # [trajectory]
-    tr = data.get("trajectory", {})
+
+def _parse_trajectory(
+    tr: Mapping[str, Any], base: CosineTrajectory, path: Path | None
+) -> CosineTrajectory:
     _check_keys("trajectory", tr, {"q1", "q2"}, path)
     try:
-        trajectory = CosineTrajectory(
-            _joint("trajectory.q1", tr["q1"], path) if "q1" in tr else base.trajectory.joints[0],
-            _joint("trajectory.q2", tr["q2"], path) if "q2" in tr else base.trajectory.joints[1],
+        return CosineTrajectory(
+            _joint("trajectory.q1", tr["q1"], path) if "q1" in tr else base.joints[0],
+            _joint("trajectory.q2", tr["q2"], path) if "q2" in tr else base.joints[1],
         )
     except ValueError as exc:
         if isinstance(exc, RassorError):
             raise
         raise ScenarioError(str(exc), "trajectory", None, path) from exc
 
-    # [run]
-    rn = data.get("run", {})
+
+def _parse_run(
+    rn: Mapping[str, Any], base: RunSettings, gains: Gains, path: Path | None
+) -> RunSettings:
     _check_keys("run", rn, {"duration", "rate", "substeps"}, path)
-    substeps = rn.get("substeps", base.run.substeps)
+    substeps = rn.get("substeps", base.substeps)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ScenarioError("must be an integer >= 1", "run.substeps", substeps, path)
     run = RunSettings(
-        duration=_number(
-            "run.duration", rn.get("duration", base.run.duration), path, positive=True
-        ),
-        rate=_number("run.rate", rn.get("rate", base.run.rate), path, positive=True),
+        duration=_number("run.duration", rn.get("duration", base.duration), path, positive=True),
+        rate=_number("run.rate", rn.get("rate", base.rate), path, positive=True),
         substeps=substeps,
     )
     if run.duration <= gains.window:
@@ -398,31 +405,28 @@ def parse_scenario(
             run.rate,
             path,
         )
+    return run
 
-    # [sensors]
-    s = data.get("sensors", {})
-    bs = base.sensors
+
+def _integer(key: str, value: Any, minimum: int, path: Path | None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ScenarioError(f"must be an integer >= {minimum}", key, value, path)
+    return value
+
+
+def _parse_sensors(s: Mapping[str, Any], bs: SensorModel, path: Path | None) -> SensorModel:
     _check_keys("sensors", s, {f.name for f in dataclasses.fields(SensorModel)}, path)
     counts = s.get("encoder_counts_per_rev", bs.encoder_counts_per_rev)
-    if counts is not None and (
-        isinstance(counts, bool) or not isinstance(counts, int) or counts < 2
-    ):
-        raise ScenarioError(
-            "must be an integer >= 2", "sensors.encoder_counts_per_rev", counts, path
-        )
-    seed = s.get("seed", bs.seed)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ScenarioError("must be an integer >= 0", "sensors.seed", seed, path)
-    sensors = SensorModel(
-        q_noise_std=_number(
-            "sensors.q_noise_std", s.get("q_noise_std", bs.q_noise_std), path, nonneg=True
-        ),
-        dq_noise_std=_number(
-            "sensors.dq_noise_std", s.get("dq_noise_std", bs.dq_noise_std), path, nonneg=True
-        ),
-        tau_noise_std=_number(
-            "sensors.tau_noise_std", s.get("tau_noise_std", bs.tau_noise_std), path, nonneg=True
-        ),
+    if counts is not None:
+        counts = _integer("sensors.encoder_counts_per_rev", counts, 2, path)
+
+    def nonneg(name: str) -> float:
+        return _number(f"sensors.{name}", s.get(name, getattr(bs, name)), path, nonneg=True)
+
+    return SensorModel(
+        q_noise_std=nonneg("q_noise_std"),
+        dq_noise_std=nonneg("dq_noise_std"),
+        tau_noise_std=nonneg("tau_noise_std"),
         tau_bias=_vector("sensors.tau_bias", s.get("tau_bias", list(bs.tau_bias)), 2, path),  # type: ignore[arg-type]
         tau_drift=_vector("sensors.tau_drift", s.get("tau_drift", list(bs.tau_drift)), 2, path),  # type: ignore[arg-type]
         encoder_counts_per_rev=counts,
@@ -432,12 +436,11 @@ def parse_scenario(
             path,
             positive=True,
         ),
-        seed=seed,
+        seed=_integer("sensors.seed", s.get("seed", bs.seed), 0, path),
     )
 
-    # [actuators]
-    a = data.get("actuators", {})
-    ba = base.actuators
+
+def _parse_actuators(a: Mapping[str, Any], ba: ActuatorModel, path: Path | None) -> ActuatorModel:
     _check_keys("actuators", a, {"saturate", "effort_scale", "tau_limit"}, path)
     sat = a.get("saturate", ba.saturate)
     if not isinstance(sat, bool):
@@ -454,20 +457,36 @@ def parse_scenario(
     )
     if actuators.tau_limit is not None and min(actuators.tau_limit) <= 0:
         raise ScenarioError("limits must be > 0", "actuators.tau_limit", lim, path)
-    return Scenario(robot, gains, initial, trajectory, run, sensors, actuators, path)
+    return actuators
 
 
 def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
     """Read a scenario TOML file (keys it does not give come from ``base``/the paper's).
 
+    The file must be UTF-8 text; a leading byte-order mark is accepted and ignored.
+
     Raises:
-        ScenarioError: missing file, bad TOML, unknown key or bad value.
+        ScenarioError: missing file, not a regular file, not UTF-8, bad TOML, unknown key or
+            bad value.
     """
     p = Path(path)
+    problem = not_a_regular_file(p)
+    if problem is not None:
+        raise ScenarioError(f"cannot be read: {problem}", "file", str(p), p)
     try:
-        text = p.read_text(encoding="utf-8")
+        raw = p.read_bytes()
     except OSError as exc:
         raise ScenarioError(f"cannot be read ({exc.strerror})", "file", str(p), p) from exc
+    try:
+        text = raw.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"is not UTF-8 text (byte {exc.start} is 0x{raw[exc.start]:02x}); "
+            "give a TOML scenario file",
+            "file",
+            str(p),
+            p,
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
