@@ -46,7 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 bad input, 3 failed run)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a bad argument (argparse said which)
+        return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     try:
         status = args.func(args)
     except RassorError as exc:
@@ -55,6 +58,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rassor-pin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # stdout closed early (`rassor-pin ... | head`)
+        from .common import broken_pipe
+
+        return broken_pipe()
     return int(status or 0)
 
 

@@ -4,18 +4,30 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import sys
 import warnings
+from typing import Any
 
 from ..control.controller import Gains
 from ..control.icl import POLICIES, StackPolicy
 from ..estimation.log import estimate_log
-from ..exceptions import ScenarioError
 from ..io.datalog import LogWarning, read_log
 from ..io.results import write_estimate
 from ..model.loading import LUNAR_GRAVITY, load_model
-from .common import add_robot_options, print_json
+from .common import (
+    OutputDir,
+    add_force_option,
+    add_robot_options,
+    input_file,
+    number,
+    print_json,
+    urdf_argument,
+)
+
+ESTIMATE = "estimate.json"
+"""Written last: it exists only if the figures before it were written."""
+FIGURES = ("mass.png", "residuals.png")
+"""The figures ``--out`` holds unless ``--no-figures``."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,15 +44,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("log", metavar="LOG.csv", help="the log (only read)")
     add_robot_options(p)
+    _add_log_options(p)
+    p.add_argument(
+        "--policy", choices=POLICIES, default=None, help="ICL stack policy (default cumulative)"
+    )
+    p.add_argument("--no-icl", action="store_true", help="skip the (slower) ICL replay")
+    p.add_argument(
+        "--no-offsets",
+        action="store_true",
+        help="do not fit a constant torque offset per joint in the stack-based estimators",
+    )
+    p.add_argument("--out", metavar="DIR", help="write estimate.json, mass.png, residuals.png")
+    add_force_option(p)
+    p.add_argument("--no-figures", action="store_true", help="with --out: no PNG figures")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _add_log_options(p: argparse.ArgumentParser) -> None:
+    """How the log is read: window, velocity, units, gaps, non-finite cells."""
+    time_s = number("a time [s]", low=0.0)
     p.add_argument(
         "--window",
         metavar="S",
-        type=float,
+        type=time_s,
         default=0.2,
         help="integral window Δt [s] (default 0.2, the paper's); also the largest gap bridged",
     )
-    p.add_argument("--out", metavar="DIR", help="write estimate.json, mass.png, residuals.png")
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
     p.add_argument(
         "--velocity",
         choices=("auto", "log", "savgol"),
@@ -51,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--savgol-window",
         metavar="S",
-        type=float,
+        type=time_s,
         default=0.051,
         help="Savitzky–Golay window for q̇ [s] (default 0.051; longer for noisier angles)",
     )
@@ -64,7 +95,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-gap",
         metavar="S",
-        type=float,
+        type=time_s,
         default=None,
         help="split the log at time gaps longer than this [s] (default: the window)",
     )
@@ -74,40 +105,22 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="error",
         help="NaN/inf cells: refuse the log (error, default) or cut those rows out (split)",
     )
-    p.add_argument(
-        "--policy", choices=POLICIES, default=None, help="ICL stack policy (default cumulative)"
-    )
-    p.add_argument("--no-icl", action="store_true", help="skip the (slower) ICL replay")
-    p.add_argument(
-        "--no-offsets",
-        action="store_true",
-        help="do not fit a constant torque offset per joint in the stack-based estimators",
-    )
-    p.add_argument("--no-figures", action="store_true", help="with --out: no PNG figures")
     p.add_argument("--strict", action="store_true", help="treat the log's warnings as errors")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    for flag, value in (
-        ("--window", args.window),
-        ("--savgol-window", args.savgol_window),
-        ("--max-gap", args.max_gap),
-    ):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise ScenarioError("must be a time > 0 [s]", flag, value)
+    log_path = input_file(args.log, "LOG.csv")
+    urdf = urdf_argument(args.urdf)
+    out = None
+    if args.out:
+        names = [ESTIMATE, *(() if args.no_figures else FIGURES)]
+        out = OutputDir(args.out, names, last=ESTIMATE, inputs=[log_path, urdf], force=args.force)
     gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
-    robot = load_model(
-        args.urdf, gravity, q_offset=args.q_offset or (0.0, 0.0), with_geometry=False
-    )
-    gains = Gains()
-    if args.policy is not None:
-        gains = Gains(policy=StackPolicy(args.policy))
+    robot = load_model(urdf, gravity, q_offset=args.q_offset or (0.0, 0.0), with_geometry=False)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LogWarning)  # reported in the result's warnings
         log = read_log(
-            args.log,
+            log_path,
             velocity=args.velocity,
             angles=args.angles,
             max_gap_s=args.window if args.max_gap is None else args.max_gap,
@@ -115,6 +128,27 @@ def run(args: argparse.Namespace) -> int:
             savgol_window_s=args.savgol_window,
             strict=args.strict,
         )
+    result = _estimate(args, log, robot)
+    written = []
+    if out is not None:
+        with out:
+            write_estimate(result, out.staging, figures=not args.no_figures)
+            written = out.commit()
+    for w in result.warnings:
+        print(f"rassor-pin estimate: warning: {w}", file=sys.stderr)
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(result.text())
+        if written:
+            print(f"files written to {args.out}/: {', '.join(p.name for p in written)}")
+    return 0
+
+
+def _estimate(args: argparse.Namespace, log: Any, robot: Any) -> Any:
+    """:func:`estimate_log` with a progress bar (unless ``--quiet``), and the note on an
+    assumed gravity."""
+    gains = Gains() if args.policy is None else Gains(policy=StackPolicy(args.policy))
     bar = None
     progress = None
     if not args.quiet:
@@ -154,13 +188,4 @@ def run(args: argparse.Namespace) -> int:
             "--gravity 9.81 for a log recorded on Earth",
         )
         result = dataclasses.replace(result, notes=result.notes + extra)
-    written = write_estimate(result, args.out, figures=not args.no_figures) if args.out else []
-    for w in result.warnings:
-        print(f"rassor-pin estimate: warning: {w}", file=sys.stderr)
-    if args.json:
-        print_json(result.to_dict())
-    else:
-        print(result.text())
-        if written:
-            print(f"files written to {args.out}/: {', '.join(p.name for p in written)}")
-    return 0
+    return result

@@ -12,6 +12,7 @@ import argparse
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +31,17 @@ from ..design.trajectory_design import (
     design_trajectory,
     drum_tilt,
 )
-from ..exceptions import NonPhysicalParameterError, ScenarioError
 from ..model.loading import LUNAR_GRAVITY, RobotModel, load_model
-from .common import add_robot_options, print_json
+from .common import (
+    CliError,
+    add_force_option,
+    add_robot_options,
+    check_output_file,
+    number,
+    print_json,
+    urdf_argument,
+    write_file_atomically,
+)
 
 __all__ = ["register", "run", "scenario_document", "write_plot"]
 
@@ -49,27 +58,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_options(p)
     p.add_argument(
-        "--regolith-mass", metavar="KG", type=float, help="regolith mass m_reg [kg] (URDF's)"
+        "--regolith-mass",
+        metavar="KG",
+        type=number("a mass [kg]", low=0.0, low_inclusive=True),
+        help="regolith mass m_reg [kg] (URDF's)",
     )
+    _add_constraint_options(p)
+    _add_search_options(p)
     p.add_argument(
-        "--horizon",
+        "--duration",
         metavar="S",
-        type=float,
-        default=20.0,
-        help="the objective is evaluated on the stack at this time [s] (default 20)",
+        type=number("a time [s]", low=0.0),
+        default=None,
+        help="[run] duration of the scenario written [s] (default: max(horizon, 20))",
     )
-    p.add_argument(
-        "--threshold",
-        metavar="L",
-        type=float,
-        default=1.0,
-        help="λ_min threshold for the 'time to threshold' row, Σ with weight 1 per 1 kHz "
-        "sample (default 1)",
-    )
+    p.add_argument("--out", metavar="FILE.toml", help="write the scenario here")
+    p.add_argument("--plot", metavar="FILE.png", help="plot both trajectories and λ_min(t)")
+    add_force_option(p)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _add_constraint_options(p: argparse.ArgumentParser) -> None:
+    """The §V constraints: arm angle range, drum tilt, joint acceleration."""
     p.add_argument(
         "--q1-range",
         metavar=("LO", "HI"),
-        type=float,
+        type=number("an arm angle [deg]"),
         nargs=2,
         default=(52.0, 63.0),
         help="arm angle range [deg] (default 52 63: the drum off the ground)",
@@ -77,7 +93,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--drum-tilt",
         metavar="DEG",
-        type=float,
+        type=number("an angle [deg]", low=0.0, high=90.0),
         default=5.5,
         help="largest angle of the drum's centre of mass from vertical, |q1 + q2 + 90°| "
         "[deg] (default 5.5: the regolith still)",
@@ -85,10 +101,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-accel",
         metavar="A",
-        type=float,
+        type=number("an acceleration [rad/s²]", low=0.0),
         default=5.0,
         help="largest joint acceleration |q̈_i| [rad/s²] (default 5); speed and torque limits "
         "come from the URDF's <limit velocity effort>",
+    )
+
+
+def _add_search_options(p: argparse.ArgumentParser) -> None:
+    """What the optimiser optimises, and how hard it works."""
+    p.add_argument(
+        "--horizon",
+        metavar="S",
+        type=number("a time [s]", low=0.0),
+        default=20.0,
+        help="the objective is evaluated on the stack at this time [s] (default 20)",
+    )
+    p.add_argument(
+        "--threshold",
+        metavar="L",
+        type=number("a λ_min threshold", low=0.0),
+        default=1.0,
+        help="λ_min threshold for the 'time to threshold' row, Σ with weight 1 per 1 kHz "
+        "sample (default 1)",
     )
     p.add_argument(
         "--objective",
@@ -100,18 +135,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--harmonics", metavar="K", type=int, default=3, help="harmonics (default 3)")
     p.add_argument("--seed", metavar="N", type=int, default=0, help="seed of the random starts")
     p.add_argument("--fast", action="store_true", help="a quicker, smaller search (a few seconds)")
-    p.add_argument(
-        "--duration",
-        metavar="S",
-        type=float,
-        default=None,
-        help="[run] duration of the scenario written [s] (default: max(horizon, 20))",
-    )
-    p.add_argument("--out", metavar="FILE.toml", help="write the scenario here")
-    p.add_argument("--plot", metavar="FILE.png", help="plot both trajectories and λ_min(t)")
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
 
 
 # --- the scenario file -------------------------------------------------------------------------
@@ -301,36 +324,18 @@ def write_plot(
 
 
 def run(args: argparse.Namespace) -> int:
-    for name, value in (("--horizon", args.horizon), ("--threshold", args.threshold)):
-        if not (math.isfinite(value) and value > 0):
-            raise ScenarioError("must be a positive number", name, value)
-    if args.harmonics < 1:
-        raise ScenarioError("must be >= 1", "--harmonics", args.harmonics)
-    if args.regolith_mass is not None and not args.regolith_mass >= 0:
-        raise NonPhysicalParameterError(
-            f"regolith mass = {args.regolith_mass!r} kg must be >= 0",
-            "regolith_mass",
-            args.regolith_mass,
-        )
+    if not 1 <= args.harmonics <= MAX_HARMONICS:
+        raise CliError(f"--harmonics {args.harmonics} must be 1 to {MAX_HARMONICS}")
+    if args.seed < 0:
+        raise CliError(f"--seed {args.seed} must be >= 0")
+    urdf = urdf_argument(args.urdf)
+    check_output_file(args.out, "--out", inputs=[urdf, args.plot], force=args.force)
+    check_output_file(args.plot, "--plot", inputs=[urdf, args.out], force=args.force)
     constraints = DesignConstraints.from_degrees(
         tuple(args.q1_range), args.drum_tilt, args.max_accel
     )
-    gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
-    q_offset = tuple(args.q_offset) if args.q_offset else (0.0, 0.0)
-    robot = load_model(args.urdf, gravity, q_offset=q_offset, with_geometry=False)
-    if args.regolith_mass is not None:
-        robot = robot.with_regolith_mass(args.regolith_mass)
-    base = DesignSettings.fast() if args.fast else DesignSettings()
-    settings = DesignSettings(
-        **{
-            **{f: getattr(base, f) for f in base.__dataclass_fields__},
-            "horizon": args.horizon,
-            "objective": args.objective,
-            "harmonics": args.harmonics,
-            "seed": args.seed,
-            "grid": max(base.grid, 8 * args.harmonics),
-        }
-    )
+    robot = _robot(args, urdf)
+    settings = _settings(args)
     start = time.perf_counter()
     from tqdm import tqdm
 
@@ -349,95 +354,178 @@ def run(args: argparse.Namespace) -> int:
             progress=lambda k: bar.update(k - bar.n),
         )
     wall = time.perf_counter() - start
-    paper = paper_trajectory()
-    trajectories = {"paper": paper, "optimised": result.trajectory}
-    horizon = args.horizon
-    check_span = max(horizon, result.fourier.period, 20.0)
-    excit = {
-        k: excitation(tr, horizon=horizon, threshold=args.threshold)
-        for k, tr in trajectories.items()
-    }
-    stack = {
-        k: excitation(tr, horizon=horizon, policy=StackPolicy()) for k, tr in trajectories.items()
-    }
-    preds = {
-        k: mass_error_prediction(
-            tr,
-            robot.theta,
-            robot.constants.g,
-            horizon=horizon,
-            dq_noise_std=settings.dq_noise_std,
-            tau_noise_std=settings.tau_noise_std,
-        )
-        for k, tr in trajectories.items()
-    }
-    reports = {
-        k: check_constraints(tr, robot, constraints, duration=check_span)
-        for k, tr in trajectories.items()
-    }
-    duration = args.duration if args.duration is not None else max(horizon, 20.0)
+    ev = _Evaluation.of(result, robot, constraints, settings, args)
     written: dict[str, str] = {}
     if args.out:
-        urdf = str(Path(args.urdf).resolve()) if args.urdf else None
-        doc = scenario_document(
-            result.trajectory,
-            duration=duration,
-            urdf=urdf,
-            gravity=args.gravity,
-            regolith_mass=args.regolith_mass,
-            q_offset=q_offset if args.q_offset else None,
-        )
-        ex = excit["optimised"]
-        header = [
-            "written by `rassor-pin excite`: a trajectory that excites θ along q = q_d, "
-            "starting on it",
-            f"constraints: q1 in [{args.q1_range[0]:g}, {args.q1_range[1]:g}] deg, drum tilt "
-            f"<= {args.drum_tilt:g} deg, |q̈| <= {args.max_accel:g} rad/s², URDF speed/torque",
-            f"objective {args.objective}, horizon {horizon:g} s, seed {args.seed}; "
-            f"lambda_min(Σ, {horizon:g} s) = {ex.lambda_min_final:.4g} "
-            f"(paper: {excit['paper'].lambda_min_final:.3g}), weight 1 per 1 kHz sample",
-            f"base frequency {result.fourier.omega:.6g} rad/s (period "
-            f"{result.fourier.period:.4g} s), {result.fourier.harmonics} harmonics",
-        ]
-        Path(args.out).write_text(_toml(doc, header), encoding="utf-8")
+        text = _toml(_document(args, result, urdf), _header(args, result, ev))
+        write_file_atomically(Path(args.out), lambda p: p.write_text(text, encoding="utf-8"))
         written["scenario"] = str(args.out)
     if args.plot:
-        write_plot(args.plot, trajectories, excit, constraints, robot, max(horizon, 20.0))
+        span = max(args.horizon, 20.0)
+        write_file_atomically(
+            Path(args.plot),
+            lambda p: write_plot(p, ev.trajectories, ev.excit, constraints, robot, span),
+        )
         written["plot"] = str(args.plot)
     if args.json:
-        print_json(
-            {
-                "constraints": constraints.to_dict(),
-                "objective": args.objective,
-                "horizon_s": horizon,
-                "threshold": args.threshold,
-                "seed": args.seed,
-                "paper": _summary(excit["paper"], stack["paper"], preds["paper"], reports["paper"]),
-                "optimised": _summary(
-                    excit["optimised"],
-                    stack["optimised"],
-                    preds["optimised"],
-                    reports["optimised"],
-                ),
-                "trajectory": {
-                    "q1": result.trajectory.joints[0].to_dict(),
-                    "q2": result.trajectory.joints[1].to_dict(),
-                },
-                "base_frequency_rad_s": result.fourier.omega,
-                "harmonics": result.fourier.harmonics,
-                "optimizer": {
-                    "wall_s": wall,
-                    "evaluations": result.evaluations,
-                    "solves": result.solves,
-                    "scan": [list(s) for s in result.scan],
-                },
-                "written": written,
-            }
+        print_json(_json_report(args, result, ev, constraints, wall, written))
+    else:
+        print(
+            "\n".join(_text_report(args, result, ev, constraints, robot, settings, wall, written))
         )
-        return 0
-    ep, eo = excit["paper"], excit["optimised"]
-    sp, so = stack["paper"], stack["optimised"]
-    pp, po = preds["paper"], preds["optimised"]
+    return 0
+
+
+MAX_HARMONICS = 20
+"""Most harmonics the search takes (its cost grows with their number; 3 is the default)."""
+
+
+def _robot(args: argparse.Namespace, urdf: str | None) -> RobotModel:
+    gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
+    q_offset = tuple(args.q_offset) if args.q_offset else (0.0, 0.0)
+    robot = load_model(urdf, gravity, q_offset=q_offset, with_geometry=False)
+    if args.regolith_mass is not None:
+        robot = robot.with_regolith_mass(args.regolith_mass)
+    return robot
+
+
+def _settings(args: argparse.Namespace) -> DesignSettings:
+    base = DesignSettings.fast() if args.fast else DesignSettings()
+    return DesignSettings(
+        **{
+            **{f: getattr(base, f) for f in base.__dataclass_fields__},
+            "horizon": args.horizon,
+            "objective": args.objective,
+            "harmonics": args.harmonics,
+            "seed": args.seed,
+            "grid": max(base.grid, 8 * args.harmonics),
+        }
+    )
+
+
+@dataclass(frozen=True)
+class _Evaluation:
+    """The paper's and the optimised trajectory side by side: excitation (weight 1 per
+    1 kHz sample, and the default stack's), predicted mass error, constraint margins."""
+
+    trajectories: dict[str, CosineTrajectory]
+    excit: dict[str, Excitation]
+    stack: dict[str, Excitation]
+    preds: dict[str, Any]
+    reports: dict[str, ConstraintReport]
+    check_span: float
+
+    @classmethod
+    def of(
+        cls,
+        result: DesignResult,
+        robot: RobotModel,
+        constraints: DesignConstraints,
+        settings: DesignSettings,
+        args: argparse.Namespace,
+    ) -> _Evaluation:
+        trajectories = {"paper": paper_trajectory(), "optimised": result.trajectory}
+        horizon = args.horizon
+        check_span = max(horizon, result.fourier.period, 20.0)
+        each = trajectories.items()
+        return cls(
+            trajectories=trajectories,
+            excit={k: excitation(tr, horizon=horizon, threshold=args.threshold) for k, tr in each},
+            stack={k: excitation(tr, horizon=horizon, policy=StackPolicy()) for k, tr in each},
+            preds={
+                k: mass_error_prediction(
+                    tr,
+                    robot.theta,
+                    robot.constants.g,
+                    horizon=horizon,
+                    dq_noise_std=settings.dq_noise_std,
+                    tau_noise_std=settings.tau_noise_std,
+                )
+                for k, tr in each
+            },
+            reports={
+                k: check_constraints(tr, robot, constraints, duration=check_span) for k, tr in each
+            },
+            check_span=check_span,
+        )
+
+    def summary(self, name: str) -> dict[str, Any]:
+        return _summary(self.excit[name], self.stack[name], self.preds[name], self.reports[name])
+
+
+def _document(args: argparse.Namespace, result: DesignResult, urdf: str | None) -> dict[str, Any]:
+    duration = args.duration if args.duration is not None else max(args.horizon, 20.0)
+    return scenario_document(
+        result.trajectory,
+        duration=duration,
+        urdf=urdf,
+        gravity=args.gravity,
+        regolith_mass=args.regolith_mass,
+        q_offset=tuple(args.q_offset) if args.q_offset else None,
+    )
+
+
+def _header(args: argparse.Namespace, result: DesignResult, ev: _Evaluation) -> list[str]:
+    horizon = args.horizon
+    ex = ev.excit["optimised"]
+    return [
+        "written by `rassor-pin excite`: a trajectory that excites θ along q = q_d, starting on it",
+        f"constraints: q1 in [{args.q1_range[0]:g}, {args.q1_range[1]:g}] deg, drum tilt "
+        f"<= {args.drum_tilt:g} deg, |q̈| <= {args.max_accel:g} rad/s², URDF speed/torque",
+        f"objective {args.objective}, horizon {horizon:g} s, seed {args.seed}; "
+        f"lambda_min(Σ, {horizon:g} s) = {ex.lambda_min_final:.4g} "
+        f"(paper: {ev.excit['paper'].lambda_min_final:.3g}), weight 1 per 1 kHz sample",
+        f"base frequency {result.fourier.omega:.6g} rad/s (period "
+        f"{result.fourier.period:.4g} s), {result.fourier.harmonics} harmonics",
+    ]
+
+
+def _json_report(
+    args: argparse.Namespace,
+    result: DesignResult,
+    ev: _Evaluation,
+    constraints: DesignConstraints,
+    wall: float,
+    written: dict[str, str],
+) -> dict[str, Any]:
+    return {
+        "constraints": constraints.to_dict(),
+        "objective": args.objective,
+        "horizon_s": args.horizon,
+        "threshold": args.threshold,
+        "seed": args.seed,
+        "paper": ev.summary("paper"),
+        "optimised": ev.summary("optimised"),
+        "trajectory": {
+            "q1": result.trajectory.joints[0].to_dict(),
+            "q2": result.trajectory.joints[1].to_dict(),
+        },
+        "base_frequency_rad_s": result.fourier.omega,
+        "harmonics": result.fourier.harmonics,
+        "optimizer": {
+            "wall_s": wall,
+            "evaluations": result.evaluations,
+            "solves": result.solves,
+            "scan": [list(s) for s in result.scan],
+        },
+        "written": written,
+    }
+
+
+def _text_report(
+    args: argparse.Namespace,
+    result: DesignResult,
+    ev: _Evaluation,
+    constraints: DesignConstraints,
+    robot: RobotModel,
+    settings: DesignSettings,
+    wall: float,
+    written: dict[str, str],
+) -> list[str]:
+    horizon = args.horizon
+    ep, eo = ev.excit["paper"], ev.excit["optimised"]
+    sp, so = ev.stack["paper"], ev.stack["optimised"]
+    pp, po = ev.preds["paper"], ev.preds["optimised"]
     lines = [
         f"excitation along q = q_d (no tracking error) over {horizon:g} s; Σ = Σ w 𝒴ᵢᵀ𝒴ᵢ "
         "with w = 1 per 1 kHz sample",
@@ -477,9 +565,11 @@ def run(args: argparse.Namespace) -> int:
         f"{settings.tau_noise_std:g} N·m per 1 kHz sample, reversal-free windows)",
         f"  weakest direction, paper:     {ep.describe_weakest()}",
         f"  weakest direction, optimised: {eo.describe_weakest()}",
-        f"constraints (sampled at 5 kHz over {check_span:g} s; worst value per joint):",
+        f"constraints (sampled at 5 kHz over {ev.check_span:g} s; worst value per joint):",
         *_constraint_rows(
-            (reports["paper"], reports["optimised"]), constraints, constraints.limits(robot)
+            (ev.reports["paper"], ev.reports["optimised"]),
+            constraints,
+            constraints.limits(robot),
         ),
         f"optimiser: {wall:.1f} s, {result.solves} SLSQP solves, {result.evaluations} objective "
         f"evaluations, objective {args.objective}, seed {args.seed}; base frequency "
@@ -491,7 +581,5 @@ def run(args: argparse.Namespace) -> int:
         f"starts on the trajectory: q(0) = [{q0[0]:.6f}, {q0[1]:.6f}] rad, "
         f"q̇(0) = [{dq0[0]:.3g}, {dq0[1]:.3g}] rad/s"
     )
-    for k, v in written.items():
-        lines.append(f"wrote {k}: {v}")
-    print("\n".join(lines))
-    return 0
+    lines += [f"wrote {k}: {v}" for k, v in written.items()]
+    return lines

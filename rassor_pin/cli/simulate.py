@@ -1,18 +1,35 @@
-"""``rassor-pin simulate``: the paper's closed loop (or any scenario), summary and figures."""
+"""``rassor-pin simulate``: the paper's closed loop (or any scenario), summary and figures.
+
+With ``--out DIR`` the outputs are checked before the run (``DIR`` not a file, not an input,
+writable; existing outputs refused without ``--force``) and written all at once when it
+succeeded, ``summary.json`` last. The run's scenario is saved as ``DIR/scenario.toml``; when
+that file is the ``--scenario`` given, the command refuses (inputs are never written).
+"""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import sys
-from pathlib import Path
+from typing import Any
 
 from ..control.icl import POLICIES
 from ..exceptions import ScenarioError
-from ..io.results import write_json, write_timeseries
-from ..sim.scenario import default_scenario, load_scenario, run_scenario
-from ..sim.summary import summarize
-from .common import print_json
+from ..sim.scenario import Scenario, default_scenario, load_scenario, parse_scenario, run_scenario
+from .common import (
+    OutputDir,
+    _urdf_type,
+    add_force_option,
+    check_memory,
+    gravity,
+    input_file,
+    number,
+    print_json,
+    urdf_argument,
+)
+
+SUMMARY = "summary.json"
+"""Written last: it exists only for a run whose every other output was written."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,17 +41,29 @@ def register(sub: argparse._SubParsersAction) -> None:
         "options this is the paper's Table 1 / §V set-up at a 1 kHz controller.",
     )
     p.add_argument("--scenario", metavar="FILE", help="scenario TOML (missing keys: the paper's)")
-    p.add_argument("--urdf", metavar="FILE", help="URDF of the arm + drum (default: shipped)")
-    p.add_argument("--gravity", metavar="G", type=float, help="gravity magnitude [m/s²]")
-    p.add_argument("--regolith-mass", metavar="KG", type=float, help="regolith mass m_reg [kg]")
-    p.add_argument("--duration", metavar="S", type=float, help="simulated time [s]")
-    p.add_argument("--rate", metavar="HZ", type=float, help="control rate [Hz]")
+    p.add_argument(
+        "--urdf",
+        metavar="FILE",
+        type=_urdf_type,
+        help="URDF of the arm + drum (default: shipped; a bare shipped name works anywhere)",
+    )
+    p.add_argument("--gravity", metavar="G", type=gravity, help="gravity magnitude [m/s²]")
+    p.add_argument(
+        "--regolith-mass",
+        metavar="KG",
+        type=number("a mass [kg]", low=0.0, low_inclusive=True),
+        help="regolith mass m_reg [kg]",
+    )
+    p.add_argument("--duration", metavar="S", type=number("a time [s]", low=0.0), help="[s]")
+    p.add_argument("--rate", metavar="HZ", type=number("a rate [Hz]", low=0.0), help="[Hz]")
     p.add_argument("--policy", choices=POLICIES, help="history-stack policy")
     p.add_argument(
         "--out",
         metavar="DIR",
-        help="write summary.json, timeseries.csv, log.csv and figures (PNG) into DIR",
+        help="write summary.json, timeseries.csv, log.csv, scenario.toml and figures (PNG) "
+        "into DIR",
     )
+    add_force_option(p)
     p.add_argument(
         "--html",
         action="store_true",
@@ -46,80 +75,58 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _scenario(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+def _scenario(args: argparse.Namespace) -> Scenario:
+    """The scenario file (or the paper's) with the command line's overrides, validated as a
+    scenario file's keys are."""
+    if args.scenario:
+        input_file(args.scenario, "--scenario")
     sc = load_scenario(args.scenario) if args.scenario else default_scenario()
-    robot = sc.robot
-    if args.urdf is not None:
-        robot = dataclasses.replace(robot, urdf=str(Path(args.urdf).resolve()))
-    if args.gravity is not None:
-        if not args.gravity > 0:
-            raise ScenarioError("must be > 0", "--gravity", args.gravity)
-        robot = dataclasses.replace(robot, gravity=args.gravity)
-    if args.regolith_mass is not None:
-        if not args.regolith_mass >= 0:
-            raise ScenarioError("must be >= 0", "--regolith-mass", args.regolith_mass)
-        robot = dataclasses.replace(robot, regolith_mass=args.regolith_mass)
-    run = sc.run
-    if args.duration is not None:
-        if not args.duration > sc.gains.window:
-            raise ScenarioError(
-                f"must exceed the window Δt = {sc.gains.window} s", "--duration", args.duration
-            )
-        run = dataclasses.replace(run, duration=args.duration)
-    if args.rate is not None:
-        run = dataclasses.replace(run, rate=args.rate)
-    gains = sc.gains
-    if args.policy is not None:
-        gains = dataclasses.replace(
-            gains, policy=dataclasses.replace(gains.policy, name=args.policy)
+    if args.duration is not None and not args.duration > sc.gains.window:
+        raise ScenarioError(
+            f"must exceed the window Δt = {sc.gains.window} s", "--duration", args.duration
         )
-    return dataclasses.replace(sc, robot=robot, run=run, gains=gains)
+    overrides: dict[str, dict[str, Any]] = {"robot": {}, "run": {}, "gains": {}}
+    for section, key, value in (
+        ("robot", "urdf", urdf_argument(args.urdf)),
+        ("robot", "gravity", args.gravity),
+        ("robot", "regolith_mass", args.regolith_mass),
+        ("run", "duration", args.duration),
+        ("run", "rate", args.rate),
+        ("gains", "policy", args.policy),
+    ):
+        if value is not None:
+            overrides[section][key] = value
+    merged = parse_scenario({k: v for k, v in overrides.items() if v}, None, base=sc)
+    return dataclasses.replace(merged, source=sc.source)
+
+
+def _outputs(args: argparse.Namespace) -> list[str]:
+    names = [SUMMARY, "scenario.toml", "timeseries.csv", "log.csv"]
+    if not args.no_figures:
+        from ..viz.plots import PAPER_FIGURES
+
+        names += list(PAPER_FIGURES)
+    if args.html:
+        names.append("animation.html")
+    return names
 
 
 def run(args: argparse.Namespace) -> int:
     sc = _scenario(args)
-    robot = sc.load_robot(with_geometry=bool(args.html))
-    n = int(round(sc.run.duration * sc.run.rate)) + 1
-    progress = None
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=n, unit="step", desc="simulate", file=sys.stderr, leave=False, mininterval=0.5
-        )
-        done = [0]
-
-        def progress(k: int) -> None:
-            bar.update(k - done[0])
-            done[0] = k
-
-    try:
-        result = run_scenario(sc, progress, robot=robot)
-    finally:
-        if bar is not None:
-            bar.close()
-    summary = summarize(result)
+    check_memory(sc.run.duration, sc.run.rate, "--duration" if args.duration else "[run] duration")
+    out = None
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(out / "summary.json", summary.to_dict())
-        (out / "scenario.toml").write_text(sc.to_toml())
-        write_timeseries(result, out / "timeseries.csv")
-        from ..io.datalog import write_log
+        inputs = [args.scenario, sc.robot.urdf]
+        out = OutputDir(args.out, _outputs(args), last=SUMMARY, inputs=inputs, force=args.force)
+    robot = sc.load_robot(with_geometry=bool(args.html))
+    result = _simulate(sc, robot, quiet=args.quiet)
+    from ..sim.summary import summarize
 
-        write_log(result, out / "log.csv")
-        if not args.no_figures:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            from ..viz.plots import save_paper_figures
-
-            save_paper_figures(result, out)
-        if args.html:
-            from ..viz.visualization import export_html
-
-            export_html(result, out / "animation.html")
+    summary = summarize(result)
+    if out is not None:
+        with out:
+            _write(out, args, sc, result, summary)
+            out.commit()
     if args.json:
         print_json(summary.to_dict())
     else:
@@ -127,3 +134,47 @@ def run(args: argparse.Namespace) -> int:
         if args.out:
             print(f"files written to {args.out}/")
     return 0
+
+
+def _simulate(sc: Scenario, robot: Any, *, quiet: bool) -> Any:
+    """Run the scenario with a progress bar on stderr (unless ``quiet``)."""
+    if quiet:
+        return run_scenario(sc, None, robot=robot)
+    from tqdm import tqdm
+
+    n = int(round(sc.run.duration * sc.run.rate)) + 1
+    bar = tqdm(total=n, unit="step", desc="simulate", file=sys.stderr, leave=False, mininterval=0.5)
+    done = [0]
+
+    def progress(k: int) -> None:
+        bar.update(k - done[0])
+        done[0] = k
+
+    try:
+        return run_scenario(sc, progress, robot=robot)
+    finally:
+        bar.close()
+
+
+def _write(
+    out: OutputDir, args: argparse.Namespace, sc: Scenario, result: Any, summary: Any
+) -> None:
+    """Every output into the staging folder, the summary last."""
+    from ..io.datalog import write_log
+    from ..io.results import write_json, write_timeseries
+
+    out.path("scenario.toml").write_text(sc.to_toml(), encoding="utf-8")
+    write_timeseries(result, out.path("timeseries.csv"))
+    write_log(result, out.path("log.csv"))
+    if not args.no_figures:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from ..viz.plots import save_paper_figures
+
+        save_paper_figures(result, out.staging)
+    if args.html:
+        from ..viz.html import export_html
+
+        export_html(result, out.path("animation.html"))
+    write_json(out.path(SUMMARY), summary.to_dict())

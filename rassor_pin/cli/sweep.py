@@ -14,7 +14,19 @@ import numpy as np
 from ..exceptions import ScenarioError
 from ..sim.scenario import default_scenario, load_scenario
 from ..sim.sweep import error_names, make_tasks, parse_set, plot_errors, run_sweep, write_csv
-from .common import print_json
+from .common import (
+    CliError,
+    OutputDir,
+    add_force_option,
+    check_memory,
+    input_file,
+    number,
+    print_json,
+)
+
+RUNS = "runs.csv"
+"""The table of runs, written last (the figure before it)."""
+ERRORS = "errors.png"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,7 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "sensors.tau_noise_std=0,0.01 or robot.urdf=rassor.urdf,rassor_drum.urdf; a per-joint "
         "field takes one number for both joints or [a,b]",
     )
-    p.add_argument("--duration", metavar="S", type=float, help="simulated time per run [s]")
+    p.add_argument(
+        "--duration", metavar="S", type=number("a time [s]", low=0.0), help="per run [s]"
+    )
     p.add_argument("--jobs", metavar="N", type=int, default=None, help="parallel workers (cores)")
     p.add_argument(
         "--dask",
@@ -58,6 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="also run the gradient-only baseline (no ICL term; doubles the time)",
     )
     p.add_argument("--out", metavar="DIR", default="sweep-results", help="output folder")
+    add_force_option(p)
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -80,8 +95,12 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
 def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise ScenarioError("must be >= 1", "--seeds", args.seeds)
+    if args.seed_start < 0:
+        raise CliError(f"--seed-start {args.seed_start} must be >= 0")
     if args.jobs is not None and args.jobs < 1:
         raise ScenarioError("must be >= 1", "--jobs", args.jobs)
+    if args.scenario:
+        input_file(args.scenario, "--scenario")
     base = load_scenario(args.scenario) if args.scenario else default_scenario()
     if args.duration is not None:
         if not args.duration > base.gains.window:
@@ -92,6 +111,9 @@ def run(args: argparse.Namespace) -> int:
     sets = [parse_set(s) for s in args.sets]
     seeds = range(args.seed_start, args.seed_start + args.seeds)
     tasks = make_tasks(base, sets, seeds, gradient=args.gradient)
+    for task in tasks:
+        check_memory(task.scenario.run.duration, task.scenario.run.rate)
+    out = OutputDir(args.out, [RUNS, ERRORS], last=RUNS, inputs=[args.scenario], force=args.force)
     if args.dask is not None:
         try:
             import dask.distributed  # noqa: F401
@@ -103,9 +125,11 @@ def run(args: argparse.Namespace) -> int:
             )
             return 2
     rows = run_sweep(tasks, jobs=args.jobs, dask=args.dask, progress=not args.quiet)
-    out = Path(args.out)
-    csv_path = write_csv(rows, out / "runs.csv")
-    png_path = plot_errors(rows, out / "errors.png")
+    with out:
+        plot_errors(rows, out.path(ERRORS))
+        write_csv(rows, out.path(RUNS))
+        out.commit()
+    csv_path, png_path = Path(args.out) / RUNS, Path(args.out) / ERRORS
     failed = [r for r in rows if r.get("status") != "ok"]
     summary = _summary(rows)
     if args.json:

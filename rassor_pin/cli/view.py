@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
 from pathlib import Path
 from types import FrameType
 
-from ..viz.visualization import DEFAULT_FPS, Viewer, load_replay
+from ..viz.replay import load_replay
+from ..viz.scene import DEFAULT_FPS
+from ..viz.viewer import Viewer
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(summary.json + timeseries.csv, as written by `rassor-pin simulate --out DIR`) and "
         "hand it to the viewer as an animation: the robot at q, the desired pose q_d as a "
         "green ghost, the true (yellow) and estimated (magenta) centres of mass of drum + "
-        "regolith, and a sphere whose volume follows the eq. (17) estimate m̂_reg. Prints the "
+        "regolith, and a sphere whose volume follows the default estimator's m̂_reg "
+        "(physical). Prints the "
         "URL to open in a browser (the animation plays when the page opens; meshcat's "
         "'Open Controls' → Animations has play/pause/reset and a time scrubber), then waits "
         "for Ctrl-C and stops the server.",
@@ -49,12 +53,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (args.speed > 0):
-        print(f"rassor-pin view: error: --speed {args.speed} must be > 0", file=sys.stderr)
-        return 2
-    if not (args.fps > 0):
-        print(f"rassor-pin view: error: --fps {args.fps} must be > 0", file=sys.stderr)
-        return 2
+    for flag, value in (("--speed", args.speed), ("--fps", args.fps)):
+        if not (math.isfinite(value) and value > 0):
+            print(f"rassor-pin view: error: {flag} {value} must be a number > 0", file=sys.stderr)
+            return 2
     try:
         replay = load_replay(args.directory)
     except (FileNotFoundError, ValueError) as exc:

@@ -47,6 +47,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "GRAVITY_RANGE_M_S2",
     "RobotSettings",
     "RunSettings",
     "Scenario",
@@ -55,6 +56,10 @@ __all__ = [
     "parse_scenario",
     "run_scenario",
 ]
+
+GRAVITY_RANGE_M_S2 = (1e-3, 100.0)
+"""Plausible magnitudes of gravity [m/s²]: from a small moon's (Phobos ≈ 0.006) to well
+above Jupiter's (24.8); anything outside is a typo or a unit mistake."""
 
 PAPER_Q0 = (math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2)
 """The paper's initial angles q(0) [rad] (§V)."""
@@ -286,9 +291,18 @@ def _parse_robot(r: Mapping[str, Any], base: RobotSettings, path: Path | None) -
         if path is not None and "urdf" in r and not Path(urdf).is_absolute():
             urdf = str((path.parent / urdf).resolve())
     m_reg = r.get("regolith_mass", base.regolith_mass)
+    g = _number("robot.gravity", r.get("gravity", base.gravity), path, positive=True)
+    lo, hi = GRAVITY_RANGE_M_S2
+    if not lo <= g <= hi:
+        raise ScenarioError(
+            f"must be a plausible gravity, {lo:g} to {hi:g} m/s², got {g!r}",
+            "robot.gravity",
+            g,
+            path,
+        )
     return RobotSettings(
         urdf=urdf,
-        gravity=_number("robot.gravity", r.get("gravity", base.gravity), path, positive=True),
+        gravity=g,
         regolith_mass=(
             None if m_reg is None else _number("robot.regolith_mass", m_reg, path, nonneg=True)
         ),

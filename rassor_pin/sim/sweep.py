@@ -8,8 +8,8 @@ A row holds the swept fields (units in the column names), the seed, the true reg
 and, for every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` and every baseline,
 ``<name>_kg``, ``<name>_std_kg``, ``<name>_identifiable`` and ``<name>_error_g``. The
 estimators see the run's history stack rebuilt with torque-offset and drift columns
-(:func:`rassor_pin.estimation.restack.rebuild_stack`); ``physical_nooffset`` is the constrained least
-squares on the controller's own stack. Baselines: ``static`` (torque weighing at rest,
+(:func:`rassor_pin.estimation.restack.rebuild_stack`); ``physical_nooffset`` is the constrained
+least squares on the controller's own stack. Baselines: ``static`` (torque weighing at rest,
 :func:`rassor_pin.sim.baselines.static_weighing`) always, ``gradient`` (no ICL term, the default
 estimator on its θ̂) with ``gradient=True`` (a second simulation per run).
 """
