@@ -146,18 +146,24 @@ def run(args: argparse.Namespace) -> int:
         )
     else:
         print(f"{len(rows)} runs ({len(failed)} failed) -> {csv_path}, {png_path}")
-        print(f"{'estimator':20s} {'mean [g]':>10s} {'mean|e| [g]':>12s} {'worst [g]':>10s}  ok")
-        for name, s in summary.items():
-
-            def f(x: float | None) -> str:
-                return "n/i" if x is None else f"{x:.4g}"
-
-            print(
-                f"{name:20s} {f(s['mean_error_g']):>10s} {f(s['mean_abs_error_g']):>12s} "
-                f"{f(s['worst_abs_error_g']):>10s}  {s['identifiable_runs']}/{len(rows)}"
-            )
+        print(_table(summary, len(rows)))
     for r in failed:
         print(
             f"rassor-pin sweep: run seed {r.get('seed')} failed: {r.get('status')}", file=sys.stderr
         )
     return 3 if failed else 0
+
+
+def _table(summary: dict[str, dict[str, Any]], runs: int) -> str:
+    """The error per estimator, one line each."""
+
+    def f(x: float | None) -> str:
+        return "n/i" if x is None else f"{x:.4g}"
+
+    lines = [f"{'estimator':20s} {'mean [g]':>10s} {'mean|e| [g]':>12s} {'worst [g]':>10s}  ok"]
+    for name, s in summary.items():
+        lines.append(
+            f"{name:20s} {f(s['mean_error_g']):>10s} {f(s['mean_abs_error_g']):>12s} "
+            f"{f(s['worst_abs_error_g']):>10s}  {s['identifiable_runs']}/{runs}"
+        )
+    return "\n".join(lines)
