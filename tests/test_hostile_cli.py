@@ -190,7 +190,8 @@ def test_bad_out_is_refused_at_once(tmp_path: Path, out: str, fragment: str) -> 
     ],
 )
 def test_simulate_numbers(tmp_path: Path, flag: str, value: str) -> None:
-    refused(["simulate", "--quiet", flag, value], tmp_path, flag, value)
+    named = ("gravity",) if flag == "--gravity" else (flag, value)
+    refused(["simulate", "--quiet", flag, value], tmp_path, *named)
 
 
 @pytest.mark.parametrize(
@@ -200,7 +201,6 @@ def test_simulate_numbers(tmp_path: Path, flag: str, value: str) -> None:
         ["estimate", "log.csv", "--window", "inf"],
         ["excite", "--q-offset", "0", "nan"],
         ["excite", "--horizon", "nan"],
-        ["theta", "--gravity", "1e300"],
         ["sweep", "--duration", "nan"],
     ],
 )
@@ -208,10 +208,18 @@ def test_other_commands_numbers(tmp_path: Path, args: list[str]) -> None:
     refused(args, tmp_path, args[-2] if args[-2].startswith("--") else args[-3])
 
 
-def test_gravity_range_is_named_and_plausible() -> None:
+@pytest.mark.parametrize("g", ["1e300", "nan", "inf", "0", "-1"])
+def test_absurd_gravity_in_every_command(tmp_path: Path, g: str) -> None:
+    for command in (["simulate", "--quiet"], ["excite", "--fast", "--quiet"], ["theta"]):
+        refused([*command, "--gravity", g], tmp_path, "gravity")
+
+
+def test_gravity_range_is_named_and_plausible(tmp_path: Path) -> None:
     lo, hi = GRAVITY_RANGE_M_S2
     assert lo <= 1.65 and 24.8 <= hi  # the Moon and Jupiter are inside
     assert lo > 0 and hi < 1e3
+    (tmp_path / "g.toml").write_text("[robot]\ngravity = 1e300\n")
+    refused(["simulate", "--scenario", "g.toml", "--quiet"], tmp_path, "robot.gravity", "1e+300")
 
 
 def test_a_run_that_cannot_fit_in_memory_is_refused_up_front(tmp_path: Path) -> None:
@@ -248,11 +256,11 @@ def odd_files(tmp_path: Path) -> Path:
         (["simulate", "--scenario", "adir", "--quiet"], "a directory, not a file"),
         (["simulate", "--scenario", "afifo", "--quiet"], "a FIFO"),
         (["simulate", "--scenario", "/dev/null", "--quiet"], "a character device"),
-        (["simulate", "--urdf", "adir", "--quiet"], "a directory, not a file"),
+        (["simulate", "--urdf", "adir", "--quiet"], "is a folder"),
         (["theta", "--urdf", "afifo"], "a FIFO"),
-        (["estimate", "adir", "--quiet"], "a directory, not a file"),
+        (["estimate", "adir", "--quiet"], "is a folder, not a file"),
         (["estimate", "afifo", "--quiet"], "a FIFO"),
-        (["estimate", "/dev/zero", "--quiet"], "a character device"),
+        (["estimate", "/dev/zero", "--quiet"], "is a device"),
         (["sweep", "--scenario", "adir", "--quiet"], "a directory, not a file"),
     ],
 )

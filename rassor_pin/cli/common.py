@@ -2,8 +2,8 @@
 
 * argparse types that refuse non-finite, out-of-range and absurd numbers with a clean
   message (:func:`number`, :func:`gravity`);
-* :func:`input_file` and :func:`urdf_argument`: a path that must name a regular file (a
-  directory, FIFO or device is named as such; a bare shipped URDF name resolves to it);
+* :func:`input_file`: a path that must name a regular file (a directory, FIFO or device is
+  named as such); :func:`urdf_argument`: a bare shipped URDF name resolves to the shipped file;
 * :class:`OutputDir` and :func:`check_output_file`: ``--out`` checked before any work, existing
   outputs refused without ``--force``, inputs never written, every file staged under a
   temporary name in the same folder and renamed when the run succeeded (summary last);
@@ -101,14 +101,13 @@ def number(
 
 
 def gravity(text: str) -> float:
-    """An argparse ``type`` for ``--gravity``: within :data:`GRAVITY_RANGE_M_S2`."""
-    lo, hi = GRAVITY_RANGE_M_S2
-    return number(
-        f"gravity must be positive and plausible: {lo:g} to {hi:g} m/s²",
-        low=lo,
-        high=hi,
-        low_inclusive=True,
-    )(text)
+    """An argparse ``type`` for ``--gravity``: a number. Its range is checked where it is used
+    (the model refuses a non-finite g or one outside :data:`GRAVITY_RANGE_M_S2`, and a
+    scenario's ``robot.gravity`` too), so every command says the same thing."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (gravity [m/s²])") from None
 
 
 def check_memory(duration: float, rate: float, flag: str = "--duration") -> None:
@@ -157,27 +156,19 @@ def _shipped_urdf(value: str) -> str | None:
     return str(shipped) if shipped.is_file() else None
 
 
-def urdf_argument(value: str | None, flag: str = "--urdf") -> str | None:
-    """The URDF to load for ``--urdf VALUE``: the file if it exists, else a shipped URDF of
-    that bare name (``--urdf rassor_drum.urdf`` from any folder), as an absolute path."""
+def urdf_argument(value: str | None) -> str | None:
+    """The URDF to load for ``--urdf VALUE``, as an absolute path: a shipped URDF for a bare
+    name not found in the working folder (``--urdf rassor_drum.urdf`` from any folder), else
+    the path itself (the loader names a missing file, a folder, a FIFO or a device)."""
     if value is None:
         return None
-    return _shipped_urdf(value) or str(input_file(value, flag).resolve())
+    return _shipped_urdf(value) or str(Path(value).resolve())
 
 
 def _urdf_type(text: str) -> str:
-    """``--urdf``: a shipped URDF's bare name resolved; a directory, FIFO or device refused
-    (a missing file is left to the loader, which names it)."""
-    shipped = _shipped_urdf(text)
-    if shipped is not None:
-        return shipped
-    path = Path(text)
-    if not path.exists():
-        return text
-    problem = not_a_regular_file(path)
-    if problem is not None:
-        raise argparse.ArgumentTypeError(f"{text}: {problem}")
-    return str(path.resolve())
+    """``--urdf``: a shipped URDF's bare name resolved (any other path is left to the loader,
+    which names a missing file, a folder, a FIFO or a device as such)."""
+    return _shipped_urdf(text) or text
 
 
 def add_robot_options(parser: argparse.ArgumentParser) -> None:

@@ -18,7 +18,6 @@ from .common import (
     OutputDir,
     add_force_option,
     add_robot_options,
-    input_file,
     number,
     print_json,
     urdf_argument,
@@ -109,7 +108,7 @@ def _add_log_options(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    log_path = input_file(args.log, "LOG.csv")
+    log_path = args.log  # read_log names a folder, FIFO or device given as the log
     urdf = urdf_argument(args.urdf)
     out = None
     if args.out:

@@ -93,7 +93,7 @@ def _add_constraint_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--drum-tilt",
         metavar="DEG",
-        type=number("an angle [deg]", low=0.0, high=90.0),
+        type=number("an angle [deg]"),  # its range: DesignConstraints
         default=5.5,
         help="largest angle of the drum's centre of mass from vertical, |q1 + q2 + 90°| "
         "[deg] (default 5.5: the regolith still)",
@@ -101,7 +101,7 @@ def _add_constraint_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--max-accel",
         metavar="A",
-        type=number("an acceleration [rad/s²]", low=0.0),
+        type=number("an acceleration [rad/s²]"),
         default=5.0,
         help="largest joint acceleration |q̈_i| [rad/s²] (default 5); speed and torque limits "
         "come from the URDF's <limit velocity effort>",

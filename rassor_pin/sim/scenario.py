@@ -38,7 +38,7 @@ from ..control.controller import Gains
 from ..control.icl import POLICIES, StackPolicy
 from ..control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
 from ..exceptions import NonPhysicalParameterError, RassorError, ScenarioError
-from ..model.loading import LUNAR_GRAVITY, RobotModel, load_model
+from ..model.loading import LUNAR_GRAVITY, MAX_GRAVITY, MIN_GRAVITY, RobotModel, load_model
 from .simulation import ActuatorModel, SensorModel, SimulationResult, simulate
 
 if sys.version_info >= (3, 11):
@@ -57,9 +57,9 @@ __all__ = [
     "run_scenario",
 ]
 
-GRAVITY_RANGE_M_S2 = (1e-3, 100.0)
-"""Plausible magnitudes of gravity [m/s²]: from a small moon's (Phobos ≈ 0.006) to well
-above Jupiter's (24.8); anything outside is a typo or a unit mistake."""
+GRAVITY_RANGE_M_S2 = (MIN_GRAVITY, MAX_GRAVITY)
+"""Plausible magnitudes of gravity [m/s²], the model's (:data:`MIN_GRAVITY`,
+:data:`MAX_GRAVITY`): anything outside is a typo or a unit mistake."""
 
 PAPER_Q0 = (math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2)
 """The paper's initial angles q(0) [rad] (§V)."""
