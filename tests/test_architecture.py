@@ -13,6 +13,7 @@ LAYER = {
     "params": 0,
     "exceptions": 0,
     "_jit": 0,
+    "_files": 0,
     "model": 1,
     "dynamics": 2,
     "control": 3,
@@ -104,6 +105,6 @@ def test_top_level_is_small() -> None:
     top = [p.name for p in PACKAGE.glob("*.py")]
     assert len(top) <= MAX_TOP_LEVEL_MODULES, top
     for name in LAYER:
-        if name.startswith("__") or name in ("params", "exceptions", "_jit"):
+        if name.startswith("__") or name in ("params", "exceptions", "_jit", "_files"):
             continue
         assert (PACKAGE / name / "__init__.py").is_file(), name

@@ -83,7 +83,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     # No valid command: nothing will run, so no module is needed (the error or --help
     # lists the commands).
     parser = build_parser(only=chosen or "")
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a bad argument (argparse said which)
+        return exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 2
     try:
         status = args.func(args)
     except RassorError as exc:
@@ -92,6 +95,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rassor-pin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # stdout closed early (`rassor-pin ... | head`)
+        from .common import broken_pipe
+
+        return broken_pipe()
     return int(status or 0)
 
 

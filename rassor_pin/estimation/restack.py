@@ -35,7 +35,6 @@ reversals, where the plant's Coulomb sign flips with the jitter).
 from __future__ import annotations
 
 import dataclasses
-
 import math
 from dataclasses import dataclass
 from typing import Any, Protocol
