@@ -1,8 +1,8 @@
 """Dig, haul, dump: how fast and how well the online tracker follows a changing mass.
 
 A 55 s cycle on ``urdf/rassor_drum.urdf`` (a drum with real inertia, so the empty drum is a
-rigid body too) under lunar gravity, along an exciting haul motion (the ``excite --fast``
-design for that robot): empty haul, a dig to 3 kg, a haul, a dump leaving 0.3 kg, a haul, a
+rigid body too) under lunar gravity, along the paper's §V haul motion from its initial state
+(its start-up transient excites every parameter; the steady motion is slow): empty haul, a dig to 3 kg, a haul, a dump leaving 0.3 kg, a haul, a
 dig to 2.5 kg, a haul, a dump to 0 kg, a haul. Excavation intervals carry unmodelled torques
 (arm 0.5 ± 1.0 N·m, drum −0.3 ± 0.5 N·m, correlation time 0.05 s). Standard noise: σ_q 1e-4
 rad, σ_q̇ 1e-3 rad/s, σ_τ 0.01 N·m; 5 seeds. For each seed the measured run is replayed
@@ -20,15 +20,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import time
 
 import numpy as np
 
 from rassor_pin import load_model, urdf_path
-from rassor_pin.design.trajectory_design import DesignSettings, design_trajectory
+from rassor_pin.control.trajectory import paper_trajectory
 from rassor_pin.estimation.online import MassTracker, TrackerSettings
 from rassor_pin.sim.excavation import Excavation, PayloadSchedule
-from rassor_pin.sim.simulation import SensorModel, simulate
+from rassor_pin.sim.simulation import PAPER_Q0, SensorModel, simulate
 
 TOL_G = 30.0
 """The issue's band: 1 % of a 3 kg full scale [g]."""
@@ -92,11 +91,8 @@ def trip_errors(tr: MassTracker) -> list[float]:
     return out
 
 
-def haul_trajectory(robot):  # type: ignore[no-untyped-def]
-    t0 = time.perf_counter()
-    res = design_trajectory(robot, settings=DesignSettings.fast())
-    print(f"haul motion: excite --fast design ({time.perf_counter() - t0:.1f} s)")
-    return res.trajectory
+def haul_trajectory():  # type: ignore[no-untyped-def]
+    return paper_trajectory()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,15 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=5)
     args = ap.parse_args(argv)
     robot = load_model(urdf_path("rassor_drum.urdf")).with_regolith_mass(0.0)
-    traj = haul_trajectory(robot)
+    traj = haul_trajectory()
     sched = PayloadSchedule(SCHEDULE)
     rows: dict[str, list[list[float]]] = {"flags": [], "detect": []}
     trips: dict[str, list[list[float]]] = {"flags": [], "detect": []}
     for seed in range(args.seeds):
         exc = Excavation(INTERVALS, (0.5, 1.0), (-0.3, 0.5), seed=seed)
-        q0 = traj.evaluate(np.zeros(1))[0][0]
-        res = simulate(robot, traj, duration=DURATION, q0=q0, payload=sched, excavation=exc,
-                       sensors=standard_noise(seed))  # fmt: skip
+        res = simulate(robot, traj, duration=DURATION, q0=np.array(PAPER_Q0), payload=sched,
+                       excavation=exc, sensors=standard_noise(seed))  # fmt: skip
         for route in rows:
             tr = replay(res, route == "flags")
             rows[route].append(recovery_times(tr, sched))
@@ -126,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     false = []
     for seed in range(args.seeds):
         res = simulate(robot.with_regolith_mass(3.0), traj, duration=120.0,
-                       q0=traj.evaluate(np.zeros(1))[0][0], sensors=standard_noise(100 + seed))  # fmt: skip
+                       q0=np.array(PAPER_Q0), sensors=standard_noise(100 + seed))  # fmt: skip
         false.append(
             len(
                 replay(

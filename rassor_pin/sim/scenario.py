@@ -14,11 +14,21 @@ the key. Sections and keys (SI units):
     [initial]     # q [rad, rad], dq [rad/s, rad/s], theta_hat (9 numbers)
     [trajectory]  # q1 = {offset = 1.0, cos = [[0.1, 1.0, 0.0]]}; q2 likewise
                   # (q_i(t) = offset + Σ A cos(ω t + φ); A rad, ω rad/s, φ rad)
-    [run]         # duration [s], rate [Hz], substeps
+    [run]         # duration [s], rate [Hz], substeps, sampling = "sampled" (the digital
+                  # controller at `rate`, default) | "continuous" (the paper's own
+                  # simulation: controller and ICL integrals inside the integrator, `rate`
+                  # the stack's data rate; perfect sensors, see rassor_pin.sim.continuous)
     [sensors]     # q_noise_std [rad], dq_noise_std [rad/s], tau_noise_std [N·m],
                   # tau_bias [N·m ×2], tau_drift [N·m/s ×2], encoder_counts_per_rev,
-                  # velocity_filter_hz [Hz], seed
+                  # rate_sensor (bool; false: q̇ estimated from q), velocity_filter_hz [Hz],
+                  # seed
     [actuators]   # saturate (bool, URDF effort limits), effort_scale, tau_limit [N·m ×2]
+    [payload]     # schedule = [[t_s, kg], …]: the regolith mass, piecewise linear in time
+                  # (replaces robot.regolith_mass)
+    [excavation]  # intervals = [[t0_s, t1_s], …] (digging or dumping), arm_torque and
+                  # drum_torque = [mean, std] [N·m], correlation_time_s, seed
+    [tracker]     # online mass tracking: enabled (bool; default on with a schedule or
+                  # intervals), flags (bool: tell it the intervals; false: it detects them)
 """
 
 from __future__ import annotations
@@ -29,7 +39,7 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,7 +48,18 @@ from ..control.gains import Gains
 from ..control.icl import POLICIES, StackPolicy
 from ..control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
 from ..exceptions import NonPhysicalParameterError, RassorError, ScenarioError
-from ..model.loading import LUNAR_GRAVITY, MAX_GRAVITY, MIN_GRAVITY, RobotModel, load_model
+from .excavation import Excavation, PayloadSchedule
+
+if TYPE_CHECKING:
+    from ..estimation.online import TrackerSettings
+from ..model.loading import (
+    LUNAR_GRAVITY,
+    MAX_GRAVITY,
+    MIN_GRAVITY,
+    RobotModel,
+    load_model,
+    urdf_dir,
+)
 from .simulation import ActuatorModel, SensorModel, SimulationResult, simulate
 
 if sys.version_info >= (3, 11):
@@ -87,11 +108,26 @@ class InitialSettings:
 
 @dataclass(frozen=True)
 class RunSettings:
-    """Duration [s], control rate [Hz], RK4 steps per control period."""
+    """Duration [s], control rate [Hz], RK4 steps per control period, and the sampling:
+    ``"sampled"`` (a digital controller) or ``"continuous"`` (the paper's simulation)."""
 
     duration: float = 20.0
     rate: float = 1000.0
     substeps: int = 1
+    sampling: str = "sampled"
+
+
+SAMPLINGS = ("sampled", "continuous")
+"""Values of ``[run] sampling``."""
+
+
+@dataclass(frozen=True)
+class TrackerChoice:
+    """``[tracker]``: run the online mass tracker (``None``: when the payload changes) and
+    whether it is told the excavation intervals."""
+
+    enabled: bool | None = None
+    flags: bool = True
 
 
 @dataclass(frozen=True)
@@ -106,6 +142,9 @@ class Scenario:
     sensors: SensorModel = field(default_factory=SensorModel)
     actuators: ActuatorModel = field(default_factory=ActuatorModel)
     source: Path | None = None
+    payload: PayloadSchedule | None = None
+    excavation: Excavation | None = None
+    tracker: TrackerChoice = field(default_factory=lambda: TrackerChoice())
 
     def load_robot(self, with_geometry: bool = False) -> RobotModel:
         """The plant's model: the URDF under gravity, with the scenario's regolith mass."""
@@ -132,7 +171,22 @@ class Scenario:
             "sensors": self.sensors,
             "actuators": self.actuators,
             "substeps": self.run.substeps,
+            "payload": self.payload,
+            "excavation": self.excavation,
+            "tracker": self.tracker_settings(),
+            "tracker_flags": self.tracker.flags,
         }
+
+    def tracker_settings(self) -> TrackerSettings | None:
+        """The tracker to run: on when asked, or by default when the payload changes."""
+        on = self.tracker.enabled
+        if on is None:
+            on = self.payload is not None or self.excavation is not None
+        if not on:
+            return None
+        from ..estimation.online import TrackerSettings
+
+        return TrackerSettings(window=self.gains.window)
 
     def to_dict(self) -> dict[str, Any]:
         """The TOML-file form (every key)."""
@@ -178,7 +232,29 @@ class Scenario:
             "run": dataclasses.asdict(self.run),
             "sensors": sensors,
             "actuators": actuators,
+            **self._payload_dict(),
         }
+
+    def _payload_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        if self.payload is not None:
+            out["payload"] = {"schedule": [list(p) for p in self.payload.points]}
+        if self.excavation is not None:
+            e = self.excavation
+            out["excavation"] = {
+                "intervals": [list(i) for i in e.intervals],
+                "arm_torque": list(e.arm_torque),
+                "drum_torque": list(e.drum_torque),
+                "correlation_time_s": e.correlation_time_s,
+                "seed": e.seed,
+            }
+        tr = self.tracker
+        if tr.enabled is not None or not tr.flags:
+            out["tracker"] = {
+                "flags": tr.flags,
+                **({} if tr.enabled is None else {"enabled": tr.enabled}),
+            }
+        return out
 
     def to_toml(self) -> str:
         """The scenario as TOML text (round-trips through :func:`parse_scenario`)."""
@@ -244,7 +320,18 @@ def _joint(key: str, value: Any, path: Path | None) -> JointCosines:
     return JointCosines(offset, parsed)  # type: ignore[arg-type]
 
 
-_SECTIONS = ("robot", "gains", "initial", "trajectory", "run", "sensors", "actuators")
+_SECTIONS = (
+    "robot",
+    "gains",
+    "initial",
+    "trajectory",
+    "run",
+    "sensors",
+    "actuators",
+    "payload",
+    "excavation",
+    "tracker",
+)
 _GAIN_KEYS = {
     "k",
     "alpha",
@@ -279,7 +366,30 @@ def parse_scenario(
     run = _parse_run(data.get("run", {}), base.run, gains, path)
     sensors = _parse_sensors(data.get("sensors", {}), base.sensors, path)
     actuators = _parse_actuators(data.get("actuators", {}), base.actuators, path)
-    return Scenario(robot, gains, initial, trajectory, run, sensors, actuators, path)
+    payload = _parse_payload(data.get("payload"), base.payload, path)
+    if payload is not None and "regolith_mass" in data.get("robot", {}):
+        raise ScenarioError(
+            "give the regolith mass either as [payload] schedule or as robot.regolith_mass, "
+            "not both",
+            "robot.regolith_mass",
+            data["robot"]["regolith_mass"],
+            path,
+        )
+    excavation = _parse_excavation(data.get("excavation"), base.excavation, path)
+    tracker = _parse_tracker(data.get("tracker", {}), base.tracker, path)
+    return Scenario(
+        robot,
+        gains,
+        initial,
+        trajectory,
+        run,
+        sensors,
+        actuators,
+        path,
+        payload,
+        excavation,
+        tracker,
+    )
 
 
 def _parse_robot(r: Mapping[str, Any], base: RobotSettings, path: Path | None) -> RobotSettings:
@@ -289,7 +399,11 @@ def _parse_robot(r: Mapping[str, Any], base: RobotSettings, path: Path | None) -
         if not isinstance(urdf, str):
             raise ScenarioError("must be a path string", "robot.urdf", urdf, path)
         if path is not None and "urdf" in r and not Path(urdf).is_absolute():
-            urdf = str((path.parent / urdf).resolve())
+            local = (path.parent / urdf).resolve()
+            shipped = urdf_dir() / urdf
+            # a bare name not beside the scenario: the shipped URDF of that name
+            use_shipped = not local.exists() and Path(urdf).name == urdf and shipped.is_file()
+            urdf = str(shipped if use_shipped else local)
     m_reg = r.get("regolith_mass", base.regolith_mass)
     g = _number("robot.gravity", r.get("gravity", base.gravity), path, positive=True)
     lo, hi = GRAVITY_RANGE_M_S2
@@ -394,7 +508,10 @@ def _parse_trajectory(
 def _parse_run(
     rn: Mapping[str, Any], base: RunSettings, gains: Gains, path: Path | None
 ) -> RunSettings:
-    _check_keys("run", rn, {"duration", "rate", "substeps"}, path)
+    _check_keys("run", rn, {"duration", "rate", "substeps", "sampling"}, path)
+    sampling = rn.get("sampling", base.sampling)
+    if sampling not in SAMPLINGS:
+        raise ScenarioError(f"must be one of {SAMPLINGS}", "run.sampling", sampling, path)
     substeps = rn.get("substeps", base.substeps)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ScenarioError("must be an integer >= 1", "run.substeps", substeps, path)
@@ -402,6 +519,7 @@ def _parse_run(
         duration=_number("run.duration", rn.get("duration", base.duration), path, positive=True),
         rate=_number("run.rate", rn.get("rate", base.rate), path, positive=True),
         substeps=substeps,
+        sampling=sampling,
     )
     if run.duration <= gains.window:
         raise ScenarioError(
@@ -420,6 +538,66 @@ def _parse_run(
             path,
         )
     return run
+
+
+def _flag(key: str, value: Any, path: Path | None) -> bool:
+    if not isinstance(value, bool):
+        raise ScenarioError("must be true or false", key, value, path)
+    return value
+
+
+def _pairs(key: str, value: Any, path: Path | None) -> tuple[tuple[float, float], ...]:
+    """[[a, b], …] of finite numbers."""
+    if not isinstance(value, list) or not all(isinstance(v, list) and len(v) == 2 for v in value):
+        raise ScenarioError("must be a list of [number, number] pairs", key, value, path)
+    return tuple(
+        (_number(f"{key}[{i}]", a, path), _number(f"{key}[{i}]", b, path))
+        for i, (a, b) in enumerate(value)
+    )
+
+
+def _parse_payload(
+    p: Any, base: PayloadSchedule | None, path: Path | None
+) -> PayloadSchedule | None:
+    if p is None:
+        return base
+    _check_keys("payload", p, {"schedule"}, path)
+    if "schedule" not in p:
+        raise ScenarioError("needs schedule = [[t_s, kg], …]", "payload.schedule", None, path)
+    try:
+        return PayloadSchedule(_pairs("payload.schedule", p["schedule"], path))
+    except NonPhysicalParameterError as exc:
+        raise ScenarioError(str(exc), "payload.schedule", p["schedule"], path) from exc
+
+
+def _parse_excavation(e: Any, base: Excavation | None, path: Path | None) -> Excavation | None:
+    if e is None:
+        return base
+    keys = {"intervals", "arm_torque", "drum_torque", "correlation_time_s", "seed"}
+    _check_keys("excavation", e, keys, path)
+    d = base or Excavation()
+    kw: dict[str, Any] = {"intervals": _pairs("excavation.intervals", e.get("intervals", []), path)}
+    for name in ("arm_torque", "drum_torque"):
+        kw[name] = _vector(f"excavation.{name}", e.get(name, list(getattr(d, name))), 2, path)
+    kw["correlation_time_s"] = _number(
+        "excavation.correlation_time_s",
+        e.get("correlation_time_s", d.correlation_time_s),
+        path,
+        positive=True,
+    )
+    kw["seed"] = _integer("excavation.seed", e.get("seed", d.seed), 0, path)
+    try:
+        return Excavation(**kw)
+    except NonPhysicalParameterError as exc:
+        raise ScenarioError(str(exc), f"excavation.{exc.name}", exc.value, path) from exc
+
+
+def _parse_tracker(t: Mapping[str, Any], base: TrackerChoice, path: Path | None) -> TrackerChoice:
+    _check_keys("tracker", t, {"enabled", "flags"}, path)
+    enabled = t.get("enabled", base.enabled)
+    if enabled is not None:
+        enabled = _flag("tracker.enabled", enabled, path)
+    return TrackerChoice(enabled, _flag("tracker.flags", t.get("flags", base.flags), path))
 
 
 def _integer(key: str, value: Any, minimum: int, path: Path | None) -> int:
@@ -444,6 +622,7 @@ def _parse_sensors(s: Mapping[str, Any], bs: SensorModel, path: Path | None) -> 
         tau_bias=_vector("sensors.tau_bias", s.get("tau_bias", list(bs.tau_bias)), 2, path),  # type: ignore[arg-type]
         tau_drift=_vector("sensors.tau_drift", s.get("tau_drift", list(bs.tau_drift)), 2, path),  # type: ignore[arg-type]
         encoder_counts_per_rev=counts,
+        rate_sensor=_flag("sensors.rate_sensor", s.get("rate_sensor", bs.rate_sensor), path),
         velocity_filter_hz=_number(
             "sensors.velocity_filter_hz",
             s.get("velocity_filter_hz", bs.velocity_filter_hz),
@@ -526,6 +705,36 @@ def run_scenario(
             "velocity_filter_hz",
             scenario.sensors.velocity_filter_hz,
         )
+    if scenario.run.sampling == "continuous":
+        return _run_continuous(scenario, robot, progress)
     return simulate(
         robot, scenario.trajectory, scenario.gains, progress=progress, **scenario.simulate_kwargs()
+    )
+
+
+def _run_continuous(
+    scenario: Scenario, robot: RobotModel, progress: Callable[[int], None] | None
+) -> SimulationResult:
+    """The paper's continuous-time simulation (perfect sensors, no payload changes)."""
+    from .continuous import simulate_continuous
+
+    if not scenario.sensors.perfect or scenario.payload is not None or scenario.excavation:
+        raise ScenarioError(
+            "the continuous-time simulation has perfect sensors and a constant payload: drop "
+            '[sensors], [payload] and [excavation], or use sampling = "sampled"',
+            "run.sampling",
+            "continuous",
+            scenario.source,
+        )
+    th = scenario.initial.theta_hat
+    return simulate_continuous(
+        robot,
+        scenario.trajectory,
+        scenario.gains,
+        duration=scenario.run.duration,
+        rate=scenario.run.rate,
+        q0=np.asarray(scenario.initial.q),
+        dq0=np.asarray(scenario.initial.dq),
+        theta_hat0=None if th is None else np.asarray(th),
+        progress=progress,
     )

@@ -27,6 +27,7 @@ __all__ = [
     "plot_control",
     "plot_lambda_min",
     "plot_mass",
+    "plot_online_mass",
     "plot_theta",
     "plot_theta_error",
     "plot_tracking_error",
@@ -222,6 +223,8 @@ def plot_mass(result: SimulationResult, estimators: Sequence[str] | None = None)
     from ..estimation.payload import DEFAULT_ESTIMATOR
     from ..sim.summary import mass_history
 
+    if result.m_reg_hat_online is not None and estimators is None:
+        return plot_online_mass(result)
     names = list(estimators or dict.fromkeys(("eq17", DEFAULT_ESTIMATOR)))
     fig, ax = _fig(3, 1, (7.5, 8.5), sharex=True)
     full, zoom, err = ax[:, 0]
@@ -258,6 +261,33 @@ def plot_mass(result: SimulationResult, estimators: Sequence[str] | None = None)
     for a in ax[:, 0]:
         a.grid(alpha=0.3)
     _time_axis(err, t)
+    return fig
+
+
+def plot_online_mass(result: SimulationResult) -> Figure:
+    """Fig. 7 of a run with a changing payload: the online tracker's m̂_reg(t) [kg] with its
+    ±2σ band, the true mass, the excavation intervals (shaded) and the detected or flagged
+    changes (dotted)."""
+    fig, ax = _fig(1, 1, (8.5, 4.5))
+    a = ax[0, 0]
+    t = result.t
+    m, sd = result.m_reg_hat_online, result.m_reg_std_online
+    assert m is not None and sd is not None
+    if result.excavating is not None and result.excavating.any():
+        a.fill_between(t, 0, 1, where=result.excavating, transform=a.get_xaxis_transform(),
+                       color="0.85", lw=0, label="excavating")  # fmt: skip
+    a.fill_between(t, m - 2 * sd, m + 2 * sd, color="C1", alpha=0.3, lw=0, label="±2σ")
+    a.plot(t, m, color="C1", lw=1.2, label="online tracker (physical, segmented)")
+    truth = (
+        result.m_reg_true if result.m_reg_true is not None else np.full(t.size, result.robot.m_reg)
+    )
+    a.plot(t, truth, "k--", lw=1.0, label="true mass")
+    changes = [] if result.tracker is None else result.tracker.changes
+    for i, tc in enumerate(changes):
+        a.axvline(tc, color="C3", ls=":", lw=1.0, label="new segment" if i == 0 else None)
+    _time_axis(a, t)
+    a.set(ylabel=r"$\hat m_{reg}$ [kg]", title="Fig. 7: regolith mass through the changes")
+    a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return fig
 
 
