@@ -58,6 +58,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-figures", action="store_true", help="with --out: no PNG figures")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--track",
+        action="store_true",
+        help="track a mass that changes (dig, haul, dump): the online tracker over the log, "
+        "with the log's 'excavating' 0/1 column if it has one (else changes are detected); "
+        "with --out: mass_track.csv, trips.csv, mass_track.png; --json gives the trips",
+    )
+    p.add_argument(
+        "--payload-link",
+        metavar="NAME",
+        action="append",
+        default=None,
+        help="any URDF (the general route): a link whose inertial parameters are unknown "
+        "(repeatable); reads q{i}_rad, dq{i}_rad_s (optional), tau{i}_Nm for i = 1…N",
+    )
     p.set_defaults(func=run)
 
 
@@ -110,6 +125,15 @@ def _add_log_options(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     log_path = args.log  # read_log names a folder, FIFO or device given as the log
     urdf = urdf_argument(args.urdf)
+    if args.payload_link:
+        from ..model.loading import urdf_path
+        from .general import run_estimate
+
+        g = LUNAR_GRAVITY if args.gravity is None else args.gravity
+        return run_estimate(log_path, urdf or urdf_path(), args.payload_link, gravity=g,
+                            as_json=args.json)  # fmt: skip
+    if args.track:
+        return _track(args, log_path, urdf)
     out = None
     if args.out:
         names = [ESTIMATE, *(() if args.no_figures else FIGURES)]
@@ -144,6 +168,59 @@ def run(args: argparse.Namespace) -> int:
         if written:
             print(f"files written to {args.out}/: {', '.join(p.name for p in written)}")
     return 0
+
+
+TRACK_FILES = ("mass_track.csv", "trips.csv", "mass_track.png")
+"""What ``estimate --track --out DIR`` writes (the figure last)."""
+
+
+def _track(args: argparse.Namespace, log_path: str, urdf: str | None) -> int:
+    """``estimate --track``: the mass through the log's changes, and the trip ledger."""
+    from ..estimation.track import track_log
+    from ..io.datalog import read_excavating
+    from ..io.results import write_track
+
+    out = None
+    if args.out:
+        names = list(TRACK_FILES[:2] if args.no_figures else TRACK_FILES)
+        out = OutputDir(args.out, names, last=names[-1], inputs=[log_path, urdf], force=args.force)
+    gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
+    robot = load_model(urdf, gravity, q_offset=args.q_offset or (0.0, 0.0), with_geometry=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LogWarning)
+        log = read_log(log_path, velocity=args.velocity, angles=args.angles, strict=args.strict)
+    flags = read_excavating(log_path, log)
+    track = track_log(log, robot, excavating=flags)
+    if out is not None:
+        with out:
+            write_track(track, out.staging)
+            if not args.no_figures:
+                from ..viz.track_figure import save_track_figure
+
+                save_track_figure(track, out.staging)
+            out.commit()
+    if args.json:
+        print_json({"log": str(log_path), **track.to_dict()})
+    else:
+        print(_track_text(log_path, track))
+    return 0
+
+
+def _track_text(log_path: str, track: Any) -> str:
+    d = track.to_dict()
+    lines = [f"log: {log_path}; changes ({d['method']}) at {d['changes_s']} s"]
+    if d["m_reg_hat_kg"] is not None:
+        from ..params import format_with_std
+
+        lines.append(
+            f"regolith mass now: {format_with_std(d['m_reg_hat_kg'], d['m_reg_std_kg'], 'kg')}"
+        )
+    for trip in d["trips"]:
+        lines.append(
+            f"  trip {trip['trip']}: dumped at t = {trip['t_dump_s']:.4g} s: "
+            f"{trip['dumped_kg']:.4f} ± {trip['std_kg']:.4f} kg"
+        )
+    return "\n".join(lines)
 
 
 def _estimate(args: argparse.Namespace, log: Any, robot: Any) -> Any:

@@ -58,6 +58,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_robot_options(p)
     p.add_argument(
+        "--payload-link",
+        metavar="NAME",
+        action="append",
+        default=None,
+        help="any URDF (the general route): a link whose inertial parameters are unknown "
+        "(repeatable); the trajectory is designed for every joint within the URDF's position, "
+        "velocity and effort limits, and the scenario's [trajectory] has q1 … qN",
+    )
+    p.add_argument(
         "--regolith-mass",
         metavar="KG",
         type=number("a mass [kg]", low=0.0, low_inclusive=True),
@@ -324,6 +333,14 @@ def write_plot(
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.payload_link:  # any URDF: the general route
+        from ..model.loading import LUNAR_GRAVITY, urdf_path
+        from .general import run_excite
+
+        general_urdf = urdf_argument(args.urdf) or str(urdf_path())
+        g = LUNAR_GRAVITY if args.gravity is None else args.gravity
+        return run_excite(general_urdf, args.payload_link, args.out, gravity=g, fast=args.fast,
+                          as_json=args.json, force=args.force)  # fmt: skip
     if not 1 <= args.harmonics <= MAX_HARMONICS:
         raise CliError(f"--harmonics {args.harmonics} must be 1 to {MAX_HARMONICS}")
     if args.seed < 0:

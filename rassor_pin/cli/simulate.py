@@ -112,6 +112,11 @@ def _outputs(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.scenario:
+        from .general import is_general_scenario_file, run_simulate
+
+        if is_general_scenario_file(args.scenario):  # [robot] payload_links: any URDF
+            return run_simulate(args.scenario, as_json=args.json)
     sc = _scenario(args)
     check_memory(sc.run.duration, sc.run.rate, "--duration" if args.duration else "[run] duration")
     out = None
