@@ -2,8 +2,8 @@
 
 A 55 s cycle on ``urdf/rassor_drum.urdf`` (a drum with real inertia, so the empty drum is a
 rigid body too) under lunar gravity, along the paper's §V haul motion from its initial state
-(its start-up transient excites every parameter; the steady motion is slow): empty haul, a dig to 3 kg, a haul, a dump leaving 0.3 kg, a haul, a
-dig to 2.5 kg, a haul, a dump to 0 kg, a haul. Excavation intervals carry unmodelled torques
+(its start-up transient excites every parameter; the steady motion is slow): empty haul, a
+dig to 3 kg, a haul, a dump leaving 0.3 kg, a haul, a dig to 2.5 kg, a haul, a dump to 0 kg, a haul. Excavation intervals carry unmodelled torques
 (arm 0.5 ± 1.0 N·m, drum −0.3 ± 0.5 N·m, correlation time 0.05 s). Standard noise: σ_q 1e-4
 rad, σ_q̇ 1e-3 rad/s, σ_τ 0.01 N·m; 5 seeds. For each seed the measured run is replayed
 through :class:`rassor_pin.estimation.online.MassTracker` twice, with the excavation flags
@@ -31,7 +31,8 @@ from rassor_pin.sim.simulation import PAPER_Q0, SensorModel, simulate
 
 TOL_G = 30.0
 """The issue's band: 1 % of a 3 kg full scale [g]."""
-SCHEDULE = ((0, 0.0), (5, 0.0), (7, 3.0), (22, 3.0), (23, 0.3), (30, 0.3), (32, 2.5), (45, 2.5))
+SCHEDULE = ((0, 0.0), (5, 0.0), (7, 3.0), (22, 3.0), (23, 0.3), (30, 0.3), (32, 2.5))
+SCHEDULE += ((45, 2.5),)
 SCHEDULE += ((46, 0.0),)
 INTERVALS = ((5.0, 7.0), (22.0, 23.0), (30.0, 32.0), (45.0, 46.0))
 DUMPS = ((23.0, 2.7), (46.0, 2.5))  # (interval end, dumped kg)
@@ -116,8 +117,9 @@ def main(argv: list[str] | None = None) -> int:
     for route in rows:
         rec = np.array(rows[route])
         te = np.array(trips[route])
-        print(f"  {route:6s}: recovery per interval [s] worst {np.max(rec, axis=0).round(2).tolist()}"
-              f" (max {rec.max():.2f} s); trip error worst {te.max():.3f} %")  # fmt: skip
+        worst = np.max(rec, axis=0).round(2).tolist()
+        print(f"  {route:6s}: recovery per interval [s] worst {worst} (max {rec.max():.2f} s);"
+              f" trip error worst {te.max():.3f} %")  # fmt: skip
     false = []
     for seed in range(args.seeds):
         res = simulate(robot.with_regolith_mass(3.0), traj, duration=120.0,
