@@ -3,7 +3,8 @@
 A 55 s cycle on ``urdf/rassor_drum.urdf`` (a drum with real inertia, so the empty drum is a
 rigid body too) under lunar gravity, along the paper's §V haul motion from its initial state
 (its start-up transient excites every parameter; the steady motion is slow): empty haul, a
-dig to 3 kg, a haul, a dump leaving 0.3 kg, a haul, a dig to 2.5 kg, a haul, a dump to 0 kg, a haul. Excavation intervals carry unmodelled torques
+dig to 3 kg, a haul, a dump leaving 0.3 kg, a haul, a dig to 2.5 kg, a haul, a dump to 0 kg, a
+haul. Excavation intervals carry unmodelled torques
 (arm 0.5 ± 1.0 N·m, drum −0.3 ± 0.5 N·m, correlation time 0.05 s). Standard noise: σ_q 1e-4
 rad, σ_q̇ 1e-3 rad/s, σ_τ 0.01 N·m; 5 seeds. For each seed the measured run is replayed
 through :class:`rassor_pin.estimation.online.MassTracker` twice, with the excavation flags

@@ -21,7 +21,7 @@ def test_there_are_notebooks() -> None:
     assert {"01_reproduce_paper.ipynb", "02_custom_urdf.ipynb", "03_meshcat.ipynb"} <= names
 
 
-FIGURE_NOTEBOOKS = ("01_reproduce_paper", "02_custom_urdf", "04_excitation")
+FIGURE_NOTEBOOKS = ("01_reproduce_paper", "02_custom_urdf", "04_excitation", "06_dig_haul_dump")
 """Notebooks whose committed outputs must hold figures (PNG), for a reader on GitHub."""
 
 

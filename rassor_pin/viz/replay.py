@@ -235,8 +235,13 @@ def mass_series(
 
 
 def run_mass(run: Playable) -> tuple[np.ndarray, str]:
-    """The run's own m̂_reg(t) [kg] if it has one, else :func:`mass_series` on its θ̂(t)."""
+    """The run's own m̂_reg(t) [kg] if it has one (a saved run's column, or the online
+    tracker's readings of a run whose payload changes: the sphere then fills and empties
+    with the drum), else :func:`mass_series` on its θ̂(t)."""
     m = getattr(run, "m_reg_hat", None)
     if m is not None:
         return np.asarray(m, dtype=float), str(getattr(run, "estimator", "saved"))
+    online = getattr(run, "m_reg_hat_online", None)
+    if online is not None:
+        return np.asarray(online, dtype=float), "online tracker"
     return mass_series(np.asarray(run.theta_hat, dtype=float), run.robot.constants)
