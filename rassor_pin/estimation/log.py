@@ -870,7 +870,11 @@ def _verdict(
         return _Verdict(False, False, reason, advice)
     theta = _theta_of_stack(stack, cv.theta)
     label = "θ̂" if theta is cv.theta else "θ̂ (fitted with the torque offsets)"
-    bad = plausibility.theta_problem(theta, cv.cov, label)
+    cov = cv.cov
+    # Without rate columns the payload stack is the velocity-free one, whose unconstrained p2
+    # is poorly determined (the physical fit does not rest on it): there the check is left to
+    # the masses' range and σ (_judge_masses); with rates, θ̂ must be a physical arm.
+    bad = "" if log.velocity_source != "log" else plausibility.theta_problem(theta, cov, label)
     if bad:
         what = f"the least-squares fit is not a physical arm ({bad})"
         return _Verdict(
@@ -880,7 +884,7 @@ def _verdict(
             f"not identifiable: {what}: look for {NOT_PHYSICAL_ADVICE}",
             (f"{what}: no mass is reported; look for {NOT_PHYSICAL_ADVICE}",),
         )
-    g_bad = plausibility.gravity_problem(theta, cv.cov, robot)
+    g_bad = plausibility.gravity_problem(theta, cov, robot)
     if g_bad:
         reason = f"the fit contradicts the given g = {robot.gravity:g} m/s² (see the advice)"
         return _Verdict(True, False, reason, f"not identifiable: {g_bad}", (), g_bad)
