@@ -1,4 +1,4 @@
-"""Exciting trajectories: the paper's vs optimised ones, along q = q_d and in closed loop (issue 7).
+"""Exciting trajectories: the paper's vs optimised ones, along q = q_d and in closed loop.
 
 1. Designs the trajectory that ``rassor-pin excite`` writes by default (objective ``mass``,
    horizon 20 s, seed 0, paper §V constraints) and, for comparison, the one that maximizes

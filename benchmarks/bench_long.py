@@ -1,4 +1,4 @@
-"""Long runs stay stable under both history-stack policies (issue 3).
+"""Long runs stay stable under both history-stack policies.
 
 Prints, for each policy and duration: the final mass error, the largest |θ̂ − θ| over the last
 10 s, the largest tracking error over the last 10 s, and the wall time.

@@ -1,4 +1,4 @@
-"""Robustness of the regolith-mass estimators to real sensors and actuators (issue 5).
+"""Robustness of the regolith-mass estimators to real sensors and actuators.
 
 Final mass error m̂_reg − m_reg [g] after 30 s of the paper's trajectory and gains (Table 1,
 §V; 3 kg of regolith, lunar gravity, 1 kHz), mean (signed) and worst (largest |error|) over

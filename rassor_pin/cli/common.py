@@ -174,6 +174,18 @@ def _urdf_type(text: str) -> str:
     return _shipped_urdf(text) or text
 
 
+def add_payload_link_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--payload-link NAME`` (repeatable): the general route for any URDF."""
+    parser.add_argument(
+        "--payload-link",
+        metavar="NAME",
+        action="append",
+        default=None,
+        help="any URDF (the general route): a link whose inertial parameters are unknown "
+        f"(repeatable); {what}",
+    )
+
+
 def add_robot_options(parser: argparse.ArgumentParser) -> None:
     """``--urdf FILE``, ``--gravity G`` and ``--q-offset Q1 Q2``."""
     parser.add_argument(

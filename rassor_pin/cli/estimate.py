@@ -17,6 +17,7 @@ from ..model.loading import LUNAR_GRAVITY, load_model
 from .common import (
     OutputDir,
     add_force_option,
+    add_payload_link_option,
     add_robot_options,
     number,
     print_json,
@@ -65,14 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "with the log's 'excavating' 0/1 column if it has one (else changes are detected); "
         "with --out: mass_track.csv, trips.csv, mass_track.png; --json gives the trips",
     )
-    p.add_argument(
-        "--payload-link",
-        metavar="NAME",
-        action="append",
-        default=None,
-        help="any URDF (the general route): a link whose inertial parameters are unknown "
-        "(repeatable); reads q{i}_rad, dq{i}_rad_s (optional), tau{i}_Nm for i = 1…N",
-    )
+    add_payload_link_option(p, "reads q{i}_rad, dq{i}_rad_s (optional), tau{i}_Nm for i = 1…N")
     p.set_defaults(func=run)
 
 

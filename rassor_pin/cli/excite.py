@@ -35,6 +35,7 @@ from ..model.loading import LUNAR_GRAVITY, RobotModel, load_model
 from .common import (
     CliError,
     add_force_option,
+    add_payload_link_option,
     add_robot_options,
     check_output_file,
     number,
@@ -57,14 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "one, and write a scenario that starts on the optimised trajectory.",
     )
     add_robot_options(p)
-    p.add_argument(
-        "--payload-link",
-        metavar="NAME",
-        action="append",
-        default=None,
-        help="any URDF (the general route): a link whose inertial parameters are unknown "
-        "(repeatable); the trajectory is designed for every joint within the URDF's position, "
-        "velocity and effort limits, and the scenario's [trajectory] has q1 … qN",
+    add_payload_link_option(
+        p,
+        "the trajectory is designed for every joint within the URDF's position, velocity and effort limits, and the scenario's [trajectory] has q1 … qN",
     )
     p.add_argument(
         "--regolith-mass",

@@ -41,8 +41,10 @@ def is_general_scenario_file(path: str | Path) -> bool:
 
     from ..sim.general_scenario import is_general_scenario
 
+    if not Path(path).is_file():  # a folder, FIFO or device: the scenario loader names it
+        return False
     try:
-        return is_general_scenario(tomllib.loads(Path(path).read_text(encoding="utf-8")))
+        return is_general_scenario(tomllib.loads(Path(path).read_text(encoding="utf-8-sig")))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return False
 

@@ -310,17 +310,10 @@ def _read(urdf: str | Path | None, urdf_string: str | None) -> tuple[Path | None
 
 
 def _parse(text: str, path: Path | None) -> ET.Element:
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        line, col = exc.position
-        raise UrdfParseError(
-            f"not well-formed XML at line {line}, column {col} ({exc}); is the file truncated?",
-            path,
-        ) from exc
-    if root.tag != "robot":
-        raise UrdfParseError(f"the root element is <{root.tag}>, not <robot>", path)
-    return root
+    """The URDF's root element (the model layer's parser and its refusals)."""
+    from ..model.validation import parse_xml
+
+    return parse_xml(text, path)
 
 
 def _check_joints(root: ET.Element, path: Path | None) -> dict[str, tuple[str, str]]:

@@ -601,7 +601,7 @@ def write_variant(
         )
     if out.exists() and not force:
         raise OutputExistsError(
-            "already exists; choose another --out, or pass --force (force=True) to replace it",
+            "already exists; choose another --out, or pass --force to replace it",
             out,
         )
     if out.exists() and out.is_dir():
