@@ -60,7 +60,14 @@ def policy_table(sampling: str, rates: list[float], duration: float) -> list[dic
             try:
                 r = run_scenario(sc)
             except SimulationDivergedError as exc:
-                table.append({"policy": policy, "rate_Hz": rate, "diverged_at_s": exc.t})
+                table.append(
+                    {
+                        "sampling": sampling,
+                        "policy": policy,
+                        "rate_Hz": rate,
+                        "diverged_at_s": exc.t,
+                    }
+                )
                 continue
             s = summarize(r)
             table.append(
@@ -117,7 +124,8 @@ def main() -> None:
     for row in out["table"]:  # type: ignore[attr-defined]
         if "diverged_at_s" in row:
             print(
-                f"| sampled | {row['policy']} | {row['rate_Hz']:g} | closed loop diverged at "
+                f"| {row['sampling']} | {row['policy']} | {row['rate_Hz']:g} | closed loop "
+                "diverged at "
                 f"t = {row['diverged_at_s']:.3f} s (k = 50 too stiff for this period) | | | | |"
             )
             continue

@@ -15,7 +15,9 @@ the plant's integrator. :func:`simulate_continuous` is that reading:
   point 𝒴_i = Y3(q_i, q̇_i, q_{i−n}, q̇_{i−n}) + I_Y4(t_i) − I_Y4(t_{i−n}),
   𝒯_i = I_τ(t_i) − I_τ(t_{i−n}) is offered to the :class:`~rassor_pin.control.icl.HistoryStack`
   (its policy decides: the paper's takes every point with weight 1 until λ_min reaches 20),
-  and θ̂̇ = Γ Y2ᵀ r + k_icl Γ (b − S θ̂) uses the stack as it stands.
+  and θ̂̇ = Γ Y2ᵀ r + k_icl Γ (b − S θ̂) uses the stack as it stands (all in the RK4 stages for
+  the paper's freezing policy; a stack that never freezes makes the ICL term stiff, and it is
+  then applied implicitly after each step).
 
 Perfect sensors, ideal actuators. The result is a :class:`SimulationResult` like
 :func:`simulate`'s (``tau_meas`` holds the mean torque of each period, so the offline rebuild
@@ -67,6 +69,11 @@ class _ContinuousLoop:
         self.stack = stack
         self.S = np.zeros((N_THETA, N_THETA))
         self.b = np.zeros(N_THETA)
+        # A stack that never freezes grows without bound: its ICL term is too stiff for
+        # explicit RK4, so it is taken out of the RK4 stages and applied implicitly after
+        # each step (Lie splitting, as the sampled estimator's backward Euler).
+        self.split_icl = not gains.policy.freezes
+        self._Ginv = np.linalg.inv(self.G)
 
     def control(
         self, t: float, x: np.ndarray, basis: RegressorBasis
@@ -87,7 +94,8 @@ class _ContinuousLoop:
         dx = np.empty(N_STATE)
         dx[_Q] = v
         dx[_V] = self.plant.accel(q, v, tau, sgn)
-        dx[_TH] = self.G @ (Y2.T @ r + self.k_icl * (self.b - self.S @ th))
+        icl = 0.0 if self.split_icl else self.k_icl * (self.b - self.S @ th)
+        dx[_TH] = self.G @ (Y2.T @ r + icl)
         dx[_IY] = basis.Y4(v).reshape(-1)
         dx[_IT] = tau
         return dx
@@ -97,7 +105,11 @@ class _ContinuousLoop:
         k2 = self.rhs(t + 0.5 * h, x + 0.5 * h * k1)
         k3 = self.rhs(t + 0.5 * h, x + 0.5 * h * k2)
         k4 = self.rhs(t + h, x + h * k3)
-        return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if self.split_icl:  # (Γ⁻¹ + h k_icl S) θ̂⁺ = Γ⁻¹ θ̂ + h k_icl b
+            A = self._Ginv + h * self.k_icl * self.S
+            x[_TH] = np.linalg.solve(A, self._Ginv @ x[_TH] + h * self.k_icl * self.b)
+        return x
 
     def refresh_stack(self) -> None:
         self.S = self.stack.S
