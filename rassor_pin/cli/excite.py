@@ -60,7 +60,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_robot_options(p)
     add_payload_link_option(
         p,
-        "the trajectory is designed for every joint within the URDF's position, velocity and effort limits, and the scenario's [trajectory] has q1 … qN",
+        "the trajectory is designed for every joint within the URDF's position, velocity "
+        "and effort limits, and the scenario's [trajectory] has q1 … qN",
     )
     p.add_argument(
         "--regolith-mass",
