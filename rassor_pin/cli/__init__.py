@@ -77,7 +77,7 @@ def _chosen(argv: Sequence[str]) -> str | None:
 
 
 GENERAL_ROUTE_HINT = (
-    "\n(the paper's 9-parameter θ fits only its two-joint arm; for any URDF use the general "
+    " (the paper's 9-parameter θ fits only its two-joint arm; for any URDF use the general "
     "route: `rassor-pin base-params --urdf FILE`, `rassor-pin excite --urdf FILE "
     "--payload-link LINK --out S.toml`, `rassor-pin estimate LOG --urdf FILE --payload-link LINK`)"
 )
@@ -85,10 +85,11 @@ GENERAL_ROUTE_HINT = (
 
 
 def _paper_structure(exc: RassorError) -> bool:
-    """Whether the error is the paper route refusing the robot's structure."""
-    from ..exceptions import AxisError, GravityPlaneError, JointStructureError, OffAxisMassError
+    """Whether the error is the paper route refusing a structure it cannot express (joint
+    count or chain, a centre of mass off the arm's line), not a fixable setting."""
+    from ..exceptions import JointStructureError, OffAxisMassError
 
-    return isinstance(exc, JointStructureError | OffAxisMassError | AxisError | GravityPlaneError)
+    return isinstance(exc, JointStructureError | OffAxisMassError)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
