@@ -435,21 +435,8 @@ def simulate(
         q0 = np.array(PAPER_Q0)
     state = (np.array(q0, dtype=float), np.zeros(2) if dq0 is None else np.array(dq0, float))
     limits = (actuators or ActuatorModel()).limits(robot)
-    observer = None
-    if tracker is not None:
-        from ..estimation.online import MassTracker
-
-        observer = MassTracker(robot, rate, tracker, gains.policy)
-    controller = ICLController(
-        Regressor(robot),
-        trajectory,
-        gains,
-        rate,
-        theta_hat0,
-        implicit=implicit,
-        tau_limit=limits,
-        observer=observer,
-    )
+    controller = _controller(robot, trajectory, gains, rate, theta_hat0, implicit, limits, tracker)
+    observer = controller.observer
     rec = _Record(round(duration * rate) + 1, controller.dt)
     dig = _Dig.make(robot, rec.t, payload, excavation, tracker_flags and tracker is not None)
     sens = _Sensors(sensors or SensorModel(), controller.dt)
@@ -518,6 +505,27 @@ def _diverged(t: float, q: np.ndarray, dq: np.ndarray, theta: np.ndarray) -> Non
         q,
         dq,
         theta,
+    )
+
+
+def _controller(  # type: ignore[no-untyped-def]
+    robot, trajectory, gains, rate, theta_hat0, implicit, limits, tracker
+) -> ICLController:
+    """The controller of a run, with the online mass tracker as its observer if asked."""
+    observer = None
+    if tracker is not None:
+        from ..estimation.online import MassTracker
+
+        observer = MassTracker(robot, rate, tracker, gains.policy)
+    return ICLController(
+        Regressor(robot),
+        trajectory,
+        gains,
+        rate,
+        theta_hat0,
+        implicit=implicit,
+        tau_limit=limits,
+        observer=observer,
     )
 
 
