@@ -445,17 +445,24 @@ def simulate_general(
     limits = np.asarray(robot.effort_limit, dtype=float) if saturate else None
     ctl = GeneralICLController(base, trajectory, gains, rate, theta_hat0, tau_limit=limits)
     tracker = PayloadTracker(base, payload_links)
-    plant, h, N = _Plant(truth), ctl.dt, ctl.n
+    plant, N = _Plant(truth), ctl.n
     q = np.array(trajectory(0.0)[0] if q0 is None else q0, dtype=float).reshape(N)
     dq = np.zeros(N) if dq0 is None else np.array(dq0, dtype=float).reshape(N)
     n = round(duration * rate) + 1
     log, wall = _loop(
         ctl, plant, tracker, sensors, limits, q, dq, n, substeps, lambda_every, mass_every
     )
+    return _result(log, wall, ctl, tracker, truth, base, gains, n, float(rate))
+
+
+def _result(  # type: ignore[no-untyped-def]
+    log, wall, ctl, tracker, truth, base, gains, n, rate
+) -> GeneralResult:
+    """The run's record, the final payload fit on the controller's stack, the truth."""
     stack = ctl.stack.snapshot()
     masses = [truth.link_inertials[link][0] for link in tracker.links]
     return GeneralResult(
-        t=np.arange(n) * h,
+        t=np.arange(n) * ctl.dt,
         q=log.q,
         dq=log.dq,
         qd=log.qd,
@@ -471,7 +478,7 @@ def simulate_general(
         excitation_time=ctl.stack.excitation_time,
         stack=stack,
         gains=gains,
-        rate=float(rate),
+        rate=rate,
         wall_s=wall,
         base=base,
     )
