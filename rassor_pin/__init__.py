@@ -16,7 +16,7 @@ __version__ = "0.1.0"
 # ``import rassor_pin`` (and ``rassor-pin --help``) does not load numba, the simulator or the
 # estimators until one of them is asked for.
 _LAZY: dict[str, str] = {
-    "Gains": ".control.controller",
+    "Gains": ".control.gains",
     "ICLController": ".control.controller",
     "HistoryStack": ".control.icl",
     "ICLEstimator": ".control.icl",
@@ -24,13 +24,16 @@ _LAZY: dict[str, str] = {
     "StackPolicy": ".control.icl",
     "CosineTrajectory": ".control.trajectory",
     "JointCosines": ".control.trajectory",
+    "Trajectory": ".control.trajectory",
     "paper_trajectory": ".control.trajectory",
+    "Parameterization": ".dynamics.parameterization",
+    "parameterization": ".dynamics.parameterization",
     "Regressor": ".dynamics.regressor",
-    "RegressorBasis": ".dynamics.regressor",
-    "DEFAULT_ESTIMATOR": ".estimation.payload",
-    "ESTIMATORS": ".estimation.payload",
-    "MassEstimate": ".estimation.payload",
-    "estimate_all": ".estimation.payload",
+    "DEFAULT_ESTIMATOR": ".estimation.estimators",
+    "estimate_all": ".estimation.estimators",
+    "MassEstimate": ".estimation.physical",
+    "MassTracker": ".estimation.online",
+    "PayloadModel": ".estimation.payload_model",
     "AxisError": ".exceptions",
     "GravityPlaneError": ".exceptions",
     "JointStructureError": ".exceptions",
@@ -44,15 +47,14 @@ _LAZY: dict[str, str] = {
     "SimulationDivergedError": ".exceptions",
     "UrdfError": ".exceptions",
     "UrdfParseError": ".exceptions",
+    "example_robot_urdf": ".model.files",
+    "urdf_path": ".model.files",
     "EARTH_GRAVITY": ".model.loading",
     "LUNAR_GRAVITY": ".model.loading",
     "MARS_GRAVITY": ".model.loading",
-    "KnownConstants": ".model.loading",
-    "RobotModel": ".model.loading",
-    "describe": ".model.loading",
-    "example_robot_urdf": ".model.loading",
     "load_model": ".model.loading",
-    "urdf_path": ".model.loading",
+    "RobotModel": ".model.robot",
+    "KnownConstants": ".params",
     "THETA_NAMES": ".params",
     "THETA_UNITS": ".params",
     "theta_from_physical": ".params",
@@ -61,8 +63,8 @@ _LAZY: dict[str, str] = {
     "default_scenario": ".sim.scenario",
     "load_scenario": ".sim.scenario",
     "run_scenario": ".sim.scenario",
-    "ActuatorModel": ".sim.simulation",
-    "SensorModel": ".sim.simulation",
+    "ActuatorModel": ".sim.sensors",
+    "SensorModel": ".sim.sensors",
     "SimulationResult": ".sim.simulation",
     "simulate": ".sim.simulation",
     "RunSummary": ".sim.summary",
@@ -84,11 +86,16 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # the same names for type checkers and IDEs
-    from .control.controller import Gains, ICLController
+    from .control.controller import ICLController
+    from .control.gains import Gains
     from .control.icl import HistoryStack, ICLEstimator, IntegralWindow, StackPolicy
-    from .control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
-    from .dynamics.regressor import Regressor, RegressorBasis
-    from .estimation.payload import DEFAULT_ESTIMATOR, ESTIMATORS, MassEstimate, estimate_all
+    from .control.trajectory import CosineTrajectory, JointCosines, Trajectory, paper_trajectory
+    from .dynamics.parameterization import Parameterization, parameterization
+    from .dynamics.regressor import Regressor
+    from .estimation.estimators import DEFAULT_ESTIMATOR, estimate_all
+    from .estimation.online import MassTracker
+    from .estimation.payload_model import PayloadModel
+    from .estimation.physical import MassEstimate
     from .exceptions import (
         AxisError,
         GravityPlaneError,
@@ -104,74 +111,14 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs
         UrdfError,
         UrdfParseError,
     )
-    from .model.loading import (
-        EARTH_GRAVITY,
-        LUNAR_GRAVITY,
-        MARS_GRAVITY,
-        KnownConstants,
-        RobotModel,
-        describe,
-        example_robot_urdf,
-        load_model,
-        urdf_path,
-    )
-    from .params import THETA_NAMES, THETA_UNITS, theta_from_physical, theta_to_dict
+    from .model.files import example_robot_urdf, urdf_path
+    from .model.loading import EARTH_GRAVITY, LUNAR_GRAVITY, MARS_GRAVITY, load_model
+    from .model.robot import RobotModel
+    from .params import THETA_NAMES, THETA_UNITS, KnownConstants, theta_from_physical, theta_to_dict
     from .sim.scenario import Scenario, default_scenario, load_scenario, run_scenario
-    from .sim.simulation import ActuatorModel, SensorModel, SimulationResult, simulate
+    from .sim.sensors import ActuatorModel, SensorModel
+    from .sim.simulation import SimulationResult, simulate
     from .sim.summary import RunSummary, summarize
 
 
-__all__ = [
-    "DEFAULT_ESTIMATOR",
-    "EARTH_GRAVITY",
-    "ESTIMATORS",
-    "LUNAR_GRAVITY",
-    "MARS_GRAVITY",
-    "THETA_NAMES",
-    "THETA_UNITS",
-    "ActuatorModel",
-    "AxisError",
-    "CosineTrajectory",
-    "Gains",
-    "GravityPlaneError",
-    "HistoryStack",
-    "ICLController",
-    "ICLEstimator",
-    "IntegralWindow",
-    "JointCosines",
-    "JointStructureError",
-    "KnownConstants",
-    "LogError",
-    "MassEstimate",
-    "MissingInertiaError",
-    "NonPhysicalParameterError",
-    "OffAxisMassError",
-    "OutputExistsError",
-    "RassorError",
-    "Regressor",
-    "RegressorBasis",
-    "RobotModel",
-    "RunSummary",
-    "Scenario",
-    "ScenarioError",
-    "SensorModel",
-    "SimulationDivergedError",
-    "SimulationResult",
-    "StackPolicy",
-    "UrdfError",
-    "UrdfParseError",
-    "__version__",
-    "default_scenario",
-    "describe",
-    "estimate_all",
-    "example_robot_urdf",
-    "load_model",
-    "load_scenario",
-    "paper_trajectory",
-    "run_scenario",
-    "simulate",
-    "summarize",
-    "theta_from_physical",
-    "theta_to_dict",
-    "urdf_path",
-]
+__all__ = sorted([*_LAZY, "__version__"])

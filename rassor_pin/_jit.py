@@ -32,6 +32,7 @@ import hashlib
 import importlib.machinery
 import importlib.util
 import sys
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -124,18 +125,29 @@ def ready() -> None:
 
 
 class _CompileBar(event.Listener):  # type: ignore[misc]
-    """A tqdm counter on stderr, created at the first compilation event."""
+    """A tqdm counter on stderr, created at the first compilation event; it also adds up the
+    time spent compiling (outermost events only: compilations nest)."""
 
-    def __init__(self) -> None:
+    def __init__(self, show: bool) -> None:
         self.bar: Any = None
+        self.show = show
+        self.seconds = 0.0
+        self._depth = 0
+        self._t0 = 0.0
 
     def on_start(self, ev: event.Event) -> None:
-        if self.bar is None:
+        if self._depth == 0:
+            self._t0 = time.perf_counter()
+        self._depth += 1
+        if self.bar is None and self.show:
             from tqdm import tqdm
 
             self.bar = tqdm(desc=_DESC, unit=" kernels", file=sys.stderr, leave=False)
 
     def on_end(self, ev: event.Event) -> None:
+        self._depth = max(0, self._depth - 1)
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
         if self.bar is not None:
             self.bar.update(1)
 
@@ -145,14 +157,12 @@ class _CompileBar(event.Listener):  # type: ignore[misc]
 
 
 @contextmanager
-def compile_notice(enabled: bool = True) -> Iterator[None]:
-    """Show a progress bar on stderr while numba compiles inside the ``with`` block."""
-    if not enabled:
-        yield
-        return
-    listener = _CompileBar()
+def compile_notice(enabled: bool = True) -> Iterator[_CompileBar]:
+    """Within the ``with`` block, show a progress bar on stderr while numba compiles (if
+    ``enabled``) and count the seconds spent compiling (the yielded object's ``seconds``)."""
+    listener = _CompileBar(enabled)
     try:
         with event.install_listener("numba:compile", listener):
-            yield
+            yield listener
     finally:
         listener.close()

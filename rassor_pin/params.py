@@ -35,7 +35,12 @@ THETA_UNITS: tuple[str, ...] = (
     "N*m",
     "N*m",
 )
-"""SI units of θ's entries, in order."""
+"""SI units of θ's entries, in order (ASCII; :func:`unit_text` spells them for people)."""
+
+
+def unit_text(unit: str) -> str:
+    """A unit of :data:`THETA_UNITS` (ASCII) for people: ``"kg*m^2"`` → ``"kg·m²"``."""
+    return unit.replace("*", "·").replace("^2", "²").replace("^3", "³")
 
 
 def column_unit(unit: str) -> str:
@@ -64,6 +69,9 @@ FS = slice(7, 9)
 
 COULOMB_COLUMNS: tuple[int, ...] = tuple(range(FS.start, FS.stop))
 """θ column of joint i's Coulomb term f_si sgn(q̇_i) (joint order)."""
+
+PAPER_Q0 = (math.sqrt(2) * math.pi / 2, -(1 + math.sqrt(2)) * math.pi / 2)
+"""The paper's initial angles q(0) [rad] (§V)."""
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ __all__ = [
     "offsets",
     "sign_changed",
     "stack_add",
+    "theta_view",
     "window_push",
 ]
 
@@ -168,6 +169,12 @@ def _window_periods(f, i, Y4, dq, tau, j):  # type: ignore[no-untyped-def]
             for m in range(n):
                 s += dT[m, r]
             sumT[r] = s
+
+
+@_jit
+def theta_view(f, i):  # type: ignore[no-untyped-def]
+    """θ̂ (the "theta" region) of a workspace."""
+    return _vec(f, i, 18, i[H_NP])
 
 
 @_jit

@@ -11,11 +11,11 @@ __all__ = ["cosines"]
 
 @jit
 def cosines(t, coef, out):  # type: ignore[no-untyped-def]
-    """q(t) = offset + Σ A cos(ω t + φ) per joint, with q̇, q̈ into out (3, 2).
+    """q(t) = offset + Σ A cos(ω t + φ) per joint, with q̇, q̈, into out (3, N).
 
-    ``coef`` (2, 2 + 3K) per joint: [offset, number of terms, A₁, ω₁, φ₁, A₂, …].
+    ``coef`` (N, 2 + 3K) per joint: [offset, number of terms, A₁, ω₁, φ₁, A₂, …].
     """
-    for i in range(2):
+    for i in range(coef.shape[0]):
         q = coef[i, 0]
         dq = 0.0
         ddq = 0.0

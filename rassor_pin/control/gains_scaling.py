@@ -1,4 +1,4 @@
-"""Gains of the general controller, and defaults scaled from the robot itself.
+"""Default gains of any robot, scaled from the robot itself.
 
 The paper's gains (k = 50 N·m·s/rad, Γ = 50 I, k_icl = 0.05) are tuned for a 13 kg, 0.3 m arm
 under lunar gravity; on a 1-tonne excavator k = 50 is no feedback at all, and on a 7-joint
@@ -21,7 +21,8 @@ free —, h = 1/rate):
   the paper's k = 50 gives h λ_max(M⁻¹ K) = 2.84 > 2 — a discretely unstable loop at 1 kHz
   that the paper's trajectory avoids (at most 1.14 along it; measured on random states within the
   limits; rassor_full's rear drum, on a generic trajectory, does diverge with k = 50).
-  :class:`GeneralGains` () is the paper's Table 1 for whoever wants it.
+  A robot of the paper's structure, in the paper's θ, takes Table 1 itself (:class:`Gains`
+  ()): the paper route's reproduction; any other robot or parameterization the scaled gains.
 * **α** = 1 /s (the paper's): it sets the error filter r = ė + α e, a property of the
   trajectory's time scale (rad/s), not of the robot's size.
 * **Γ** = γ₀ diag(1/s_j²), s_j the RMS of base-parameter column j of Y1 over the same states
@@ -35,19 +36,19 @@ free —, h = 1/rate):
   the normalised Gram matrix] equal :data:`ICL_RATE`: with the implicit update any rate is
   stable, and a high one makes θ̂ the running least-squares fit of the stack within a few
   windows of excitation.
-* Δt = 0.2 s and the cumulative policy (data_gain 1e5 /s) as the 2-joint route.
+* Δt = 0.2 s and the cumulative policy (data_gain 1e5 /s), as the paper's arm.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
-from ..dynamics.base_params import BaseParameters, random_states
+from ..dynamics.parameterization import random_states
+from ..dynamics.regressor import Regressor
+from ..model.robot import RobotModel
+from .gains import PAPER_K, Gains
 from .icl import StackPolicy
 
 __all__ = [
@@ -55,13 +56,10 @@ __all__ = [
     "KAPPA",
     "OMEGA_K",
     "R_SAT",
-    "GeneralGains",
     "default_gains",
     "inertia_range",
 ]
 
-PAPER_K = 50.0
-"""The paper's feedback gain k [N·m·s/rad] (Table 1)."""
 PAPER_INERTIA = 1.679254
 """max_q M_11(q) of the paper's RASSOR (urdf/rassor.urdf, 3 kg regolith) [kg·m²]."""
 OMEGA_K = PAPER_K / PAPER_INERTIA
@@ -80,148 +78,52 @@ N_STATES = 200
 """Random states of the inertia and column-scale statistics (seed 0)."""
 
 
-def _gains_number(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r} must be a finite number")
-    if value <= 0:
-        raise ValueError(f"{name} = {value!r} must be > 0")
-    return float(value)
+def _states(robot: RobotModel, n_states: int = N_STATES) -> tuple[np.ndarray, ...]:
+    return random_states(robot, n_states, np.random.default_rng(0))
 
 
-@dataclass(frozen=True)
-class GeneralGains:
-    """Gains of :class:`~rassor_pin.control.general_controller.GeneralICLController`.
-
-    Attributes:
-        k: Feedback gain: one number for every joint, or one per joint [N·m·s/rad or N·s/m].
-        alpha: α of r = ė + α e [1/s].
-        gamma: Γ: a scalar (γ I), p diagonal entries, or a p×p matrix (p base parameters).
-        k_icl: k_icl of the ICL term.
-        window: Δt of the integral window [s].
-        policy: History-stack policy.
-    """
-
-    k: float | tuple[float, ...] = PAPER_K
-    alpha: float = 1.0
-    gamma: float | tuple[float, ...] | tuple[tuple[float, ...], ...] = 50.0
-    k_icl: float = 0.05
-    window: float = 0.2
-    policy: StackPolicy = field(default_factory=StackPolicy)
-
-    def __post_init__(self) -> None:
-        for name in ("alpha", "k_icl", "window"):
-            _gains_number(name, getattr(self, name))
-        ks = (self.k,) if isinstance(self.k, int | float) else tuple(self.k)
-        for i, k in enumerate(ks):
-            _gains_number(f"k[{i}]", k)
-
-    def k_vector(self, n: int) -> np.ndarray:
-        """K's diagonal for n joints."""
-        if isinstance(self.k, int | float):
-            return np.full(n, float(self.k))
-        k = np.asarray(self.k, dtype=float)
-        if k.shape != (n,):
-            raise ValueError(f"k has {k.size} entries; the robot has {n} joints")
-        return k
-
-    def gamma_matrix(self, p: int) -> np.ndarray:
-        """Γ as a p×p matrix; checks it is symmetric positive definite."""
-        g = np.asarray(self.gamma, dtype=float)
-        if g.ndim == 0:
-            G = float(g) * np.eye(p)
-        elif g.shape == (p,):
-            G = np.diag(g)
-        elif g.shape == (p, p):
-            G = g
-        else:
-            raise ValueError(f"gamma must be a scalar, {p} numbers or {p}×{p}, got {g.shape}")
-        if not np.allclose(G, G.T) or np.linalg.eigvalsh(0.5 * (G + G.T))[0] <= 0:
-            raise ValueError("gamma (Γ) must be symmetric positive definite")
-        return G
-
-    def to_dict(self) -> dict[str, Any]:
-        """The scenario-file form of ``[gains]``."""
-        out: dict[str, Any] = {
-            "k": self.k if isinstance(self.k, int | float) else list(self.k),
-            "alpha": self.alpha,
-            "gamma": self.gamma if isinstance(self.gamma, int | float) else _tolist(self.gamma),
-            "k_icl": self.k_icl,
-            "window": self.window,
-            "policy": self.policy.name,
-            "lambda_stop": self.policy.lambda_stop,
-            "data_gain": self.policy.data_gain,
-        }
-        if self.policy.skip_reversals is not None:
-            out["skip_reversals"] = self.policy.skip_reversals
-        return out
-
-
-def _tolist(x: Sequence[Any]) -> Any:
-    return np.asarray(x, dtype=float).tolist()
-
-
-def inertia_range(base: BaseParameters, n_states: int = N_STATES) -> tuple[np.ndarray, ...]:
+def inertia_range(reg: Regressor, n_states: int = N_STATES) -> tuple[np.ndarray, ...]:
     """Statistics of M(q) over random states within the position limits (seed 0):
     (M_i = min_q 1/(M⁻¹)_ii — joint i's effective inertia with every other joint free —,
     max_q M_ii, and the stack of M⁻¹ of shape (n_states, N, N))."""
-    import pinocchio as pin
-
-    robot = base.robot
-    q, _, _ = _reference_states(base, n_states)
-    data = robot.model.createData()
-    Minv = np.empty((n_states, robot.nv, robot.nv))
-    diag = np.empty((n_states, robot.nv))
+    q, _, _ = _states(reg.robot, n_states)
+    Minv = np.empty((n_states, reg.n, reg.n))
+    diag = np.empty((n_states, reg.n))
     for i, qk in enumerate(q):
-        M = pin.crba(robot.model, data, qk)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = reg.mass_matrix(qk)
         diag[i] = np.diag(M)
         Minv[i] = np.linalg.inv(M)
     eff = 1.0 / np.einsum("sii->si", Minv)
     return eff.min(axis=0), diag.max(axis=0), Minv
 
 
-def feedback_gains(base: BaseParameters, h: float) -> np.ndarray:
+def feedback_gains(reg: Regressor, h: float) -> np.ndarray:
     """k_i of the module doc: the paper's bandwidth, capped per joint by the discrete loop
     and the effort limit, then scaled down together if h λ_max(M⁻¹ K) > :data:`KAPPA_LOOP`."""
-    m_eff, m_diag, Minv = inertia_range(base)
-    effort = np.asarray(base.robot.effort_limit, dtype=float)
+    m_eff, m_diag, Minv = inertia_range(reg)
+    effort = reg.robot.effort_limit
     k = np.minimum(OMEGA_K * float(m_diag.max()), KAPPA * m_eff / h)
     k = np.where(effort > 0, np.minimum(k, effort / R_SAT), k)
     worst = max(float(np.linalg.eigvals(Mi * k).real.max()) for Mi in Minv) * h
     return k * min(1.0, KAPPA_LOOP / worst)
 
 
-def _reference_states(base: BaseParameters, n_states: int) -> tuple[np.ndarray, ...]:
-    q, dq, ddq = random_states(base.robot, n_states, np.random.default_rng(0))
-    return q, dq, ddq
-
-
-def column_scales(base: BaseParameters, n_states: int = N_STATES) -> np.ndarray:
-    """s_j = RMS over random states of ‖Y1[:, j]‖ (the torque vector per unit of base
-    parameter j); 1 where a column is 0."""
-    from ..dynamics.general import GeneralRegressor
-
-    Y = GeneralRegressor(base).Y1_batch(*_reference_states(base, n_states))
+def column_scales(reg: Regressor) -> np.ndarray:
+    """s_j = RMS over random states of ‖Y1[:, j]‖ (the torque vector per unit of parameter
+    j); 1 where a column is 0."""
+    Y = reg.Y1_batch(*_states(reg.robot))
     s = np.sqrt(np.mean(np.sum(Y**2, axis=1), axis=0))
     return np.where(s > 0, s, 1.0)
 
 
-def adaptation_gain(base: BaseParameters, k: np.ndarray, scales: np.ndarray) -> float:
+def adaptation_gain(reg: Regressor, k: np.ndarray, scales: np.ndarray) -> float:
     """γ₀: the largest gain for which the gradient loop M ṙ = −K r + Y θ̃, θ̃̇ = −Γ Yᵀ r,
     Γ = γ₀ diag(1/s²), is critically damped or slower at every reference state:
     γ₀ λ_max(M^-½ Y diag(1/s²) Yᵀ M^-½) <= λ_min(M^-½ K M^-½)² / 4."""
-    import pinocchio as pin
-
-    from ..dynamics.general import GeneralRegressor
-
-    q, dq, ddq = _reference_states(base, N_STATES)
-    reg = GeneralRegressor(base)
-    data = base.robot.model.createData()
+    q, dq, ddq = _states(reg.robot)
     best = math.inf
     for i in range(q.shape[0]):
-        M = pin.crba(base.robot.model, data, q[i])
-        M = np.triu(M) + np.triu(M, 1).T
-        L = np.linalg.cholesky(M)
+        L = np.linalg.cholesky(reg.mass_matrix(q[i]))
         Y = np.linalg.solve(L, reg.Y1(q[i], dq[i], ddq[i]) / scales)
         Kn = np.linalg.solve(L, np.linalg.solve(L, np.diag(k)).T)
         kmin = float(np.linalg.eigvalsh(0.5 * (Kn + Kn.T))[0])
@@ -230,20 +132,25 @@ def adaptation_gain(base: BaseParameters, k: np.ndarray, scales: np.ndarray) -> 
 
 
 def default_gains(
-    base: BaseParameters,
+    reg: Regressor,
     rate: float = 1000.0,
     *,
     window: float = 0.2,
     policy: StackPolicy | None = None,
-) -> GeneralGains:
-    """Gains scaled from the robot's M(q), effort limits and the control rate (module doc)."""
-    h = 1.0 / _gains_number("rate", rate)
-    k = feedback_gains(base, h)
-    s = column_scales(base)
-    gamma0 = adaptation_gain(base, k, s)
+) -> Gains:
+    """The default gains of ``reg``'s robot and parameterization: the paper's Table 1 for its
+    θ, else scaled from the robot's M(q), effort limits and the control rate (module doc)."""
     policy = policy or StackPolicy()
+    if reg.param.kind == "paper":
+        return Gains(window=window, policy=policy)
+    if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
+        raise ValueError(f"rate = {rate!r} Hz must be > 0")
+    h = 1.0 / float(rate)
+    k = feedback_gains(reg, h)
+    s = column_scales(reg)
+    gamma0 = adaptation_gain(reg, k, s)
     k_icl = ICL_RATE / (gamma0 * policy.data_gain * window**2)
-    return GeneralGains(
+    return Gains(
         k=tuple(float(x) for x in k),
         alpha=1.0,
         gamma=tuple(float(x) for x in gamma0 / s**2),

@@ -1,12 +1,16 @@
-"""Desired joint trajectories q_d(t), q̇_d(t), q̈_d(t).
+"""Desired joint trajectories q_d(t), q̇_d(t), q̈_d(t) of N joints.
 
-The scenario form is "offset + sum of cosines" per joint,
-q_i(t) = offset_i + Σ_k A_k cos(ω_k t + φ_k)  [rad; A rad, ω rad/s, φ rad],
+The scenario form is "offset + sum of cosines" per joint (Pinocchio's joint order),
+
+    q_i(t) = offset_i + Σ_k A_ik cos(ω_ik t + φ_ik)    [rad or m; A rad or m, ω rad/s, φ rad],
+
 which includes the paper's trajectory (§V):
 q_d(t) = [1 + 0.1 cos t, −π/2 − (1 + 0.1 cos t) + 0.1 cos 0.3 t].
 
 The controller needs only :class:`Trajectory`: q_d, q̇_d, q̈_d at one instant written into an
-array it owns (no allocation in the control loop).
+array it owns (no allocation in the control loop). A :class:`CosineTrajectory` also hands its
+coefficients to the controller's compiled step (:attr:`CosineTrajectory.coefficients`), which
+evaluates it in the same call.
 """
 
 from __future__ import annotations
@@ -28,8 +32,8 @@ class Trajectory(Protocol):
     """A desired joint trajectory, as the controller uses it."""
 
     def evaluate_into(self, t: float, out: np.ndarray) -> None:
-        """Write q_d(t) [rad], q̇_d(t) [rad/s], q̈_d(t) [rad/s²] into the rows of ``out``
-        (shape (3, 2), float64, C-contiguous), allocating nothing."""
+        """Write q_d(t), q̇_d(t), q̈_d(t) into the rows of ``out`` (shape (3, N), float64,
+        C-contiguous), allocating nothing."""
 
 
 @dataclass(frozen=True)
@@ -37,8 +41,8 @@ class JointCosines:
     """One joint's q(t) = offset + Σ A cos(ω t + φ).
 
     Attributes:
-        offset: Constant part [rad].
-        terms: (A [rad], ω [rad/s], φ [rad]) per cosine.
+        offset: Constant part [rad or m].
+        terms: (A [rad or m], ω [rad/s], φ [rad]) per cosine.
     """
 
     offset: float
@@ -46,11 +50,11 @@ class JointCosines:
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.offset):
-            raise ValueError(f"offset = {self.offset!r} rad must be finite")
+            raise ValueError(f"offset = {self.offset!r} must be finite")
         for term in self.terms:
             if len(term) != 3 or not all(math.isfinite(x) for x in term):
                 raise ValueError(
-                    f"each cosine is [amplitude rad, angular_frequency rad/s, phase rad] of "
+                    f"each cosine is [amplitude, angular_frequency rad/s, phase rad] of "
                     f"finite numbers, got {term!r}"
                 )
 
@@ -69,73 +73,83 @@ class JointCosines:
 
 
 class CosineTrajectory:
-    """q_d(t) for both joints as offset + sum of cosines.
+    """q_d(t) of N joints, each an offset plus a sum of cosines.
 
     Args:
-        q1: Arm joint (q1).
-        q2: Drum joint (q2, relative to the arm).
+        joints: One :class:`JointCosines` per joint (Pinocchio's joint order).
+
+    Raises:
+        ValueError: no joint.
     """
 
-    def __init__(self, q1: JointCosines, q2: JointCosines) -> None:
-        self.joints = (q1, q2)
-        arrays = [j.arrays for j in self.joints]
-        self._offset = np.array([q1.offset, q2.offset])
-        self._A = [a[0] for a in arrays]
-        self._w = [a[1] for a in arrays]
-        self._phi = [a[2] for a in arrays]
-        # Per joint [offset, number of terms, A₁, ω₁, φ₁, …] for the compiled evaluation.
-        K = max(len(j.terms) for j in self.joints)
-        self._coef = np.zeros((2, 2 + 3 * K))
+    def __init__(self, *joints: JointCosines) -> None:
+        if len(joints) == 1 and not isinstance(joints[0], JointCosines):
+            joints = tuple(joints[0])  # type: ignore[arg-type]
+        self.joints: tuple[JointCosines, ...] = tuple(joints)
+        if not self.joints:
+            raise ValueError("a trajectory needs at least one joint")
+        n = len(self.joints)
+        K = max(1, max(len(j.terms) for j in self.joints))
+        self._offset = np.array([j.offset for j in self.joints], dtype=float)
+        self._A, self._w, self._phi = (np.zeros((n, K)) for _ in range(3))
         for i, j in enumerate(self.joints):
-            self._coef[i, 0] = j.offset
-            self._coef[i, 1] = len(j.terms)
-            self._coef[i, 2 : 2 + 3 * len(j.terms)] = np.asarray(j.terms, dtype=float).ravel()
+            a, w, p = j.arrays
+            self._A[i, : a.size], self._w[i, : w.size], self._phi[i, : p.size] = a, w, p
+        self.coefficients = np.zeros((n, 2 + 3 * K))
+        """Per joint [offset, number of terms, A₁, ω₁, φ₁, …] (the compiled evaluation's)."""
+        for i, j in enumerate(self.joints):
+            self.coefficients[i, 0] = j.offset
+            self.coefficients[i, 1] = len(j.terms)
+            if j.terms:
+                self.coefficients[i, 2 : 2 + 3 * len(j.terms)] = np.asarray(j.terms).ravel()
+
+    @property
+    def n(self) -> int:
+        """Number of joints N."""
+        return len(self.joints)
 
     def __repr__(self) -> str:
-        return f"CosineTrajectory(q1={self.joints[0]!r}, q2={self.joints[1]!r})"
+        return f"CosineTrajectory{tuple(self.joints)!r}"
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]) at time t [s], each shape (2,)."""
-        out = np.empty((3, 2))
-        _k.cosines(float(t), self._coef, out)
+        """(q_d, q̇_d, q̈_d) at time t [s], each shape (N,) (new arrays)."""
+        out = np.empty((3, self.n))
+        _k.cosines(float(t), self.coefficients, out)
         return out[0], out[1], out[2]
 
     def evaluate_into(self, t: float, out: np.ndarray) -> None:
-        """q_d, q̇_d, q̈_d at time t [s] into the rows of ``out`` (3, 2) (see :class:`Trajectory`)."""
-        _k.cosines(t, self._coef, out)
+        """q_d, q̇_d, q̈_d at time t [s] into the rows of ``out`` (3, N) (see :class:`Trajectory`)."""
+        _k.cosines(t, self.coefficients, out)
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectorized: times t [s] of shape (n,) → three arrays of shape (n, 2)."""
+        """Vectorized: times t [s] of shape (m,) → q_d, q̇_d, q̈_d, each of shape (m, N)."""
         t = np.asarray(t, dtype=float).reshape(-1)
-        q = np.tile(self._offset, (t.size, 1))
-        dq = np.zeros_like(q)
-        ddq = np.zeros_like(q)
-        for i in range(2):
-            if self._A[i].size == 0:
-                continue
-            arg = np.outer(t, self._w[i]) + self._phi[i]
-            c, s = np.cos(arg), np.sin(arg)
-            q[:, i] += c @ self._A[i]
-            dq[:, i] -= s @ (self._A[i] * self._w[i])
-            ddq[:, i] -= c @ (self._A[i] * self._w[i] ** 2)
-        return q, dq, ddq
+        arg = t[:, None, None] * self._w[None] + self._phi[None]
+        c, s = np.cos(arg), np.sin(arg)
+        Aw, Aw2 = self._A * self._w, self._A * self._w**2
+        q = self._offset + np.einsum("ik,mik->mi", self._A, c)
+        return q, -np.einsum("ik,mik->mi", Aw, s), -np.einsum("ik,mik->mi", Aw2, c)
+
+    @property
+    def max_frequency(self) -> float:
+        """Largest |ω| of any term [rad/s]."""
+        return float(np.abs(self._w[self._A != 0]).max(initial=0.0))
+
+    def to_dict(self) -> dict[str, object]:
+        """The scenario-file form ``{"q1": {offset, cos}, …}``."""
+        return {f"q{i + 1}": j.to_dict() for i, j in enumerate(self.joints)}
 
     @classmethod
     def from_terms(
-        cls,
-        offsets: Sequence[float],
-        terms1: Sequence[Sequence[float]] = (),
-        terms2: Sequence[Sequence[float]] = (),
+        cls, offsets: Sequence[float], *terms: Sequence[Sequence[float]]
     ) -> CosineTrajectory:
-        """Build from offsets [rad] and per-joint lists of [A, ω, φ]."""
+        """Build from offsets [rad or m] and per-joint lists of [A, ω, φ] (missing: none)."""
 
-        def terms(ts: Sequence[Sequence[float]]) -> tuple[tuple[float, float, float], ...]:
+        def pack(ts: Sequence[Sequence[float]]) -> tuple[tuple[float, float, float], ...]:
             return tuple((float(t[0]), float(t[1]), float(t[2])) for t in ts)
 
-        return cls(
-            JointCosines(float(offsets[0]), terms(terms1)),
-            JointCosines(float(offsets[1]), terms(terms2)),
-        )
+        per = list(terms) + [()] * (len(offsets) - len(terms))
+        return cls(*(JointCosines(float(o), pack(ts)) for o, ts in zip(offsets, per, strict=True)))
 
 
 def paper_trajectory() -> CosineTrajectory:

@@ -1,68 +1,71 @@
-"""Compiled kernels of :mod:`rassor_pin.dynamics.regressor` (numba): basis projection and row
-assembly.
+"""Compiled kernels of :mod:`rassor_pin.dynamics.regressor` (numba): Pinocchio's joint-torque
+regressors combined into the ICL regressors, for any number of joints N and parameters p.
 
-Shapes: regressor blocks are the five flattened 2×3 inertial blocks ``inertial`` (5, 6)
-(columns p1, p2, p3 of M e1, M e2, c(e1), c(e2), c(e1 + e2)) and ``gravity`` (2, 2)
-(columns G1, G2), see :class:`rassor_pin.dynamics.regressor.RegressorBasis`. The tests check the
-regressors built from them against :mod:`rassor_pin.dynamics.paper` and Pinocchio.
+Pinocchio's regressors are read where Pinocchio wrote them: each evaluation has its own
+``Data`` whose ``jointTorqueRegressor`` (N × 10N, column-major) stays at one address, passed
+as an int64 table ``ptrs`` and read through :func:`regressor_at` (no copy, no allocation).
 
-No kernel allocates: each writes into arrays its caller owns.
+Projections onto the parameter columns are sparse: ``P`` (p, 1 + 2m) per column c holds
+[count, j₁, B[j₁, c], j₂, B[j₂, c], …] (:func:`sparse_projection`); ``P_in`` projects the
+inertial part of a regressor, ``P_g`` the gravity part (the same for a ``base``
+parameterization).
+
+Two evaluation plans (see :mod:`rassor_pin.dynamics.regressor` for the maths):
+
+* ``polar`` (N ≤ 3): 1 + N + N(N+1)/2 evaluations at fixed inputs give g(q), the columns of
+  M(q) and the symmetric bilinear Coriolis form C(q; e_j, e_k), from which Y2, M q̇ and Y4
+  follow for any (q̇, q̈_d, e).
+* ``direct`` (any N): 2N + 4 evaluations at inputs built from the state each step:
+  [g, M q̇, c(q̇ ± s e_i) for each i, Y2's two].
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import carray, types
+from numba.extending import intrinsic
 
 from .._jit import jit
 
 __all__ = [
-    "assemble",
-    "bilinear_weights",
-    "combine_basis",
-    "momentum_weights",
+    "direct_inputs",
+    "direct_momentum_y4",
+    "direct_y2",
+    "polar_blocks",
+    "polar_inputs",
+    "polar_rows",
+    "polar_y4",
+    "regressor_at",
     "sparse_projection",
-    "y4_rows",
 ]
 
 
-@jit
-def _dot_col(Yk, P, i, c):  # type: ignore[no-untyped-def]
-    """(Yk B)[i, c] with B in the sparse form of :func:`sparse_projection`."""
-    s = 0.0
-    for m in range(int(P[c, 0])):
-        s += Yk[i, int(P[c, 1 + 2 * m])] * P[c, 2 + 2 * m]
-    return s
+@intrinsic
+def _as_pointer(typingctx, addr):  # type: ignore[no-untyped-def]
+    """An int64 address as a float64 pointer."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
 
 
 @jit
-def combine_basis(Y0, Y1, Y2, Y3, Y4, Y5, P, inertial, gravity):  # type: ignore[no-untyped-def]
-    """Six Pinocchio regressors (each 2 × 20) → inertial (5, 6) and gravity (2, 2) blocks.
-
-    Y0 = Y_π(q, 0, 0); Y1..Y5 are the other evaluations (not yet minus Y0); P is the
-    projection B in the sparse form of :func:`sparse_projection`.
-    """
-    for i in range(2):
-        for c in range(3):
-            p0 = _dot_col(Y0, P, i, c)
-            inertial[0, 3 * i + c] = _dot_col(Y1, P, i, c) - p0
-            inertial[1, 3 * i + c] = _dot_col(Y2, P, i, c) - p0
-            inertial[2, 3 * i + c] = _dot_col(Y3, P, i, c) - p0
-            inertial[3, 3 * i + c] = _dot_col(Y4, P, i, c) - p0
-            inertial[4, 3 * i + c] = _dot_col(Y5, P, i, c) - p0
-    for i in range(2):
-        for c in range(2):
-            gravity[i, c] = _dot_col(Y0, P, i, 3 + c)
+def regressor_at(ptrs, k, n, ncol):  # type: ignore[no-untyped-def]
+    """Evaluation k's regressor as an (ncol, n) array: element [j, i] is Y_π[i, j]."""
+    return carray(_as_pointer(ptrs[k]), (ncol, n))
 
 
 def sparse_projection(B: np.ndarray) -> np.ndarray:
-    """B (20, 5) as rows [count, j₁, B[j₁, c], j₂, B[j₂, c], …] per column c (float64).
-
-    The products with B then skip its zeros (B has a handful of non-zeros) and add the
-    others in the same order as the dense sum, so the result is the same to the bit.
-    """
+    """B (10N, p) as rows [count, j₁, B[j₁, c], …] per column c (float64); zeros skipped,
+    the others added in the dense sum's order (the same result to the bit)."""
     B = np.asarray(B, dtype=float)
     nz = [np.flatnonzero(B[:, c]) for c in range(B.shape[1])]
-    P = np.zeros((B.shape[1], 1 + 2 * max(1, max(len(j) for j in nz))))
+    width = max([1, *(len(j) for j in nz)])
+    P = np.zeros((B.shape[1], 1 + 2 * width))
     for c, rows in enumerate(nz):
         P[c, 0] = len(rows)
         P[c, 1 : 1 + 2 * len(rows) : 2] = rows
@@ -71,74 +74,171 @@ def sparse_projection(B: np.ndarray) -> np.ndarray:
 
 
 @jit
-def _gravity_friction(gravity, dq, out):  # type: ignore[no-untyped-def]
-    """Columns G1, G2, fv1, fv2, fs1, fs2 of a full regressor row pair."""
-    for i in range(2):
-        out[i, 3] = gravity[i, 0]
-        out[i, 4] = gravity[i, 1]
-    out[0, 5] = dq[0]
-    out[0, 6] = 0.0
-    out[1, 5] = 0.0
-    out[1, 6] = dq[1]
-    out[0, 7] = np.sign(dq[0])
-    out[0, 8] = 0.0
-    out[1, 7] = 0.0
-    out[1, 8] = np.sign(dq[1])
+def _proj(R, i, P, c):  # type: ignore[no-untyped-def]
+    """(Y B)[i, c] of a regressor R ((10N, N), see :func:`regressor_at`)."""
+    s = 0.0
+    for m in range(int(P[c, 0])):
+        s += R[int(P[c, 1 + 2 * m]), i] * P[c, 2 + 2 * m]
+    return s
 
 
 @jit
-def assemble(w, inertial, gravity, dq, full, out):  # type: ignore[no-untyped-def]
-    """out (2, 9) = Σ_k w_k block_k in the p columns; with ``full`` also G and friction."""
-    for i in range(2):
-        for c in range(3):
-            s = 0.0
-            for k in range(5):
-                s += w[k] * inertial[k, 3 * i + c]
+def _friction(dq, r, out):  # type: ignore[no-untyped-def]
+    """Friction columns [diag q̇ | diag sgn q̇] from column r on, into out (N, p)."""
+    n = dq.size
+    for i in range(n):
+        for j in range(n):
+            out[i, r + j] = 0.0
+            out[i, r + n + j] = 0.0
+        out[i, r + i] = dq[i]
+        out[i, r + n + i] = 0.0 if dq[i] == 0.0 else math.copysign(1.0, dq[i])
+
+
+# --- the polar plan (N <= 3) -------------------------------------------------------------------
+
+
+def polar_inputs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(q̇, q̈) of the polar plan's evaluations: (0, 0); (0, e_j); (e_j, 0); (e_j + e_k, 0),
+    j < k. Shapes (K, n)."""
+    E = np.eye(n)
+    V = [np.zeros(n)] + [np.zeros(n)] * n + [E[j] for j in range(n)]
+    A = [np.zeros(n)] + [E[j] for j in range(n)] + [np.zeros(n)] * n
+    for j in range(n):
+        for k in range(j + 1, n):
+            V.append(E[j] + E[k])
+            A.append(np.zeros(n))
+    return np.ascontiguousarray(V, dtype=float), np.ascontiguousarray(A, dtype=float)
+
+
+@jit
+def polar_blocks(ptrs, n, P_in, P_g, G, Mc, Cb):  # type: ignore[no-untyped-def]
+    """g (n, r), M's columns Mc[j] (n, r) and the bilinear Coriolis form Cb[j, k] (n, r) from
+    the polar plan's evaluations (r: the rigid columns)."""
+    ncol = 10 * n
+    r = G.shape[1]
+    R0 = regressor_at(ptrs, 0, n, ncol)
+    pair = 1 + 2 * n
+    for c in range(r):
+        for i in range(n):
+            z = _proj(R0, i, P_in, c)
+            G[i, c] = _proj(R0, i, P_g, c)
+            for j in range(n):
+                Mc[j, i, c] = _proj(regressor_at(ptrs, 1 + j, n, ncol), i, P_in, c) - z
+                Cb[j, j, i, c] = _proj(regressor_at(ptrs, 1 + n + j, n, ncol), i, P_in, c) - z
+            m = pair
+            for j in range(n):
+                for k in range(j + 1, n):
+                    cjk = _proj(regressor_at(ptrs, m, n, ncol), i, P_in, c) - z
+                    v = 0.5 * (cjk - Cb[j, j, i, c] - Cb[k, k, i, c])
+                    Cb[j, k, i, c] = v
+                    Cb[k, j, i, c] = v
+                    m += 1
+
+
+@jit
+def polar_rows(G, Mc, Cb, a, x, y, dq, full, out):  # type: ignore[no-untyped-def]
+    """out (n, p) = M a + C(q; x, y) (+ g + F(q̇) if ``full``) in the parameter columns."""
+    n, r = G.shape
+    for i in range(n):
+        for c in range(r):
+            s = G[i, c] if full else 0.0
+            for j in range(n):
+                s += a[j] * Mc[j, i, c]
+                for k in range(n):
+                    s += x[j] * y[k] * Cb[j, k, i, c]
             out[i, c] = s
     if full:
-        _gravity_friction(gravity, dq, out)
+        _friction(dq, r, out)
     else:
-        for i in range(2):
-            for c in range(3, 9):
+        for i in range(n):
+            for c in range(r, out.shape[1]):
                 out[i, c] = 0.0
 
 
 @jit
-def bilinear_weights(a0, a1, x0, x1, y0, y1, w):  # type: ignore[no-untyped-def]
-    """Weights of the five blocks for M a + V_m(q, x) y (polarization, see regressor)."""
-    s = 0.5 * (x0 * y1 + x1 * y0)
-    w[0] = a0
-    w[1] = a1
-    w[2] = x0 * y0 - s
-    w[3] = x1 * y1 - s
-    w[4] = s
+def polar_y4(G, Cb, dq, out):  # type: ignore[no-untyped-def]
+    """Y4 (n, p) = −C(q, q̇)ᵀ q̇ + g + F: row i is −Σ_{k,l} q̇_k q̇_l C(e_i, e_k)_l + g_i."""
+    n, r = G.shape
+    for i in range(n):
+        for c in range(r):
+            s = 0.0
+            for k in range(n):
+                for m in range(n):
+                    s += dq[k] * dq[m] * Cb[i, k, m, c]
+            out[i, c] = G[i, c] - s
+    _friction(dq, r, out)
+
+
+# --- the direct plan (any N) --------------------------------------------------------------------
 
 
 @jit
-def momentum_weights(dq, w):  # type: ignore[no-untyped-def]
-    """Weights for M(q) q̇."""
-    w[0] = dq[0]
-    w[1] = dq[1]
-    w[2] = 0.0
-    w[3] = 0.0
-    w[4] = 0.0
+def direct_inputs(dq, u, y, a, V, A):  # type: ignore[no-untyped-def]
+    """(q̇, q̈) of the direct plan's evaluations into V, A (K, n); returns the scale s.
+
+    Order: 0 (0, 0) → g; 1 (0, u) → M u (u = q̇ for the momentum); 2 + 2i, 3 + 2i
+    (q̇ ± s e_i, 0) → 4 s C(e_i, q̇), s = max|q̇| (1 at rest); then, if K = 2n + 4,
+    ((q̇ + y)/2, a) and ((q̇ − y)/2, 0) → M a + C(q̇, y).
+    """
+    n = dq.size
+    s = 0.0
+    for i in range(n):
+        s = max(s, abs(dq[i]))
+    if s == 0.0:
+        s = 1.0
+    for i in range(n):
+        V[0, i] = 0.0
+        A[0, i] = 0.0
+        V[1, i] = 0.0
+        A[1, i] = u[i]
+        for m in range(n):
+            V[2 + 2 * m, i] = dq[i] + (s if i == m else 0.0)
+            V[3 + 2 * m, i] = dq[i] - (s if i == m else 0.0)
+            A[2 + 2 * m, i] = 0.0
+            A[3 + 2 * m, i] = 0.0
+    if V.shape[0] == 2 * n + 4:
+        k = 2 * n + 2
+        for i in range(n):
+            V[k, i] = 0.5 * (dq[i] + y[i])
+            A[k, i] = a[i]
+            V[k + 1, i] = 0.5 * (dq[i] - y[i])
+            A[k + 1, i] = 0.0
+    return s
 
 
 @jit
-def y4_rows(inertial, gravity, dq, out):  # type: ignore[no-untyped-def]
-    """Y4(q, q̇) (2, 9) of eq. (24): −V_m(q, q̇)ᵀ q̇ + G + F_v q̇ + F_s."""
-    v1 = dq[0]
-    v2 = dq[1]
-    _gravity_friction(gravity, dq, out)
-    # (V_mᵀ v)_i = vᵀ V_m(q, e_i) v; V_m(q, e_i) v as block weights, rows contracted with v.
-    wa = (0.0, 0.0, v1 - 0.5 * v2, -0.5 * v2, 0.5 * v2)
-    wb = (0.0, 0.0, -0.5 * v1, v2 - 0.5 * v1, 0.5 * v1)
-    for c in range(3):
-        s1 = 0.0
-        s2 = 0.0
-        for k in range(5):
-            r = v1 * inertial[k, c] + v2 * inertial[k, 3 + c]
-            s1 += wa[k] * r
-            s2 += wb[k] * r
-        out[0, c] = -s1
-        out[1, c] = -s2
+def direct_momentum_y4(ptrs, n, P_in, P_g, dq, s, mom, Y4):  # type: ignore[no-untyped-def]
+    """M u (n, p) and Y4(q, q̇) (n, p) from the direct plan's first 2n + 2 evaluations."""
+    ncol = 10 * n
+    r = int(P_in.shape[0])
+    R0 = regressor_at(ptrs, 0, n, ncol)
+    RM = regressor_at(ptrs, 1, n, ncol)
+    w = -0.25 / s
+    for c in range(r):
+        for i in range(n):
+            z = _proj(R0, i, P_in, c)
+            mom[i, c] = _proj(RM, i, P_in, c) - z
+            acc = 0.0
+            Rp = regressor_at(ptrs, 2 + 2 * i, n, ncol)
+            Rm = regressor_at(ptrs, 3 + 2 * i, n, ncol)
+            for m in range(n):
+                acc += dq[m] * (_proj(Rp, m, P_in, c) - _proj(Rm, m, P_in, c))
+            Y4[i, c] = _proj(R0, i, P_g, c) + w * acc
+    for i in range(n):
+        for c in range(r, mom.shape[1]):
+            mom[i, c] = 0.0
+    _friction(dq, r, Y4)
+
+
+@jit
+def direct_y2(ptrs, n, P_in, P_g, dq, out):  # type: ignore[no-untyped-def]
+    """Y2 (n, p) = M a + C(q̇, y) + g + F(q̇) from the direct plan's last two evaluations."""
+    ncol = 10 * n
+    r = int(P_in.shape[0])
+    R0 = regressor_at(ptrs, 0, n, ncol)
+    RA = regressor_at(ptrs, 2 * n + 2, n, ncol)
+    RB = regressor_at(ptrs, 2 * n + 3, n, ncol)
+    for c in range(r):
+        for i in range(n):
+            out[i, c] = _proj(RA, i, P_in, c) - _proj(RB, i, P_in, c) + _proj(R0, i, P_g, c)
+    _friction(dq, r, out)

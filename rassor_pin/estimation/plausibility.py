@@ -1,22 +1,26 @@
 """Plausibility of a log and of what the estimate made of it, against the robot's URDF.
 
-Three kinds of check, each with a named tolerance:
+Four kinds of check, each with a named tolerance:
 
 * **torque scale** (:func:`check_torque_scale`, before any work): a log whose torques are not
   in N·m for this robot (mN·m, kN·m, a wrong URDF) is refused with the factor and the unit it
   suggests: the 99th-percentile |τ| against the URDF's effort limits, and the typical |τ1|
-  against the model's gravity torque at the logged angles (:func:`gravity_torque`).
-* **θ̂ a physical arm** (:func:`theta_problem`): M(q) = [[p1 + 2 p3 c2, p2 + p3 c2],
+  against the model's gravity torque at the logged angles (:func:`gravity_torque`), on the
+  joint with the largest gravity torque.
+* **θ̂ a physical arm** (:func:`theta_problem`, the paper's θ): M(q) = [[p1 + 2 p3 c2, p2 + p3 c2],
   [p2 + p3 c2, p2]] (eq. 2) is positive definite for every q2 iff p2 > 0 and
   det M = (p1 − p2) p2 − p3² c2² > 0 for all c2 ∈ [−1, 1], i.e. (p1 − p2) p2 > p3² (which
   with p2 > 0 also gives p1 > p2). Every rigid arm satisfies it: p1 − p2 = I1 + m2 a1²,
   p2 = I2 and p3 = a1 h2, and h2² ≤ m2 I2 (Cauchy–Schwarz on the drum's mass distribution), so
   p3² = a1² h2² ≤ (m2 a1²) I2 ≤ (p1 − p2) p2, with equality only for a massless arm and a
   point-mass drum. p1 ≥ m2 a1² > 0 always.
-* **g** (:func:`gravity_problem`): p3 = a1 h2 and G2 = g h2 for any drum, so the fit implies
-  g = a1 Ĝ2 / p̂3 independently of the g given; a contradiction beyond its uncertainty and
-  :data:`GRAVITY_REL_TOL` means the log was recorded under another gravity (or the URDF's a1
-  is wrong).
+  Any other parameterization: M(q; θ̂) positive definite at the logged configurations
+  (:func:`mass_matrix_problem`).
+* **g** (:func:`gravity_problem`): p3 = a1 h2 and G2 = g h2 for any drum, so the paper's fit
+  implies g = a1 Ĝ2 / p̂3 independently of the g given; a gravity-split parameterization has the
+  same information in each first moment's inertial and gravity columns. A contradiction beyond
+  its uncertainty and :data:`GRAVITY_REL_TOL` means the log was recorded under another gravity
+  (or the URDF's lengths are wrong).
 * **masses** (:func:`mass_problem`): within the URDF's plausible payload range
   [0, :func:`payload_limit`] (beyond its uncertainty), and determined to better than
   :data:`MASS_STD_FRACTION` of that range.
@@ -26,18 +30,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
-from ..dynamics.regressor import RegressorBlocks
+from ..dynamics.regressor import Regressor
 from ..exceptions import LogError
-from ..model.loading import RobotModel
+from ..model.robot import RobotModel
 from ..model.validation import MAX_LINK_MASS_KG
-from ..params import I_G1, I_G2, I_P1, I_P2, I_P3
-
-if TYPE_CHECKING:
-    from .log import SampledLog
+from ..params import I_G2, I_P1, I_P2, I_P3
 
 __all__ = [
     "EFFORT_FACTOR",
@@ -53,6 +55,7 @@ __all__ = [
     "gravity_problem",
     "gravity_torque",
     "implied_gravity",
+    "mass_matrix_problem",
     "mass_problem",
     "payload_limit",
     "theta_problem",
@@ -81,43 +84,45 @@ MASS_SIGMAS = 3.0
 MASS_STD_FRACTION = 0.1
 """A mass whose σ exceeds this fraction of [0, payload_limit] is not determined by the data."""
 GRAVITY_FREE_ESTIMATORS = ("eq17_p3", "inertia")
-"""Estimators of :mod:`rassor_pin.estimation.payload` that do not use g."""
+"""Estimators of :mod:`rassor_pin.estimation.paper_estimators` that do not use g."""
 
 
 # --- torque scale ---------------------------------------------------------------------------
 
 
-def gravity_torque(log: SampledLog, robot: RobotModel, blocks: RegressorBlocks) -> np.ndarray:
-    """The URDF's gravity torque G(q) at (at most MAX_GRAVITY_SAMPLES of) the logged angles
-    [N·m], shape (m, 2)."""
-    q = np.asarray(log.q)
+def gravity_torque(q: np.ndarray, robot: RobotModel) -> np.ndarray:
+    """The URDF's gravity torque G(q) at (at most MAX_GRAVITY_SAMPLES of) the logged
+    coordinates q (n, N) [N·m or N], shape (m, N)."""
+    q = np.asarray(q, dtype=float)
     stride = max(1, -(-q.shape[0] // MAX_GRAVITY_SAMPLES))
-    _, grav = blocks(q[::stride])
-    return np.asarray(grav @ robot.theta[I_G1 : I_G2 + 1])
+    data = robot.model.createData()
+    configs = robot.configs(q[::stride])
+    return np.array([pin.computeGeneralizedGravity(robot.model, data, c) for c in configs])
 
 
 def check_torque_scale(
-    log: SampledLog,
+    log: Any,
     effort_limit: Sequence[float] | np.ndarray,
     gravity_torque: np.ndarray | None = None,
 ) -> None:
     """Refuse a log whose torques are not in N·m for this robot.
 
     Args:
-        log: The log.
-        effort_limit: The URDF's joint effort limits [N·m], shape (2,) (a limit that is not
-            finite and > 0 is not checked).
-        gravity_torque: Optional: the model's gravity torque at the logged angles [N·m],
-            shape (m, 2); the log's typical |τ| is compared with its typical |G(q)|.
+        log: The log (``tau`` (n, N), ``path``).
+        effort_limit: The URDF's joint effort limits, shape (N,) (a limit that is not finite
+            and > 0 is not checked).
+        gravity_torque: Optional: the model's gravity torque at the logged coordinates,
+            shape (m, N); the log's typical |τ| is compared with its typical |G(q)| on the
+            joint whose gravity torque is largest.
 
     Raises:
         LogError: a joint's 99th-percentile |τ| above EFFORT_FACTOR × its effort limit, or
-            the typical |τ1| more than TORQUE_SCALE_FACTOR times off the typical |G1(q)|, with
+            the typical |τ| more than TORQUE_SCALE_FACTOR times off the typical |G(q)|, with
             the factor and the unit it suggests.
     """
     tau = np.asarray(log.tau)
-    limits = np.asarray(effort_limit, dtype=float).reshape(2)
-    for j in (0, 1):
+    limits = np.asarray(effort_limit, dtype=float).reshape(-1)
+    for j in range(tau.shape[1]):
         typical = float(np.percentile(np.abs(tau[:, j]), 99.0))
         lim = float(limits[j])
         if math.isfinite(lim) and lim > 0 and typical > EFFORT_FACTOR * lim:
@@ -126,29 +131,24 @@ def check_torque_scale(
                 f"{typical / lim:.3g} × the URDF's effort limit {lim:g} N·m"
                 f"{_milli_hint(typical, lim)}; the torques must be in N·m (or is it the wrong "
                 "URDF?)",
-                log.path,
-                f"tau{j + 1}_Nm",
-                None,
-                typical,
-            )
+                log.path, f"tau{j + 1}_Nm", None, typical,
+            )  # fmt: skip
     if gravity_torque is None:
         return
-    G = np.asarray(gravity_torque, dtype=float).reshape(-1, 2)
-    tau_typ = float(np.median(np.abs(tau[:, 0])))
-    g_typ = float(np.median(np.abs(G[:, 0])))
+    G = np.asarray(gravity_torque, dtype=float).reshape(-1, tau.shape[1])
+    j = int(np.argmax(np.median(np.abs(G), axis=0)))
+    tau_typ = float(np.median(np.abs(tau[:, j])))
+    g_typ = float(np.median(np.abs(G[:, j])))
     if g_typ > 0 and tau_typ > 0:
         ratio = tau_typ / g_typ
         if not 1 / TORQUE_SCALE_FACTOR <= ratio <= TORQUE_SCALE_FACTOR:
             raise LogError(
-                f"column 'tau1_Nm': the typical |τ1| {tau_typ:.4g} N·m is {ratio:.3g} × the "
-                f"URDF's gravity torque at the logged angles ({g_typ:.4g} N·m)"
-                f"{_scale_hint(ratio)}; the torques must be in N·m (or is it the wrong URDF, "
+                f"column 'tau{j + 1}_Nm': the typical |τ{j + 1}| {tau_typ:.4g} N·m is "
+                f"{ratio:.3g} × the URDF's gravity torque at the logged angles ({g_typ:.4g} "
+                f"N·m){_scale_hint(ratio)}; the torques must be in N·m (or is it the wrong URDF, "
                 "gravity or q_offset?)",
-                log.path,
-                "tau1_Nm",
-                None,
-                tau_typ,
-            )
+                log.path, f"tau{j + 1}_Nm", None, tau_typ,
+            )  # fmt: skip
 
 
 def _milli_hint(typical: float, limit: float) -> str:
@@ -209,10 +209,56 @@ def implied_gravity(theta: np.ndarray, cov: np.ndarray, a1: float) -> tuple[floa
     return a1 * G2 / p3, _std(grad, cov)
 
 
-def gravity_problem(theta: np.ndarray, cov: np.ndarray, robot: RobotModel) -> str:
-    """Why the given g contradicts the fit's own a1 Ĝ2 / p̂3, or ``""``."""
+def mass_matrix_problem(reg: Regressor, theta: np.ndarray, q: np.ndarray) -> str:
+    """Why M(q; θ̂) is not positive definite at some of the configurations q (m, N), or ``""``
+    (the inertial columns of θ̂ through the regressor's mass-matrix columns)."""
+    r = reg.r
+    for qk in q:
+        reg.polar(qk)
+        M = np.einsum("jic,c->ij", reg.Mc, theta[:r])
+        M = 0.5 * (M + M.T)
+        w = np.linalg.eigvalsh(M)
+        if not w[0] > 1e-12 * max(float(np.abs(w).max()), 1e-300):
+            return (
+                f"M(q; θ̂) is not positive definite at q = {np.round(qk, 4).tolist()} "
+                f"(eigenvalue {w[0]:.3g}): no rigid robot has this θ̂"
+            )
+    return ""
+
+
+def _split_gravity(theta: np.ndarray, names: Sequence[str], g: float) -> tuple[float, float]:
+    """g implied by a gravity-split θ̂: each first moment's gravity column over its inertial
+    one, weighted by size; (NaN, NaN) without matched pairs."""
+    idx = {n: i for i, n in enumerate(names)}
+    ratios, weights = [], []
+    for n, i in idx.items():
+        j = idx.get(f"{n}@g")
+        if j is not None and n.split(".")[-1] in ("mx", "my", "mz") and abs(theta[i]) > 0:
+            ratios.append(g * theta[j] / theta[i])
+            weights.append(abs(theta[i]))
+    if not ratios:
+        return math.nan, math.nan
+    w = np.asarray(weights)
+    r = np.asarray(ratios)
+    mean = float(np.sum(w * r) / np.sum(w))
+    return mean, float(np.sqrt(np.sum(w * (r - mean) ** 2) / np.sum(w)))
+
+
+def gravity_problem(
+    theta: np.ndarray,
+    cov: np.ndarray,
+    robot: RobotModel,
+    names: Sequence[str] | None = None,
+) -> str:
+    """Why the given g contradicts the fit's own (a1 Ĝ2 / p̂3 of the paper's θ, or the
+    gravity-split first moments' ratio), or ``""``."""
     g = robot.gravity
-    g_fit, std = implied_gravity(theta, cov, robot.constants.a1)
+    if names is not None and any(n.endswith("@g") for n in names):
+        g_fit, std = _split_gravity(theta, names, g)
+    elif robot.paper is not None and theta.size == 9:
+        g_fit, std = implied_gravity(theta, cov, robot.paper.constants.a1)
+    else:
+        return ""
     if not math.isfinite(g_fit):
         return ""
     off = abs(g_fit - g)
@@ -228,16 +274,25 @@ def gravity_problem(theta: np.ndarray, cov: np.ndarray, robot: RobotModel) -> st
 # --- masses ---------------------------------------------------------------------------------
 
 
-def payload_limit(robot: RobotModel) -> float:
-    """The heaviest regolith [kg] the arm's effort limit can hold with the arm horizontal:
-    effort1 = g (m1 lc1 + (m_ex + m) a1) (the drum's own lever arm left out, so this is an upper
-    bound); :data:`MAX_LINK_MASS_KG` if the URDF gives no usable limit."""
-    c = robot.constants
-    effort = float(robot.effort_limit[0])
-    if not (math.isfinite(effort) and effort > 0 and c.a1 > 0 and c.g > 0):
+def payload_limit(robot: RobotModel, link: str | None = None) -> float:
+    """The heaviest payload [kg] of ``link`` (default: the first) the joints' effort limits
+    can hold at rest: min over the joints that carry it of effort_j / max_q |∂G_j/∂m(q)|,
+    over random configurations within the limits (the rest of the robot's own load left out,
+    so this is an upper bound); :data:`MAX_LINK_MASS_KG` if the URDF gives no usable limit."""
+    from ..dynamics.parameterization import random_states
+
+    if not robot.payloads:
         return MAX_LINK_MASS_KG
-    m_max = (effort / c.g - c.m1_lc1) / c.a1 - c.m_ex
-    return m_max if m_max > 0 else MAX_LINK_MASS_KG
+    name = link or robot.payload_links[0]
+    p = robot.payload(name)
+    one = robot.with_payload_masses({name: p.mass + 1.0})
+    q = random_states(robot, 64, np.random.default_rng(3))[0]
+    dG = np.abs(gravity_torque(q, one) - gravity_torque(q, robot)).max(axis=0)
+    effort = robot.effort_limit
+    ok = np.isfinite(effort) & (effort > 0) & (dG > 1e-12)
+    if not ok.any():
+        return MAX_LINK_MASS_KG
+    return float(np.min(effort[ok] / dG[ok]))
 
 
 def mass_problem(kg: float, std_kg: float, limit: float) -> str:
@@ -248,8 +303,7 @@ def mass_problem(kg: float, std_kg: float, limit: float) -> str:
         return f"{shown} is negative beyond its uncertainty"
     if kg > limit + MASS_SIGMAS * std:
         return (
-            f"{shown} is more than the {limit:.4g} kg the URDF's joint-1 effort limit can hold "
-            "with the arm horizontal"
+            f"{shown} is more than the {limit:.4g} kg the URDF's effort limits can hold at rest"
         )
     if std > MASS_STD_FRACTION * limit:
         return (

@@ -12,19 +12,19 @@ import csv
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..estimation.log import LogEstimate
-from ..estimation.track import MassTrack
-from ..params import THETA_NAMES, THETA_UNITS, column_unit
+from ..params import column_unit
 from ..sim.simulation import SimulationResult
-from ..sim.summary import mass_history, true_mass
+from ..sim.summary import mass_history
 from .jsonio import atomic_open, jsonable, write_json
 
 __all__ = [
     "atomic_open",
     "jsonable",
+    "signal_columns",
     "write_csv",
     "write_estimate",
     "write_json",
@@ -43,45 +43,85 @@ def write_csv(path: str | Path, header: Sequence[str], data: np.ndarray) -> None
             writer.writerow(["" if not math.isfinite(x) else f"{x:.10g}" for x in row])
 
 
-def write_timeseries(result: SimulationResult, path: str | Path) -> None:
-    """Write every signal, one row per control period, units in the column names."""
+def _rate(unit: str) -> str:
+    return f"{unit}_s"
+
+
+def _torque(unit: str) -> str:
+    return "N" if unit == "m" else "Nm"
+
+
+def signal_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
+    """The joint signals of a run as (column name, values): per joint i (units by joint type:
+    rad or m) q{i}, dq{i}, qd{i}, dqd{i}, e{i}, the measured q and q̇, and the commanded,
+    applied and measured torques (N·m or N)."""
+    cols: list[tuple[str, np.ndarray]] = [("t_s", result.t)]
+    for j, unit in enumerate(result.robot.joint_units):
+        i, ru, tu = j + 1, _rate(unit), _torque(unit)
+        cols += [
+            (f"q{i}_{unit}", result.q[:, j]),
+            (f"dq{i}_{ru}", result.dq[:, j]),
+            (f"qd{i}_{unit}", result.qd[:, j]),
+            (f"dqd{i}_{ru}", result.dqd[:, j]),
+            (f"e{i}_{unit}", result.e[:, j]),
+            (f"q{i}_meas_{unit}", result.q_meas[:, j]),
+            (f"dq{i}_meas_{ru}", result.dq_meas[:, j]),
+            (f"tau{i}_cmd_{tu}", result.tau_cmd[:, j]),
+            (f"tau{i}_{tu}", result.tau[:, j]),
+            (f"tau{i}_meas_{tu}", result.tau_meas[:, j]),
+        ]
+    return cols
+
+
+def _payload_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
+    """Per payload link: m_<link>_true_kg, m_<link>_hat_kg, m_<link>_std_kg (the tracker's),
+    excavating_<link>; a robot with one payload link also gets the paper route's m_reg_*."""
+    links = result.robot.payload_links
     m_hat = mass_history(result)
+    m_true = result.masses_true()
+    cols: list[tuple[str, np.ndarray]] = []
+    for k, link in enumerate(links):
+        cols += [(f"m_{link}_true_kg", m_true[:, k]), (f"m_{link}_hat_kg", m_hat[:, k])]
+        if result.m_std_online is not None:
+            cols.append((f"m_{link}_std_kg", result.m_std_online[:, k]))
+        if result.excavating is not None:
+            cols.append((f"excavating_{link}", result.excavating[:, k].astype(float)))
+    if len(links) == 1:
+        cols += [("m_reg_true_kg", m_true[:, 0]), ("m_reg_hat_kg", m_hat[:, 0])]
+        if result.m_std_online is not None:
+            cols.append(("m_reg_std_kg", result.m_std_online[:, 0]))
+        if result.excavating is not None:
+            cols.append(("excavating", result.excavating[:, 0].astype(float)))
+    return cols
+
+
+def write_timeseries(result: SimulationResult, path: str | Path) -> None:
+    """Write every signal, one row per control period, units in the column names: the joint
+    signals (:func:`signal_columns`), θ̂ (``theta_hat_<name>_<unit>``), λ_min and the payload
+    masses (:func:`_payload_columns`)."""
     lam = (
         np.interp(result.t, result.t_lambda, result.lambda_min)
         if result.t_lambda.size
-        else (np.zeros_like(result.t))
+        else np.zeros_like(result.t)
     )
-    cols: list[tuple[str, np.ndarray]] = [("t_s", result.t)]
-    for i in (1, 2):
-        j = i - 1
-        cols += [
-            (f"q{i}_rad", result.q[:, j]),
-            (f"dq{i}_rad_s", result.dq[:, j]),
-            (f"qd{i}_rad", result.qd[:, j]),
-            (f"dqd{i}_rad_s", result.dqd[:, j]),
-            (f"e{i}_rad", result.e[:, j]),
-            (f"q{i}_meas_rad", result.q_meas[:, j]),
-            (f"dq{i}_meas_rad_s", result.dq_meas[:, j]),
-            (f"tau{i}_cmd_Nm", result.tau_cmd[:, j]),
-            (f"tau{i}_Nm", result.tau[:, j]),
-            (f"tau{i}_meas_Nm", result.tau_meas[:, j]),
-        ]
-    for k, (name, unit) in enumerate(zip(THETA_NAMES, THETA_UNITS, strict=True)):
-        cols.append((f"theta_hat_{name}_{column_unit(unit)}", result.theta_hat[:, k]))
+    cols = signal_columns(result)
+    param = result.param
+    for k, (name, unit) in enumerate(zip(param.names, param.units, strict=True)):
+        cols.append((f"theta_hat_{_safe(name)}_{column_unit(unit)}", result.theta_hat[:, k]))
     cols.append(("lambda_min", lam))
-    cols.append(("m_reg_hat_kg", m_hat))
-    if result.m_reg_std_online is not None:
-        cols.append(("m_reg_std_kg", result.m_reg_std_online))
-    cols.append(("m_reg_true_kg", true_mass(result)))
-    if result.excavating is not None:
-        cols.append(("excavating", result.excavating.astype(float)))
+    cols += _payload_columns(result)
     write_csv(path, [c[0] for c in cols], np.column_stack([c[1] for c in cols]))
 
 
+def _safe(name: str) -> str:
+    """A parameter name as a column name part (``arm.Iyy@g`` → ``arm.Iyy_g``)."""
+    return name.replace("@", "_").replace(",", "_").replace(" ", "_")
+
+
 def write_estimate(
-    estimate: LogEstimate,
+    estimate: Any,
     out_dir: str | Path,
-    save_figures: Callable[[LogEstimate, Path], list[Path]] | None = None,
+    save_figures: Callable[[Any, Path], list[Path]] | None = None,
 ) -> list[Path]:
     """The figures (``save_figures``, e.g. :func:`rassor_pin.viz.log_figures.save_figures`)
     and then ``estimate.json`` (the object of ``--json``) in ``out_dir``: the JSON is written
@@ -94,16 +134,23 @@ def write_estimate(
     return [path, *paths]
 
 
-def write_track(track: MassTrack, out_dir: str | Path) -> list[Path]:
-    """``mass_track.csv`` (t_s, m_reg_hat_kg, m_reg_std_kg, change) and ``trips.csv`` (trip,
-    t_dump_s, dumped_kg, std_kg) of ``estimate --track`` in ``out_dir``, atomically."""
+def write_track(track: Any, out_dir: str | Path) -> list[Path]:
+    """``mass_track.csv`` (t_s, then per link m_<link>_hat_kg, m_<link>_std_kg, change_<link>)
+    and ``trips.csv`` (trip, link, t_dump_s, dumped_kg, std_kg, status) of ``estimate --track``
+    in ``out_dir``, atomically."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     track_path, trips_path = out / "mass_track.csv", out / "trips.csv"
-    data = np.column_stack([track.t, track.kg, track.std_kg, track.change.astype(float)])
-    write_csv(track_path, ["t_s", "m_reg_hat_kg", "m_reg_std_kg", "change"], data)
-    rows = np.array(
-        [[tr.trip, tr.t_dump_s, tr.dumped_kg, tr.std_kg] for tr in track.trips], dtype=float
-    ).reshape(-1, 4)
-    write_csv(trips_path, ["trip", "t_dump_s", "dumped_kg", "std_kg"], rows)
+    header, cols = ["t_s"], [track.t]
+    for k, link in enumerate(track.links):
+        header += [f"m_{link}_hat_kg", f"m_{link}_std_kg", f"change_{link}"]
+        cols += [track.kg[:, k], track.std_kg[:, k], track.change[:, k].astype(float)]
+    write_csv(track_path, header, np.column_stack(cols))
+    with atomic_open(trips_path, newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["trip", "link", "t_dump_s", "dumped_kg", "std_kg", "status"])
+        for tr in track.trips:
+            d = tr.to_dict()
+            writer.writerow([d["trip"], d["link"], f"{d['t_dump_s']:.10g}", f"{d['dumped_kg']:.10g}",
+                             f"{d['std_kg']:.10g}", d.get("status", "ok")])  # fmt: skip
     return [track_path, trips_path]

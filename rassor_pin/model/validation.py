@@ -6,7 +6,8 @@ messages can name the element to fix. Pinocchio's URDF parser silently drops an 
 cannot read (a number with a trailing space, an XML entity), so after it has built the model,
 :func:`check_model_matches_file` compares every number the model uses with the file's and
 refuses any difference. The geometric checks of the paper's structure (axes, gravity plane,
-centres of mass on the arm's line) run on the Pinocchio model in :mod:`rassor_pin.model.loading`.
+centres of mass on the arm's line) run on the Pinocchio model in
+:mod:`rassor_pin.model.paper_view`.
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ from ..exceptions import (
     NonPhysicalParameterError,
     UrdfMismatchError,
     UrdfParseError,
-    input_file_problem,
 )
 
 
@@ -48,63 +48,85 @@ def parse_xml(text: str, path: Path | None) -> ET.Element:
 
 def has_link(root: ET.Element, name: str) -> bool:
     """Whether the URDF has a link called ``name``."""
-    return any(link.get("name") == name for link in root.iter("link"))
+    return any(link.get("name") == name for link in root.findall("link"))
 
 
-def check_xml_structure(root: ET.Element, path: Path | None) -> None:
-    """Joint types, link masses and the moving links' inertials, checked on the XML."""
+IGNORED_TAGS = ("transmission", "gazebo", "ros2_control")
+"""Top-level URDF elements that carry no dynamics (ROS control and simulator settings): they
+are ignored, and listed in :attr:`RobotModel.ignored <rassor_pin.model.robot.RobotModel>`."""
+
+ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
+"""Joint types of an actuated joint; ``fixed`` joints merge their child into the parent."""
+
+
+def ignored_elements(root: ET.Element) -> tuple[str, ...]:
+    """The top-level elements that carry no dynamics, as ``"tag name"`` strings."""
+    return tuple(
+        f"{el.tag} {el.get('name', '')}".strip() for el in root if el.tag in IGNORED_TAGS
+    )
+
+
+def strip_ignored(root: ET.Element) -> str:
+    """The URDF text without its :data:`IGNORED_TAGS` elements (what Pinocchio is given)."""
+    clean = ET.Element(root.tag, root.attrib)
+    for el in root:
+        if el.tag not in IGNORED_TAGS:
+            clean.append(el)
+    return ET.tostring(clean, encoding="unicode")
+
+
+def check_xml_structure(root: ET.Element, path: Path | None) -> list[ET.Element]:
+    """Joint types, link masses and the moving links' inertials, checked on the XML; returns
+    the actuated joints."""
     moving = _moving_joints(root, path)
     _check_numbers(root, path)
     _check_moving_inertials(root, moving, path)
+    return moving
 
 
 def _moving_joints(root: ET.Element, path: Path | None) -> list[ET.Element]:
-    """The two revolute joints; refuses continuous, prismatic and any other count."""
+    """The actuated joints; refuses floating, planar, unknown and ``mimic`` joints."""
     moving = []
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         jtype = joint.get("type", "")
         name = joint.get("name", "?")
-        if jtype == "fixed":
-            continue
-        if jtype == "continuous":
+        mimic = joint.find("mimic")
+        if mimic is not None:
             raise JointStructureError(
-                f"joint {name!r} is `continuous` (Pinocchio gives it nq = 2, cos and sin); "
-                'make it type="revolute" with a <limit lower=... upper=... effort=... '
-                "velocity=...>",
+                f"joint {name!r} mimics joint {mimic.get('joint', '?')!r}: mimic joints (one "
+                "motor driving two joints) are not supported; make it an actuated joint of its "
+                "own, or fixed",
                 path,
                 (name,),
             )
-        if jtype != "revolute":
+        if jtype == "fixed":
+            continue
+        if jtype not in ACTUATED_TYPES:
             raise JointStructureError(
-                f"joint {name!r} is {jtype!r}; the paper's model has exactly two revolute "
-                "joints (arm, drum): make the others fixed",
+                f"joint {name!r} is {jtype!r}; only revolute, continuous, prismatic and fixed "
+                "joints of a fixed-base robot are handled: make it fixed, or split it into "
+                "revolute and prismatic joints",
                 path,
                 (name,),
             )
         moving.append(joint)
-    names = tuple(j.get("name", "?") for j in moving)
-    if len(moving) != 2:
-        raise JointStructureError(
-            f"found {len(moving)} actuated revolute joints {list(names)}; the paper's model "
-            "needs exactly two in one chain (arm joint, then drum joint): make the others fixed",
-            path,
-            names,
-        )
+    if not moving:
+        raise JointStructureError("has no actuated joint (revolute, continuous or prismatic)", path, ())
     return moving
 
 
 def _check_numbers(root: ET.Element, path: Path | None) -> None:
     """Every number of the links' inertials and of the joints: finite, plausible, physical."""
-    for link in root.iter("link"):
+    for link in root.findall("link"):
         file_inertial(link, path)
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         file_joint(joint, path)
 
 
 def _check_moving_inertials(root: ET.Element, moving: list[ET.Element], path: Path | None) -> None:
     """The child link of each moving joint has an ``<inertial>``."""
     inertial_links = {
-        link.get("name") for link in root.iter("link") if link.find("inertial") is not None
+        link.get("name") for link in root.findall("link") if link.find("inertial") is not None
     }
     for joint in moving:
         child = joint.find("child")
@@ -117,30 +139,6 @@ def _check_moving_inertials(root: ET.Element, moving: list[ET.Element], path: Pa
                 path,
                 str(child_name),
             )
-
-
-# --- reading the file ------------------------------------------------------------------------
-
-
-def read_urdf_file(path: Path, hint: str = "give the path of a .urdf file") -> str:
-    """The text of a URDF file: refuses a missing path, a folder, a FIFO or device, a binary
-    file and text that is not UTF-8 (a byte-order mark is skipped)."""
-    problem = input_file_problem(path)
-    if problem is not None:
-        raise UrdfParseError(f"{problem}; {hint}", path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise UrdfParseError(f"cannot be read ({exc.strerror or exc}); {hint}", path) from exc
-    if b"\x00" in data:
-        raise UrdfParseError(f"is a binary file (it holds NUL bytes), not URDF text; {hint}", path)
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise UrdfParseError(
-            f"cannot be read as UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8",
-            path,
-        ) from exc
 
 
 # --- numbers: plausible ranges ---------------------------------------------------------------
@@ -351,7 +349,7 @@ def file_joint(joint: ET.Element, path: Path | None) -> FileJoint:
         )
     limits = (0.0, 0.0, 0.0, 0.0)
     lim = joint.find("limit")
-    if jtype == "revolute" and lim is not None:
+    if jtype in ("revolute", "prismatic", "continuous") and lim is not None:
         limits = tuple(
             float(numbers(lim, a, 1, where, path, (0.0,))[0])
             for a in ("lower", "upper", "effort", "velocity")
@@ -381,8 +379,8 @@ def check_model_matches_file(
     links'), each fixed link's inertia, the joints' placements, axes, limits, damping and
     friction. ``parser_said`` is what Pinocchio's parser printed (quoted in the message).
     """
-    joints = {j.get("name", "?"): file_joint(j, path) for j in root.iter("joint")}
-    inertials = {link.get("name", "?"): file_inertial(link, path) for link in root.iter("link")}
+    joints = {j.get("name", "?"): file_joint(j, path) for j in root.findall("joint")}
+    inertials = {link.get("name", "?"): file_inertial(link, path) for link in root.findall("link")}
     by_child = {j.child: j for j in joints.values()}
     hint = _parser_hint(parser_said)
     for jid in range(1, model.njoints):
@@ -455,19 +453,25 @@ def _compare_joint(
     data = model.createData()
     pin.computeJointJacobians(model, data, pin.neutral(model))
     J = pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL)
-    axis = np.array(J[3:, model.joints[jid].idx_v], dtype=float)
-    if not _close(fj.axis, axis):
-        raise _mismatch(path, where, "axis xyz", fj.axis, axis, hint)
     iv = model.joints[jid].idx_v
     iq = model.joints[jid].idx_q
-    got = (
-        model.lowerPositionLimit[iq],
-        model.upperPositionLimit[iq],
-        model.effortLimit[iv],
-        model.velocityLimit[iv],
-    )
-    if not _close(fj.limits, got):
-        raise _mismatch(path, where, "limit (lower, upper, effort, velocity)", fj.limits, got, hint)
+    motion = J[:3, iv] if fj.type == "prismatic" else J[3:, iv]
+    axis = np.array(motion, dtype=float)
+    if not _close(fj.axis, axis):
+        raise _mismatch(path, where, "axis xyz", fj.axis, axis, hint)
+    if fj.type == "continuous":  # no position limits (Pinocchio's are on cos and sin)
+        want: tuple[float, ...] = fj.limits[2:]
+        got: tuple[float, ...] = (model.effortLimit[iv], model.velocityLimit[iv])
+    else:
+        want = fj.limits
+        got = (
+            model.lowerPositionLimit[iq],
+            model.upperPositionLimit[iq],
+            model.effortLimit[iv],
+            model.velocityLimit[iv],
+        )
+    if not _close(want, got):
+        raise _mismatch(path, where, "limit (lower, upper, effort, velocity)", want, got, hint)
     got_dyn = (model.damping[iv], model.friction[iv])
     if not _close(fj.dynamics, got_dyn):
         raise _mismatch(path, where, "dynamics (damping, friction)", fj.dynamics, got_dyn, hint)

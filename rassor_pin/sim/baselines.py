@@ -28,9 +28,13 @@ import pinocchio as pin
 
 from ..control.gains import Gains
 from ..control.trajectory import CosineTrajectory
-from ..estimation import payload
-from ..model.loading import RobotModel
-from .simulation import SensorModel, SimulationResult, simulate
+from ..dynamics.regressor import Regressor
+from ..estimation.estimators import DEFAULT_ESTIMATOR, estimate_all
+from ..estimation.payload_model import PayloadModel
+from ..estimation.physical import MassEstimate
+from ..model.robot import RobotModel
+from .sensors import SensorModel, Sensors
+from .simulation import SimulationResult, simulate
 
 __all__ = [
     "GRADIENT_ONLY_K_ICL",
@@ -50,10 +54,10 @@ GRADIENT_ONLY_K_ICL = 1e-12
 
 
 def gravity_torque(robot: RobotModel, q: np.ndarray | tuple[float, float]) -> np.ndarray:
-    """G(q) [N·m] from Pinocchio (paper angles [rad]): the motor torque that holds q at rest."""
+    """G(q) [N·m] from Pinocchio: the motor torque that holds q at rest."""
     data = robot.model.createData()
     return np.array(
-        pin.computeGeneralizedGravity(robot.model, data, robot.to_pinocchio(np.asarray(q, float)))
+        pin.computeGeneralizedGravity(robot.model, data, robot.config(np.asarray(q, float)))
     )
 
 
@@ -68,7 +72,7 @@ class StaticWeighing:
         gap_s: Time between the two readings [s].
     """
 
-    estimate: payload.MassEstimate
+    estimate: MassEstimate
     tau_empty: np.ndarray
     tau_loaded: np.ndarray
     q_measured: np.ndarray
@@ -86,16 +90,12 @@ def _read_q(sensors: SensorModel, q: np.ndarray, rng: np.random.Generator, n: in
     return reads.mean(axis=0)
 
 
-def _read_tau(
-    sensors: SensorModel, tau: np.ndarray, t: np.ndarray, rng: np.random.Generator
-) -> np.ndarray:
+def _read_tau(live: Sensors, tau: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Mean of torque readings at times t [s] of a constant torque τ [N·m] (the sensor model
-    of :mod:`rassor_pin.sim.simulation`: τ + bias + drift·t + white noise)."""
-    bias = np.asarray(sensors.tau_bias, dtype=float)
-    drift = np.asarray(sensors.tau_drift, dtype=float)
-    reads = tau[None, :] + bias[None, :] + drift[None, :] * t[:, None]
-    if sensors.tau_noise_std > 0:
-        reads = reads + rng.normal(0.0, sensors.tau_noise_std, reads.shape)
+    of :mod:`rassor_pin.sim.sensors`: τ + bias + drift·t + white noise)."""
+    reads = tau[None, :] + live.bias[None, :] + live.drift[None, :] * t[:, None]
+    if live.m.tau_noise_std > 0:
+        reads = reads + rng.normal(0.0, live.m.tau_noise_std, reads.shape)
     return reads.mean(axis=0)
 
 
@@ -119,7 +119,7 @@ def static_weighing(
     (``"both"``), with Δτ = τ_loaded − τ_empty.
 
     Args:
-        robot: The loaded robot (its ``m_reg`` is the truth).
+        robot: The loaded robot of the paper's structure (its regolith mass is the truth).
         sensors: Sensor model (perfect by default); its ``seed`` seeds the noise.
         pose: Held pose q [rad] (cos q1 must not be ~0).
         average_s: Averaging time of each reading [s].
@@ -131,10 +131,12 @@ def static_weighing(
     Raises:
         ValueError: cos q1 ≈ 0 (the arm vertical: no lever arm), ``"arm"`` at a pose where
             the drum's centre of mass is not below its axis, or an unknown method.
+        UrdfError: a robot of another structure (the lever arm is the paper's a1).
     """
     sensors = sensors or SensorModel()
     q = np.asarray(pose, dtype=float)
-    c = robot.constants
+    paper = robot.require_paper()
+    c = paper.constants
     if abs(math.cos(q[0])) < 1e-3:
         raise ValueError(f"pose q1 = {q[0]!r} rad holds the arm vertical: no gravity lever arm")
     if method not in ("arm", "both"):
@@ -147,9 +149,11 @@ def static_weighing(
     rng = np.random.default_rng(sensors.seed)
     n = max(1, round(average_s * rate))
     t0 = np.arange(n) / rate
-    empty = robot.with_regolith_mass(m_empty) if robot.regolith_link is not None else robot
-    tau_e = _read_tau(sensors, gravity_torque(empty, q), t0, rng)
-    tau_l = _read_tau(sensors, gravity_torque(robot, q), gap_s + t0, rng)
+    link = paper.regolith_link
+    empty = robot.with_payload_masses({link: m_empty}) if link is not None else robot
+    live = Sensors(sensors, robot, 1.0 / rate)
+    tau_e = _read_tau(live, gravity_torque(empty, q), t0, rng)
+    tau_l = _read_tau(live, gravity_torque(robot, q), gap_s + t0, rng)
     q_hat = _read_q(sensors, q, rng, n)
     d = tau_l - tau_e
     denom = c.g * c.a1 * math.cos(float(q_hat[0]))
@@ -162,7 +166,7 @@ def static_weighing(
         std = math.sqrt(k / n) * sensors.tau_noise_std / abs(denom)
     elif sensors.perfect:
         std = 0.0
-    est = payload.MassEstimate(
+    est = MassEstimate(
         "static",
         kg,
         std,
@@ -184,18 +188,17 @@ class GradientOnlyResult:
 
     Attributes:
         result: The closed-loop run (k_icl = :data:`GRADIENT_ONLY_K_ICL`).
-        estimates: Every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` on the final
-        θ̂
-            alone (no history stack: the gradient law has none).
+        estimates: Every estimator that applies, on the final θ̂ alone (no history stack: the
+            gradient law has none).
     """
 
     result: SimulationResult
-    estimates: dict[str, payload.MassEstimate]
+    estimates: dict[str, MassEstimate]
 
     @property
-    def estimate(self) -> payload.MassEstimate:
+    def estimate(self) -> MassEstimate:
         """The default estimator's value."""
-        return self.estimates[payload.DEFAULT_ESTIMATOR]
+        return self.estimates[DEFAULT_ESTIMATOR]
 
 
 def gradient_only(
@@ -209,10 +212,15 @@ def gradient_only(
 
     Args:
         robot, trajectory: As for :func:`rassor_pin.sim.simulation.simulate`.
-        gains: Gains (paper Table 1 by default); only ``k_icl`` is replaced.
+        gains: Gains (the robot's defaults); only ``k_icl`` is replaced.
         **simulate_kwargs: Passed on to :func:`~rassor_pin.sim.simulation.simulate`.
     """
-    g = dataclasses.replace(gains or Gains(), k_icl=GRADIENT_ONLY_K_ICL)
+    reg = Regressor(robot, simulate_kwargs.get("parameterization"))
+    if gains is None:
+        from ..control.gains_scaling import default_gains
+
+        gains = default_gains(reg, simulate_kwargs.get("rate", 1000.0))
+    g = dataclasses.replace(gains, k_icl=GRADIENT_ONLY_K_ICL)
     res = simulate(robot, trajectory, g, **simulate_kwargs)
-    est = payload.estimate_all(res.theta_hat[-1], robot.constants)
+    est = estimate_all(res.theta_hat[-1], PayloadModel(reg))
     return GradientOnlyResult(res, est)

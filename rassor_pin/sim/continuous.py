@@ -6,8 +6,9 @@ sums of samples. The paper's §V simulation is a continuous-time system instead:
 controller (15), the update law (26) and the integrals of eqs (19)–(25) are evaluated inside
 the plant's integrator. :func:`simulate_continuous` is that reading:
 
-* one state x = [q, q̇, θ̂, I_Y4, I_τ] with İ_Y4 = Y4(q, q̇) (2 × 9) and İ_τ = τ, integrated by
-  RK4 with the controller τ(t) = Y2(q, q̇, t) θ̂ + e + k r evaluated at every stage;
+* one state x = [q, q̇, θ̂, I_Y4, I_τ] with İ_Y4 = Y4(q, q̇) (N × p) and İ_τ = τ, integrated by
+  RK4 with the controller τ(t) = Y2(q, q̇, t) θ̂ + e + K r evaluated at every stage (the
+  regressors from the polar plan's blocks at each stage's q, any robot);
 * the Coulomb sign sgn(q̇) of each stage is used by the plant's friction, the controller's
   feed-forward and Y4 alike, so the integrals and the plant agree (to the integrator's
   accuracy) also across velocity reversals;
@@ -32,72 +33,78 @@ from collections.abc import Callable
 import numpy as np
 
 from ..control.gains import Gains
+from ..control.gains_scaling import default_gains
 from ..control.icl import HistoryStack, sign_changes, window_samples
 from ..control.trajectory import CosineTrajectory
-from ..dynamics.regressor import Regressor, RegressorBasis
+from ..dynamics.parameterization import Parameterization
+from ..dynamics.regressor import Regressor
 from ..exceptions import SimulationDivergedError
-from ..model.loading import RobotModel
-from ..params import N_THETA
-from .simulation import SimulationResult, _Plant
+from ..model.robot import RobotModel
+from .plant import Plant
+from .simulation import MAX_RATE, STACK_PERIOD_S, SimulationResult
 
 __all__ = ["simulate_continuous"]
 
-N_STATE = 2 + 2 + N_THETA + 2 * N_THETA + 2
-"""q, q̇, θ̂, I_Y4 (2 × 9), I_τ."""
-_Q, _V, _TH, _IY, _IT = (
-    slice(0, 2),
-    slice(2, 4),
-    slice(4, 4 + N_THETA),
-    slice(4 + N_THETA, 4 + 3 * N_THETA),
-    slice(4 + 3 * N_THETA, N_STATE),
-)
-MAX_RATE = 1e3
-"""|q̇| beyond which the run is declared diverged [rad/s]."""
+
+class _Layout:
+    """Slices of the state x = [q, q̇, θ̂, I_Y4 (N × p), I_τ]."""
+
+    def __init__(self, n: int, p: int) -> None:
+        self.n, self.p = n, p
+        self.q, self.v = slice(0, n), slice(n, 2 * n)
+        self.th = slice(2 * n, 2 * n + p)
+        self.iy = slice(2 * n + p, 2 * n + p + n * p)
+        self.it = slice(2 * n + p + n * p, 3 * n + p + n * p)
+        self.size = 3 * n + p + n * p
 
 
 class _ContinuousLoop:
     """The right-hand side f(t, x) of the closed loop and its RK4 step."""
 
     def __init__(
-        self, robot: RobotModel, trajectory: CosineTrajectory, gains: Gains, stack: HistoryStack
+        self,
+        reg: Regressor,
+        trajectory: CosineTrajectory,
+        gains: Gains,
+        stack: HistoryStack,
     ) -> None:
-        self.reg = Regressor(robot)
-        self.plant = _Plant(robot)
+        self.reg = reg
+        self.L = _Layout(reg.n, reg.p)
+        self.plant = Plant(reg.robot)
         self.traj = trajectory
-        self.G = gains.gamma_matrix()
-        self.k, self.alpha, self.k_icl = float(gains.k), float(gains.alpha), float(gains.k_icl)
+        self.G = gains.gamma_matrix(reg.p)
+        self.k, self.alpha, self.k_icl = gains.k_vector(reg.n), float(gains.alpha), float(gains.k_icl)
         self.stack = stack
-        self.S = np.zeros((N_THETA, N_THETA))
-        self.b = np.zeros(N_THETA)
+        self.S = np.zeros((reg.p, reg.p))
+        self.b = np.zeros(reg.p)
         # A stack that never freezes grows without bound: its ICL term is too stiff for
         # explicit RK4, so it is taken out of the RK4 stages and applied implicitly after
         # each step (Lie splitting, as the sampled estimator's backward Euler).
         self.split_icl = not gains.policy.freezes
         self._Ginv = np.linalg.inv(self.G)
 
-    def control(
-        self, t: float, x: np.ndarray, basis: RegressorBasis
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(τ, Y2, r) at (t, x), with the regressor basis at x's q."""
-        q, v, th = x[_Q], x[_V], x[_TH]
+    def control(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(τ, Y2, r) at (t, x), with the regressor blocks at x's q (call ``reg.polar`` first)."""
+        L = self.L
+        q, v, th = x[L.q], x[L.v], x[L.th]
         qd, dqd, ddqd = self.traj(t)
-        Y2 = basis.Y2(v, qd, dqd, ddqd, self.alpha)
         e = qd - q
         r = (dqd - v) + self.alpha * e
+        Y2 = self.reg.blocks_rows(ddqd + self.alpha * (dqd - v), v, dqd + self.alpha * e, v)
         return Y2 @ th + e + self.k * r, Y2, r
 
     def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
-        q, v, th = x[_Q], x[_V], x[_TH]
-        basis = self.reg.basis(q)
-        tau, Y2, r = self.control(t, x, basis)
-        sgn = np.sign(v)
-        dx = np.empty(N_STATE)
-        dx[_Q] = v
-        dx[_V] = self.plant.accel(q, v, tau, sgn)
+        L = self.L
+        q, v, th = x[L.q], x[L.v], x[L.th]
+        self.reg.polar(q)
+        tau, Y2, r = self.control(t, x)
+        dx = np.empty(L.size)
+        dx[L.q] = v
+        dx[L.v] = self.plant.accel(q, v, tau, np.sign(v))
         icl = 0.0 if self.split_icl else self.k_icl * (self.b - self.S @ th)
-        dx[_TH] = self.G @ (Y2.T @ r + icl)
-        dx[_IY] = basis.Y4(v).reshape(-1)
-        dx[_IT] = tau
+        dx[L.th] = self.G @ (Y2.T @ r + icl)
+        dx[L.iy] = self.reg.blocks_y4(v).reshape(-1)
+        dx[L.it] = tau
         return dx
 
     def step(self, t: float, x: np.ndarray, h: float) -> np.ndarray:
@@ -108,7 +115,8 @@ class _ContinuousLoop:
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if self.split_icl:  # (Γ⁻¹ + h k_icl S) θ̂⁺ = Γ⁻¹ θ̂ + h k_icl b
             A = self._Ginv + h * self.k_icl * self.S
-            x[_TH] = np.linalg.solve(A, self._Ginv @ x[_TH] + h * self.k_icl * self.b)
+            th = self.L.th
+            x[th] = np.linalg.solve(A, self._Ginv @ x[th] + h * self.k_icl * self.b)
         return x
 
     def refresh_stack(self) -> None:
@@ -121,10 +129,11 @@ def simulate_continuous(
     trajectory: CosineTrajectory,
     gains: Gains | None = None,
     *,
+    parameterization: Parameterization | None = None,
     duration: float = 20.0,
     rate: float = 1000.0,
-    q0: np.ndarray,
-    dq0: np.ndarray,
+    q0: np.ndarray | None = None,
+    dq0: np.ndarray | None = None,
     theta_hat0: np.ndarray | None = None,
     lambda_every: int = 10,
     progress: Callable[[int], None] | None = None,
@@ -134,27 +143,32 @@ def simulate_continuous(
     Args:
         robot: The plant (and the controller's regressors).
         trajectory: Desired trajectory.
-        gains: Gains and stack policy (paper Table 1 by default).
+        gains: Gains and stack policy (the robot's defaults).
+        parameterization: θ's columns (the robot's default).
         duration: Simulated time [s].
         rate: The stack's data rate and the integrator's step 1/rate [Hz].
-        q0, dq0: Initial angles [rad] and rates [rad/s].
+        q0, dq0: Initial coordinates and rates (the sampled run's defaults).
         theta_hat0: θ̂(0) (zeros by default).
         lambda_every: Record λ_min every this many samples.
         progress: Called with the number of samples done, every 1 % of the run.
     """
-    gains = gains or Gains()
+    from .simulation import _initial_state
+
+    reg = Regressor(robot, parameterization)
+    gains = gains or default_gains(reg, rate)
     h = 1.0 / float(rate)
     n_win = window_samples(gains.window, h)
     n = round(duration * rate) + 1
     if n <= n_win + 1:
         raise ValueError(f"duration = {duration!r} s must exceed the window Δt = {gains.window} s")
-    stack = HistoryStack(gains.policy, h)
-    loop = _ContinuousLoop(robot, trajectory, gains, stack)
-    x = np.zeros(N_STATE)
-    x[_Q], x[_V] = q0, dq0
+    stack = HistoryStack(gains.policy, h, reg.n, reg.p)
+    loop = _ContinuousLoop(reg, trajectory, gains, stack)
+    L = loop.L
+    x = np.zeros(L.size)
+    x[L.q], x[L.v] = _initial_state(robot, trajectory, q0, dq0)
     if theta_hat0 is not None:
-        x[_TH] = theta_hat0
-    rec = _Recorder(n, n_win, h)
+        x[L.th] = theta_hat0
+    rec = _Recorder(n, n_win, h, L)
     start = time.perf_counter()
     every = max(1, n // 100)
     for k in range(n):
@@ -163,81 +177,72 @@ def simulate_continuous(
         _offer(k, t, rec, loop, n_win, gains)
         if k % lambda_every == 0:
             rec.lam.append((t, stack.lambda_min()))
+        if k % max(1, round(STACK_PERIOD_S / h)) == 0:
+            rec.tS.append(t)
+            rec.SS.append(stack.S)
         if k == n - 1:
             break
         x = loop.step(t, x, h)
-        if not (np.all(np.isfinite(x)) and np.abs(x[_V]).max() < MAX_RATE):
+        if not (np.all(np.isfinite(x)) and np.abs(x[L.v]).max() < MAX_RATE):
             raise SimulationDivergedError(
                 f"the continuous closed loop diverged at t = {t + h:.4f} s (q = "
-                f"{x[_Q].tolist()} rad, q̇ = {x[_V].tolist()} rad/s); lower the gains",
+                f"{x[L.q].tolist()}, q̇ = {x[L.v].tolist()}); lower the gains",
                 t + h,
-                x[_Q],
-                x[_V],
-                x[_TH],
+                x[L.q],
+                x[L.v],
+                x[L.th],
             )
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
-    return rec.result(robot, gains, float(rate), stack, time.perf_counter() - start)
+    return rec.result(reg, gains, float(rate), stack, time.perf_counter() - start)
 
 
 class _Recorder:
     """The samples of a continuous run, and the ring of window starts."""
 
-    def __init__(self, n: int, n_win: int, h: float) -> None:
-        self.h = h
+    def __init__(self, n: int, n_win: int, h: float, L: _Layout) -> None:
+        self.h, self.L = h, L
         self.t = np.arange(n) * h
-        self.arr = {k: np.zeros((n, 2)) for k in ("q", "dq", "qd", "dqd", "tau", "tau_meas")}
-        self.theta = np.zeros((n, N_THETA))
-        self.P = np.zeros((n_win + 1, 2, N_THETA))  # momentum regressors at the last samples
-        self.IY = np.zeros((n_win + 1, 2 * N_THETA))
-        self.IT = np.zeros((n_win + 1, 2))
+        self.arr = {k: np.zeros((n, L.n)) for k in ("q", "dq", "qd", "dqd", "tau", "tau_meas")}
+        self.theta = np.zeros((n, L.p))
+        self.P = np.zeros((n_win + 1, L.n, L.p))  # momentum regressors at the last samples
+        self.IY = np.zeros((n_win + 1, L.n * L.p))
+        self.IT = np.zeros((n_win + 1, L.n))
         self.lam: list[tuple[float, float]] = []
-        self._it_prev = np.zeros(2)
+        self.tS: list[float] = []
+        self.SS: list[np.ndarray] = []
+        self._it_prev = np.zeros(L.n)
 
     def sample(self, k: int, t: float, x: np.ndarray, loop: _ContinuousLoop) -> None:
-        q, v = x[_Q], x[_V]
+        L = self.L
+        q, v = x[L.q], x[L.v]
         qd, dqd, _ = loop.traj(t)
-        basis = loop.reg.basis(q)
-        tau, _, _ = loop.control(t, x, basis)
+        loop.reg.polar(q)
+        tau, _, _ = loop.control(t, x)
         a = self.arr
         a["q"][k], a["dq"][k], a["qd"][k], a["dqd"][k], a["tau"][k] = q, v, qd, dqd, tau
-        a["tau_meas"][k] = (x[_IT] - self._it_prev) / self.h if k else 0.0
-        self._it_prev = x[_IT].copy()
-        self.theta[k] = x[_TH]
+        a["tau_meas"][k] = (x[L.it] - self._it_prev) / self.h if k else 0.0
+        self._it_prev = x[L.it].copy()
+        self.theta[k] = x[L.th]
         j = k % self.P.shape[0]
-        self.P[j] = basis.momentum(v)
-        self.IY[j], self.IT[j] = x[_IY], x[_IT]
+        self.P[j] = loop.reg.blocks_rows(v, np.zeros(L.n), np.zeros(L.n), v, full=False)
+        self.IY[j], self.IT[j] = x[L.iy], x[L.it]
 
     def result(
-        self, robot: RobotModel, gains: Gains, rate: float, stack: HistoryStack, wall: float
+        self, reg: Regressor, gains: Gains, rate: float, stack: HistoryStack, wall: float
     ) -> SimulationResult:
         a = self.arr
         lam = np.array(self.lam) if self.lam else np.zeros((0, 2))
         return SimulationResult(
-            t=self.t,
-            q=a["q"],
-            dq=a["dq"],
-            q_meas=a["q"].copy(),
-            dq_meas=a["dq"].copy(),
-            qd=a["qd"],
-            dqd=a["dqd"],
-            e=a["qd"] - a["q"],
-            tau_cmd=a["tau"],
-            tau=a["tau"].copy(),
-            tau_meas=a["tau_meas"],
-            theta_hat=self.theta,
-            theta=np.asarray(robot.theta, dtype=float),
-            t_lambda=lam[:, 0],
-            lambda_min=lam[:, 1],
+            t=self.t, q=a["q"], dq=a["dq"], q_meas=a["q"].copy(), dq_meas=a["dq"].copy(),
+            qd=a["qd"], dqd=a["dqd"], e=a["qd"] - a["q"], tau_cmd=a["tau"], tau=a["tau"].copy(),
+            tau_meas=a["tau_meas"], theta_hat=self.theta, theta=reg.param.theta_of(reg.robot),
+            t_lambda=lam[:, 0], lambda_min=lam[:, 1], t_stack=np.array(self.tS),
+            S_hist=np.array(self.SS).reshape(-1, self.L.p, self.L.p),
             excitation_time=stack.excitation_time,
-            stack_points=stack.points,
-            S=stack.S,
-            b=stack.b,
-            robot=robot,
-            gains=gains,
-            rate=rate,
-            wall_s=wall,
-        )
+            stack_points=stack.points, S=stack.S, b=stack.b, robot=reg.robot, param=reg.param,
+            gains=gains, rate=rate, wall_s=wall,
+        )  # fmt: skip
 
 
 def _offer(
@@ -248,7 +253,7 @@ def _offer(
         return
     m = rec.P.shape[0]
     j, j0 = k % m, (k - n_win) % m
-    calY = rec.P[j] - rec.P[j0] + (rec.IY[j] - rec.IY[j0]).reshape(2, N_THETA)
+    calY = rec.P[j] - rec.P[j0] + (rec.IY[j] - rec.IY[j0]).reshape(rec.L.n, rec.L.p)
     calT = rec.IT[j] - rec.IT[j0]
     rows: np.ndarray | None = None
     if gains.policy.skips_reversals:

@@ -1,7 +1,9 @@
-"""Figures of merit of a simulation result, and its files (summary.json, timeseries.csv).
+"""Figures of merit of a simulation result, per payload link.
 
-The mass-error metrics follow the paper's §V: RMS of m̂_reg − m_reg over t ∈ [7 s, end],
-and the times after which the error stays below 1 % and 0.1 % of m_reg.
+The mass-error metrics follow the paper's §V: RMS of m̂ − m over t ∈ [7 s, end], and the
+times after which the error stays below 1 % and 0.1 % of the true mass. The mass history
+m̂(t) is causal: the online tracker's readings when the run has one, else θ̂(t) projected onto
+the physical θ in the metric of the history stack seen so far (its 10 Hz snapshots).
 """
 
 from __future__ import annotations
@@ -13,11 +15,15 @@ from typing import Any
 import numpy as np
 
 from ..control.icl import StackData
-from ..estimation import payload
-from ..params import I_G2, I_P2, THETA_NAMES, theta_to_dict
+from ..dynamics.regressor import Regressor
+from ..estimation.estimators import DEFAULT_ESTIMATOR, estimate_all, physical_series
+from ..estimation.payload_model import PayloadModel
+from ..estimation.physical import physical_masses
+from ..params import I_G2, I_P2
 from .simulation import SimulationResult
 
 __all__ = [
+    "RMS_FROM_S",
     "RunSummary",
     "eq17_rms_after",
     "final_stack",
@@ -28,6 +34,7 @@ __all__ = [
 
 RMS_FROM_S = 7.0
 """Start of the paper's RMS window [s] (§V: "the root mean square error after 7 seconds")."""
+CHANGED = "the payload changed during the run: the whole run has no one mass (see the tracker)"
 
 
 def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float | None:
@@ -40,58 +47,131 @@ def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float | None:
     return float(t[0]) if idx.size == 0 else float(t[idx[-1] + 1])
 
 
-def mass_history(result: SimulationResult, estimator: str | None = None) -> np.ndarray:
-    """m̂_reg(t) [kg] of an estimator (default: :data:`payload.DEFAULT_ESTIMATOR`) along
-    θ̂(t); NaN where not identifiable.
-
-    Causal: each instant uses θ̂(t) only (the ``physical`` estimators project θ̂(t) in the
-    identity metric, not in the final stack's, which would use data from the future). A run
-    with the online tracker gives the tracker's readings (the default estimator, online)."""
-    if estimator is None and result.m_reg_hat_online is not None:
-        return result.m_reg_hat_online
-    name = estimator or payload.DEFAULT_ESTIMATOR
-    return np.asarray(payload.series(name, result.theta_hat, result.robot.constants), dtype=float)
+def payload_model(result: SimulationResult) -> PayloadModel:
+    """The payload model of the run's robot in its controller's parameterization."""
+    return PayloadModel(Regressor(result.robot, result.param))
 
 
-def true_mass(result: SimulationResult) -> np.ndarray:
-    """The plant's regolith mass at each sample [kg] (constant unless a schedule was run)."""
-    if result.m_reg_true is not None:
-        return result.m_reg_true
-    return np.full(result.t.size, result.robot.m_reg)
+def mass_history(result: SimulationResult, model: PayloadModel | None = None) -> np.ndarray:
+    """m̂(t) of every payload link [kg], (n, P), causal (module doc); NaN where not
+    identifiable."""
+    if result.m_hat_online is not None:
+        return result.m_hat_online
+    model = model or payload_model(result)
+    out = np.full((result.t.size, len(model.links)), np.nan)
+    idx = np.searchsorted(result.t_stack, result.t, side="right") - 1
+    for j in range(result.t_stack.size):
+        rows = idx == j
+        if rows.any() and np.any(result.S_hist[j]):
+            out[rows] = physical_series(model, result.theta_hat[rows], result.S_hist[j])
+    return out
+
+
+def eq17_rms_after(result: SimulationResult, t_from: float = RMS_FROM_S) -> float | None:
+    """The paper's figure of merit [g]: RMS over t >= t_from of eq. (17) as written,
+    m̂_reg = Ĝ2² / (p̂2 g²) − m_ex, along θ̂(t) (no guard: near p̂2 = 0 it is what the paper's
+    Fig. 7 would show); ``None`` if not finite or the run is not in the paper's θ."""
+    paper = result.robot.paper
+    if result.param.kind != "paper" or paper is None:
+        return None
+    c = paper.constants
+    th = result.theta_hat[result.t >= t_from]
+    if not th.size:
+        return None
+    m_true = result.masses_true()[result.t >= t_from, 0] if result.robot.payloads else 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = th[:, I_G2] ** 2 / (th[:, I_P2] * c.g**2) - c.m_ex
+        rms = float(np.sqrt(np.mean((m - m_true) ** 2))) * 1000.0
+    return rms if math.isfinite(rms) else None
+
+
+def final_stack(result: SimulationResult) -> StackData:
+    """The run's history stack for the final estimates: rebuilt from the measured log with
+    torque-offset and drift columns (so ``physical`` can absorb a torque-sensor bias and
+    drift, see :mod:`rassor_pin.estimation.windows`), or the controller's own stack if the run
+    is too short for that."""
+    from ..estimation.windows import rebuild_stack
+
+    velocity = "auto" if result.rate_sensed else "integrated"
+    try:
+        return rebuild_stack(result, offsets=True, drift=True, velocity=velocity)
+    except (ValueError, np.linalg.LinAlgError):
+        return StackData(np.array(result.S), np.array(result.b), int(result.stack_points))
+
+
+def _g(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else x
+
+
+def _link_figures(result: SimulationResult, k: int, m_hat: np.ndarray, final: Any) -> dict[str, Any]:
+    """One payload link's figures (masses in kg, errors in g)."""
+    t = result.t
+    m_true_t = result.masses_true()[:, k]
+    m_true = float(m_true_t[-1])
+    err_g = (m_hat[:, k] - m_true_t) * 1000.0
+    after = t >= RMS_FROM_S
+    rms = _g(float(np.sqrt(np.mean(err_g[after] ** 2)))) if after.any() else None
+    bound = max(abs(m_true), 1e-9)
+    kg = final.kg if final.identifiable and math.isfinite(final.kg) else None
+    return {
+        "mass_true_kg": m_true,
+        "mass_hat_kg": kg,
+        "mass_std_kg": _g(final.std_kg) if kg is not None else None,
+        "identifiable": kg is not None,
+        "reason": final.reason,
+        "estimator": "online tracker" if result.tracker is not None else DEFAULT_ESTIMATOR,
+        "rms_after_7s_g": rms,
+        "error_final_g": None if kg is None else abs(kg - m_true) * 1000.0,
+        "time_to_1pct_s": settle_time(t, m_hat[:, k] - m_true_t, 0.01 * bound),
+        "time_to_0p1pct_s": settle_time(t, m_hat[:, k] - m_true_t, 0.001 * bound),
+    }
+
+
+def _changed(result: SimulationResult) -> bool:
+    return bool(result.m_true is not None and np.ptp(result.m_true, axis=0).max() > 0) or (
+        result.excavating is not None and bool(result.excavating.any())
+    )
 
 
 @dataclass(frozen=True)
 class RunSummary:
-    """The figures of one run (SI units; masses in kg, errors in g)."""
+    """The figures of one run (SI units; masses in kg, errors in g).
 
-    m_reg_true_kg: float
-    m_reg_hat_final_kg: float | None
-    default_estimator: str
-    mass_rms_after_7s_g: float | None
+    ``payloads`` holds every payload link's figures; a robot with one payload link also has
+    them at the top level under the paper route's names (``m_reg_true_kg``, …).
+    """
+
+    payloads: dict[str, dict[str, Any]]
+    estimators: dict[str, dict[str, Any]]
     eq17_rms_after_7s_g: float | None
-    mass_abs_error_final_g: float | None
     lambda_min_final: float
     excitation_time_s: float | None
-    time_to_1pct_s: float | None
-    time_to_0p1pct_s: float | None
-    tracking_error_final_rad: float
-    tracking_error_max_after_7s_rad: float | None
-    tau_max_Nm: list[float]
+    tracking_error_final: float
+    tracking_error_max_after_7s: float | None
+    tau_max: list[float]
     theta_true: dict[str, float]
     theta_hat_final: dict[str, float]
-    estimators: dict[str, dict[str, Any]]
+    parameterization: str
     duration_s: float
     rate_Hz: float
     policy: str
     stack_points: int
     wall_s: float
+    compile_s: float
     real_time_factor: float
     urdf: str | None
+    joints: list[str]
+    payload_links: list[str]
     gravity_m_s2: float
-    q_offset_rad: list[float]
-    online: dict[str, Any] | None = None
+    q_offset: list[float]
+    online: dict[str, dict[str, Any]] | None = None
     trips: list[dict[str, Any]] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def headline(self) -> dict[str, Any] | None:
+        """The one payload link's figures (``None`` unless the robot has exactly one)."""
+        return next(iter(self.payloads.values())) if len(self.payloads) == 1 else None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict (non-finite → None)."""
@@ -101,135 +181,70 @@ class RunSummary:
                 out.update(value)
             elif value is None and key in ("online", "trips"):
                 continue
-            elif isinstance(value, float) and not math.isfinite(value):
-                out[key] = None
             else:
-                out[key] = value
+                out[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+        h = self.headline
+        if h is not None:
+            out.update(
+                m_reg_true_kg=h["mass_true_kg"], m_reg_hat_final_kg=h["mass_hat_kg"],
+                m_reg_std_kg=h["mass_std_kg"], default_estimator=h["estimator"],
+                mass_rms_after_7s_g=h["rms_after_7s_g"], mass_abs_error_final_g=h["error_final_g"],
+                time_to_1pct_s=h["time_to_1pct_s"], time_to_0p1pct_s=h["time_to_0p1pct_s"],
+            )  # fmt: skip
         return out
 
     def text(self) -> str:
-        """A human summary."""
+        """A human summary (see :mod:`rassor_pin.sim.summary_text`)."""
+        from .summary_text import summary_text
 
-        def g(x: float | None, unit: str = "", fmt: str = ".4g") -> str:
-            return "n/a" if x is None else f"{x:{fmt}}{unit}"
-
-        lines = [
-            f"simulated {self.duration_s:g} s at {self.rate_Hz:g} Hz in {self.wall_s:.2f} s wall "
-            f"(real-time factor {self.real_time_factor:.1f}×), policy {self.policy!r}",
-            f"regolith mass: true {self.m_reg_true_kg:.4g} kg, estimated "
-            f"{g(self.m_reg_hat_final_kg, ' kg', '.6f')} ({self.default_estimator})",
-            f"  RMS error after 7 s: {g(self.mass_rms_after_7s_g, ' g')} (eq. 17, the paper's "
-            f"estimate: {g(self.eq17_rms_after_7s_g, ' g')}); final error "
-            f"{g(self.mass_abs_error_final_g, ' g')}",
-            f"  error below 1 % from {g(self.time_to_1pct_s, ' s')}, below 0.1 % from "
-            f"{g(self.time_to_0p1pct_s, ' s')}",
-            f"excitation: λ_min = {self.lambda_min_final:.4g}, threshold reached at "
-            f"{g(self.excitation_time_s, ' s')}; {self.stack_points} stack points",
-            f"tracking error at the end: {self.tracking_error_final_rad:.3g} rad; "
-            f"peak |τ| = {self.tau_max_Nm[0]:.3g}, {self.tau_max_Nm[1]:.3g} N·m",
-            "estimators (final):",
-        ]
-        for name, est in self.estimators.items():
-            kg = est.get("kg")
-            std = est.get("std_kg")
-            lines.append(
-                f"  {name:18s} {g(kg, ' kg', '.6f'):>13s} ± {g(std, ' kg', '.2g'):>10s}"
-                f"{'' if est.get('identifiable') else '  (not identifiable)'}"
-            )
-        lines.append("θ̂ vs θ:")
-        for name in THETA_NAMES:
-            hat, true = self.theta_hat_final[name], self.theta_true[name]
-            lines.append(f"  {name:4s} {hat:+.8f}  (true {true:+.8f})")
-        return "\n".join(lines)
-
-
-def eq17_rms_after(result: SimulationResult, t_from: float = RMS_FROM_S) -> float | None:
-    """The paper's figure of merit [g]: RMS over t >= t_from of eq. (17) as written,
-    m̂_reg = Ĝ2² / (p̂2 g²) − m_ex, along θ̂(t) (no guard: near p̂2 = 0 it is what the paper's
-    Fig. 7 would show); ``None`` if not finite."""
-    c = result.robot.constants
-    th = result.theta_hat[result.t >= t_from]
-    if not th.size:
-        return None
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = th[:, I_G2] ** 2 / (th[:, I_P2] * c.g**2) - c.m_ex
-        rms = float(np.sqrt(np.mean((m - result.robot.m_reg) ** 2))) * 1000.0
-    return rms if math.isfinite(rms) else None
+        return summary_text(self)
 
 
 def summarize(result: SimulationResult) -> RunSummary:
     """Figures of merit of a run (see the module docstring)."""
     robot = result.robot
-    m_true_t = true_mass(result)
-    m_true = float(m_true_t[-1])
-    m_hat = mass_history(result)
-    err_g = (m_hat - m_true_t) * 1000.0
-    t = result.t
-    after = t >= RMS_FROM_S
-    rms = float(np.sqrt(np.mean(err_g[after] ** 2))) if after.any() else None
-    if rms is not None and not math.isfinite(rms):
-        rms = None
-    bound = max(abs(m_true), 1e-9)
-    found = payload.estimate_all(
-        result.theta_hat[-1], robot.constants, None, stack=final_stack(result)
-    )
-    estimates = {name: est.to_dict() for name, est in found.items()}
-    default = found[payload.DEFAULT_ESTIMATOR]
-    final_kg = default.kg if default.identifiable and math.isfinite(default.kg) else None
-    track: dict[str, Any] = {}
-    if result.tracker is not None:
-        reading = result.tracker.mass_estimate()
-        final_kg = reading.kg if reading.identifiable else None
-        track = {
-            "online": {
-                "kg": reading.kg,
-                "std_kg": reading.std_kg,
-                "identifiable": reading.identifiable,
-                "since_change_s": reading.since_change_s,
-                "changes_s": list(result.tracker.changes),
-            },
-            "trips": [trip.to_dict() for trip in result.tracker.trips()],
-        }
+    model = payload_model(result)
+    stack = final_stack(result)
+    m_hat = mass_history(result, model)
+    finals, online, trips = _finals(result, model, stack)
+    first = estimate_all(result.theta_hat[-1], model, stack=stack) if model.links else {}
+    if _changed(result):
+        first = {n: {"name": n, "identifiable": False, "reason": CHANGED} for n in first}
+    else:
+        first = {n: e.to_dict() for n, e in first.items()}
     e_norm = np.linalg.norm(result.e, axis=1)
+    after = result.t >= RMS_FROM_S
+    names = result.param.names
     return RunSummary(
-        m_reg_true_kg=float(m_true),
-        m_reg_hat_final_kg=final_kg,
-        default_estimator=payload.DEFAULT_ESTIMATOR,
-        mass_rms_after_7s_g=rms,
-        eq17_rms_after_7s_g=eq17_rms_after(result),
-        mass_abs_error_final_g=None if final_kg is None else abs(final_kg - m_true) * 1000.0,
+        payloads={link: _link_figures(result, k, m_hat, finals[link]) for k, link in enumerate(model.links)},
+        estimators=first, eq17_rms_after_7s_g=eq17_rms_after(result),
         lambda_min_final=float(result.lambda_min[-1]) if result.lambda_min.size else 0.0,
-        excitation_time_s=result.excitation_time,
-        time_to_1pct_s=settle_time(t, m_hat - m_true_t, 0.01 * bound),
-        time_to_0p1pct_s=settle_time(t, m_hat - m_true_t, 0.001 * bound),
-        tracking_error_final_rad=float(e_norm[-1]),
-        tracking_error_max_after_7s_rad=float(e_norm[after].max()) if after.any() else None,
-        tau_max_Nm=[float(x) for x in np.abs(result.tau).max(axis=0)],
-        theta_true=theta_to_dict(result.theta),
-        theta_hat_final=theta_to_dict(result.theta_hat[-1]),
-        estimators=estimates,
-        duration_s=result.duration,
-        rate_Hz=result.rate,
-        policy=result.gains.policy.name,
-        stack_points=result.stack_points,
-        wall_s=result.wall_s,
+        excitation_time_s=result.excitation_time, tracking_error_final=float(e_norm[-1]),
+        tracking_error_max_after_7s=float(e_norm[after].max()) if after.any() else None,
+        tau_max=[float(x) for x in np.abs(result.tau).max(axis=0)],
+        theta_true=dict(zip(names, map(float, result.theta_true[-1]), strict=True)),
+        theta_hat_final=dict(zip(names, map(float, result.theta_hat[-1]), strict=True)),
+        parameterization=result.param.kind, duration_s=result.duration, rate_Hz=result.rate,
+        policy=result.gains.policy.name, stack_points=result.stack_points, wall_s=result.wall_s,
+        compile_s=result.compile_s,
         real_time_factor=result.duration / result.wall_s if result.wall_s > 0 else math.inf,
-        urdf=str(robot.urdf_path) if robot.urdf_path else None,
-        gravity_m_s2=robot.gravity,
-        q_offset_rad=[float(x) for x in robot.q_offset],
-        **track,
-    )
+        urdf=str(robot.urdf_path) if robot.urdf_path else None, joints=list(robot.joint_names),
+        payload_links=list(robot.payload_links),
+        gravity_m_s2=robot.gravity, q_offset=[float(x) for x in robot.q_offset],
+        online=online, trips=trips,
+    )  # fmt: skip
 
 
-def final_stack(result: SimulationResult) -> StackData:
-    """The run's history stack for the final estimates: rebuilt from the measured log with
-    torque-offset and drift columns (so the ``physical`` estimator can absorb a torque-sensor
-    bias and drift, see :mod:`rassor_pin.estimation.restack`), or the controller's own stack
-    if the run is too short for that."""
-    from ..estimation.restack import rebuild_stack
-
-    velocity = "auto" if result.rate_sensed else "integrated"
-    try:
-        return rebuild_stack(result, offsets=True, drift=True, velocity=velocity)
-    except (ValueError, np.linalg.LinAlgError):
-        return StackData(np.array(result.S), np.array(result.b), int(result.stack_points))
+def _finals(result: SimulationResult, model: PayloadModel, stack: StackData) -> tuple[dict[str, Any], Any, Any]:
+    """Each link's final estimate (the tracker's when the run has one, else ``physical`` on
+    the rebuilt stack), the tracker's readings and its trips."""
+    if result.tracker is None:
+        return physical_masses(model, stack), None, None
+    tr = result.tracker
+    readings = {link: tr.mass_estimate(link) for link in model.links}
+    online = {
+        link: {"kg": r.kg, "std_kg": r.std_kg, "identifiable": r.identifiable,
+               "since_change_s": r.since_change_s, "changes_s": list(tr.changes[k])}  # fmt: skip
+        for k, (link, r) in enumerate(readings.items())
+    }
+    return readings, online, [trip.to_dict() for trip in tr.trips()]

@@ -10,8 +10,9 @@ controller's window) and the run's stack policy, and returns the augmented norma
 as a :class:`~rassor_pin.control.icl.StackData`. Its θ block equals the controller's S, b (same
 points, same weights; to rounding).
 
-The replay is vectorized (:class:`~rassor_pin.dynamics.regressor.RegressorBlocks`, the same
-blocks as :meth:`rassor_pin.dynamics.regressor.Regressor.basis`), the rest in numpy.
+The replay evaluates the regressors with
+:meth:`~rassor_pin.dynamics.regressor.Regressor.momentum_y4_batch` (the controller's momentum
+and Y4, sample by sample), the rest in numpy; any robot, any parameterization.
 
 **Logs without a rate sensor** (an encoder's quantized angles, q̇ differentiated) are replayed
 with a velocity-free formulation instead (:func:`weighted_window_data`): each window is
@@ -22,14 +23,14 @@ weighted by a Hann window w(σ) that vanishes at both ends and integrated by par
 so there is no boundary momentum M(q) q̇ at the window's ends, and the terms linear in q̇
 (−ẇ M(q) q̇ and F_v q̇) are Stieltjes sums Σ f(q̄_j) Δq_j over the measured position
 increments: no differentiation, no errors in variables (a quantization error e of q enters
-as −Σ Δf_j e_j, second order). Only the Coriolis term of the drum's row, p3 sin q2 (q̇1² +
-q̇1 q̇2), and the Coulomb signs need a rate: the zero-phase Savitzky–Golay rate of
-:mod:`rassor_pin.estimation.smoothing`. Its error is the plant's real high-frequency jitter
-(the controller's k r feeds the differentiated, quantized q̇ back into τ), which the smoother
-cannot see; its size is estimated from the torque (the high-pass part of ∫ M(q)⁻¹ τ dσ with
-the empty arm's M from the URDF), and a joint's row is dropped from a window when the smoothed
-|q̇| comes within :data:`DEADBAND_K` of that size of 0 anywhere in it (a dead band around the
-reversals, where the plant's Coulomb sign flips with the jitter).
+as −Σ Δf_j e_j, second order). Only the Coriolis terms (quadratic in q̇) and the Coulomb signs
+need a rate: the zero-phase Savitzky–Golay rate of :mod:`rassor_pin.estimation.smoothing`. Its
+error is the plant's real high-frequency jitter (the controller's k r feeds the
+differentiated, quantized q̇ back into τ), which the smoother cannot see; its size is
+estimated from the torque (the high-pass part of ∫ M(q)⁻¹ τ dσ with the URDF's M without the
+payloads), and a joint's row is dropped from a window when the smoothed |q̇| comes within
+:data:`DEADBAND_K` of that size of 0 anywhere in it (a dead band around the reversals, where
+the plant's Coulomb sign flips with the jitter).
 """
 
 from __future__ import annotations
@@ -42,21 +43,19 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..control.icl import StackData, StackPolicy, is_excited, window_batch
-from ..dynamics.regressor import RegressorBlocks, batch_regressors
-from ..model.loading import RobotModel
-from ..params import KnownConstants
+from ..dynamics.regressor import Regressor
+from ..model.robot import RobotModel
 from . import smoothing
 
 __all__ = [
-    "DRIFT_COLUMNS",
-    "OFFSET_COLUMNS",
     "VELOCITY_MODES",
     "LogSegment",
     "MeasuredRun",
-    "empty_arm_theta",
+    "drift_columns",
     "hann_kernels",
     "is_quantized",
     "log_stack",
+    "offset_columns",
     "rebuild_stack",
     "torque_jitter",
     "weighted_window_data",
@@ -84,7 +83,8 @@ class _StackGains(Protocol):
 
 class MeasuredRun(Protocol):
     """What a replay needs of a run: the robot, the ICL window and policy, and the measured
-    log (a :class:`~rassor_pin.sim.simulation.SimulationResult` is one)."""
+    log (a :class:`~rassor_pin.sim.simulation.SimulationResult` is one). ``param`` is the
+    parameterization of the controller's θ."""
 
     @property
     def robot(self) -> RobotModel: ...
@@ -102,32 +102,45 @@ class MeasuredRun(Protocol):
     def tau_meas(self) -> np.ndarray: ...
 
 
-OFFSET_COLUMNS = ("tau_offset1_Nm", "tau_offset2_Nm")
-"""Names of the torque-offset nuisance columns [N·m]."""
-DRIFT_COLUMNS = ("tau_drift1_Nm_per_s", "tau_drift2_Nm_per_s")
-"""Names of the torque-drift nuisance columns [N·m/s]."""
+def offset_columns(n: int) -> tuple[str, ...]:
+    """Names of the torque-offset nuisance columns of n joints [N·m]."""
+    return tuple(f"tau_offset{i + 1}_Nm" for i in range(n))
 
 
-def window_data(result: MeasuredRun) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def drift_columns(n: int) -> tuple[str, ...]:
+    """Names of the torque-drift nuisance columns of n joints [N·m/s]."""
+    return tuple(f"tau_drift{i + 1}_Nm_per_s" for i in range(n))
+
+
+def _regressor(run: Any) -> Regressor:
+    """The run's regressor in its controller's parameterization."""
+    reg = getattr(run, "regressor", None)
+    if isinstance(reg, Regressor):
+        return reg
+    return Regressor(run.robot, getattr(run, "param", None))
+
+
+def window_data(
+    result: MeasuredRun, regressor: Regressor | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every ICL data point (𝒴_k, 𝒯_k) of a run's measured log, as the controller formed it.
 
     Returns:
-        (k, calY, calT, reversals): sample indices (m,), 𝒴 (m, 2, 9), 𝒯 (m, 2) [N·m·s] and,
-        per joint, the number of intervals in each window with a velocity sign change (m, 2),
+        (k, calY, calT, reversals): sample indices (m,), 𝒴 (m, N, p), 𝒯 (m, N) [N·m·s] and,
+        per joint, the number of periods in each window with a velocity sign change (m, N),
         for every sample k > n_window (t_k > Δt, eq. 19; before any policy selection).
     """
+    reg = regressor or _regressor(result)
     h = 1.0 / float(result.rate)
     nw = round(result.gains.window / h)
     q = np.asarray(result.q_meas, dtype=float)
     v = np.asarray(result.dq_meas, dtype=float)
     tau = np.asarray(result.tau_meas, dtype=float).copy()
     tau[0] = 0.0
-    n = q.shape[0]
-    inertial, gravity = RegressorBlocks(result.robot)(q)
-    P, Y4 = batch_regressors(inertial, gravity, v)
-    ks = np.arange(nw + 1, n)
+    P, Y4 = reg.momentum_y4_batch(q, v)
+    ks = np.arange(nw + 1, q.shape[0])
     # τ_meas[j] is the torque measured over [t_{j−1}, t_j]: the interval torques are τ_meas[1:]
-    calY, calT, rev = window_batch(P, Y4, v, tau[1:], nw, h)
+    calY, calT, rev = window_batch(P, Y4, v, tau[1:], nw, h, coulomb_columns=reg.param.coulomb_columns)
     return ks, calY, calT, rev
 
 
@@ -138,6 +151,7 @@ def rebuild_stack(
     drift: bool = False,
     velocity: str = "auto",
     online: bool = False,
+    regressor: Regressor | None = None,
 ) -> StackData:
     """The history stack of a run, rebuilt from its measured log, with nuisance columns.
 
@@ -151,9 +165,10 @@ def rebuild_stack(
         online: Velocity-free formulation only: leave out the windows whose smoothed state
             needs samples after the end of the log (what an online estimator with the lag of
             :class:`~rassor_pin.estimation.smoothing.FixedLagSmoother` has at that time).
+        regressor: The regressor to replay with (default: the run's parameterization).
 
     Returns:
-        S, b over 9 + k columns; ``extra`` names the k nuisance columns.
+        S, b over p + k columns; ``extra`` names the k nuisance columns.
 
     Raises:
         ValueError: an unknown ``velocity``, or ``"measured"`` without rates.
@@ -168,12 +183,13 @@ def rebuild_stack(
     )
     policy = result.gains.policy
     h = 1.0 / float(result.rate)
+    reg = regressor or _regressor(result)
     if integrated:
-        ks, calY, calT, rows, wsum, tint = weighted_window_data(result, online=online)
+        ks, calY, calT, rows, wsum, tint = weighted_window_data(result, online=online, regressor=reg)
     else:
         nw = round(result.gains.window / h)
-        ks, calY, calT, rev = window_data(result)
-        rows = np.ones((ks.size, 2), dtype=bool)
+        ks, calY, calT, rev = window_data(result, reg)
+        rows = np.ones((ks.size, reg.n), dtype=bool)
         if policy.skips_reversals:
             rows = rev == 0
         wsum = np.full(ks.size, nw * h)
@@ -210,12 +226,13 @@ def _stack(
     """S, b of the kept windows with the offset (∫ w dσ) and drift (∫ w σ dσ) columns."""
     extra: tuple[str, ...] = ()
     cols = [calY]
+    n = calY.shape[1]
     if offsets:
-        extra += OFFSET_COLUMNS
-        cols.append(np.eye(2)[None] * wsum[:, None, None] * rows[:, :, None])
+        extra += offset_columns(n)
+        cols.append(np.eye(n)[None] * wsum[:, None, None] * rows[:, :, None])
     if drift:
-        extra += DRIFT_COLUMNS
-        cols.append(np.eye(2)[None] * tint[:, None, None] * rows[:, :, None])
+        extra += drift_columns(n)
+        cols.append(np.eye(n)[None] * tint[:, None, None] * rows[:, :, None])
     Ya = np.concatenate(cols, axis=2)
     S = weight * np.einsum("pri,prj->ij", Ya, Ya)
     b = weight * np.einsum("pri,pr->i", Ya, calT)
@@ -238,42 +255,34 @@ def is_quantized(q: np.ndarray) -> bool:
     return bool(np.any(d > 0))
 
 
-def empty_arm_theta(constants: KnownConstants) -> np.ndarray:
-    """θ of the arm with the empty drum (no regolith, no friction), from the URDF's known
-    constants: the model the rate-jitter estimate uses."""
-    from .payload import physical_map
+def _empty_mass_matrices(robot: RobotModel, q: np.ndarray) -> np.ndarray:
+    """M(q) of the robot without its payloads, for many q, (n, N, N)."""
+    empty = robot.with_payload_masses({name: 0.0 for name in robot.payload_links})
+    import pinocchio as pin
 
-    A, c0 = physical_map(constants)
-    c = constants
-    phi = np.array([c.m_ex, c.drum_first_moment, c.drum_inertia, 0.0, 0.0, 0.0, 0.0])
-    return A @ phi + c0
-
-
-def inertia_matrices(theta: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """M(q) of eq. (2) for many drum angles q2 [rad], shape (n, 2, 2)."""
-    p1, p2, p3 = float(theta[0]), float(theta[1]), float(theta[2])
-    c = np.cos(np.asarray(q2, dtype=float))
-    M = np.empty((c.size, 2, 2))
-    M[:, 0, 0] = p1 + 2.0 * p3 * c
-    M[:, 0, 1] = M[:, 1, 0] = p2 + p3 * c
-    M[:, 1, 1] = p2
+    data = empty.model.createData()
+    configs = empty.configs(q)
+    M = np.empty((q.shape[0], robot.nv, robot.nv))
+    for k in range(q.shape[0]):
+        Mk = pin.crba(empty.model, data, configs[k])
+        M[k] = np.triu(Mk) + np.triu(Mk, 1).T
     return M
 
 
 def torque_jitter(
-    theta: np.ndarray, q: np.ndarray, tau_interval: np.ndarray, h: float, half: int
+    robot: RobotModel, q: np.ndarray, tau_interval: np.ndarray, h: float, half: int
 ) -> np.ndarray:
     """The rate the applied torque drives faster than a Savitzky–Golay smoother over 2·half + 1
-    samples follows: the high-pass part of ∫ M(q)⁻¹ τ dσ, shape (n, 2) [rad/s].
+    samples follows: the high-pass part of ∫ M(q)⁻¹ τ dσ, shape (n, N) [rad/s].
 
     At those frequencies the arm is inertia-dominated, so this is the plant's jitter about
-    the smoothed rate (to the error of M(θ) and of the neglected slow terms).
+    the smoothed rate (to the error of M without the payloads and of the neglected slow terms).
     """
     from scipy.signal import savgol_filter
 
-    M = inertia_matrices(theta, q[:-1, 1])
+    M = _empty_mass_matrices(robot, q[:-1])
     acc = np.linalg.solve(M, np.asarray(tau_interval, dtype=float)[:, :, None])[:, :, 0]
-    I0 = np.concatenate([np.zeros((1, 2)), np.cumsum(acc * h, axis=0)])
+    I0 = np.concatenate([np.zeros((1, q.shape[1])), np.cumsum(acc * h, axis=0)])
     m = min(2 * half + 1, I0.shape[0] - (1 - I0.shape[0] % 2))
     return I0 - savgol_filter(I0, m, smoothing.DEFAULT_ORDER, axis=0, mode="interp")
 
@@ -303,13 +312,15 @@ def weighted_window_data(
     window_s: float = HANN_WINDOW_S,
     lag_s: float = smoothing.DEFAULT_LAG_S,
     online: bool = False,
+    regressor: Regressor | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The velocity-free ICL data of a log (see the module doc).
 
     Returns:
-        (k, calY, calT, rows, wsum, tint): window-end samples (m,), 𝒴 (m, 2, 9), 𝒯 = ∫ w τ
-        (m, 2), the rows outside the dead band (m, 2), ∫ w dσ (m,) and ∫ w σ dσ (m,).
+        (k, calY, calT, rows, wsum, tint): window-end samples (m,), 𝒴 (m, N, p), 𝒯 = ∫ w τ
+        (m, N), the rows outside the dead band (m, N), ∫ w dσ (m,) and ∫ w σ dσ (m,).
     """
+    reg = regressor or _regressor(result)
     h = 1.0 / float(result.rate)
     n = max(4, round(window_s / h))
     q = np.asarray(result.q_meas, dtype=float)
@@ -318,16 +329,16 @@ def weighted_window_data(
     _, v, _ = smoothing.smooth_log(t, q, lag_s=lag_s)
     half = max(round(lag_s / h), 2)
     qb, dq, vb = 0.5 * (q[:-1] + q[1:]), np.diff(q, axis=0), 0.5 * (v[:-1] + v[1:])
-    inertial, gravity = RegressorBlocks(result.robot)(qb)
-    Pm, _ = batch_regressors(inertial, gravity, dq)  # M(q̄) Δq
-    _, R = batch_regressors(inertial, gravity, vb)  # Coriolis and gravity; then F_v, F_s
-    R[:, 0, 5], R[:, 1, 6] = dq[:, 0] / h, dq[:, 1] / h
-    R[:, 0, 7], R[:, 1, 8] = np.sign(vb[:, 0]), np.sign(vb[:, 1])
+    Pm, R = reg.momentum_y4_batch(qb, vb, u=dq)  # M(q̄) Δq; Coriolis and gravity at v̄
+    N, r = reg.n, reg.r
+    idx = np.arange(N)
+    R[:, idx, r + idx] = dq / h  # F_v: the increments, not the smoothed rate
+    R[:, idx, r + N + idx] = np.sign(vb)
     W, D = hann_kernels(n, h)
     calY = _correlate(R, W) - _correlate(Pm, D / h)
     calT = _correlate(tau, W)
     ks = np.arange(n, q.shape[0])
-    jit = torque_jitter(empty_arm_theta(result.robot.constants), q, tau, h, half)
+    jit = torque_jitter(result.robot, q, tau, h, half)
     c2 = np.cumsum(jit**2, axis=0) / np.arange(1, jit.shape[0] + 1)[:, None]
     band = DEADBAND_K * np.sqrt(c2[np.minimum(ks + half, q.shape[0] - 1)])  # causal at lag L
     from numpy.lib.stride_tricks import sliding_window_view
@@ -369,10 +380,17 @@ class LogSegment:
     q_meas: np.ndarray
     tau_meas: np.ndarray
     dq_meas: np.ndarray | None = None
+    regressor: Regressor | None = None
 
 
 def log_stack(
-    log: Any, robot: RobotModel, gains: _StackGains, *, offsets: bool = True, drift: bool = False
+    log: Any,
+    robot: RobotModel,
+    gains: _StackGains,
+    *,
+    offsets: bool = True,
+    drift: bool = False,
+    regressor: Regressor | None = None,
 ) -> StackData:
     """The velocity-free stack (:func:`weighted_window_data`) of a recorded log, summed over
     its segments; the log's rate columns, if any, are not used.
@@ -383,11 +401,13 @@ def log_stack(
         robot: The robot's model.
         gains: The ICL window and stack policy (e.g. :class:`rassor_pin.control.gains.Gains`).
         offsets, drift: Nuisance columns, as :func:`rebuild_stack`.
+        regressor: The regressor (default: the robot's default parameterization).
 
     Raises:
         ValueError: no segment is longer than one window.
     """
     total: StackData | None = None
+    reg = regressor or Regressor(robot)
     n_min = round(HANN_WINDOW_S / float(log.dt)) + 2
     for a, b in log.segments:
         if b - a < n_min:
@@ -400,6 +420,7 @@ def log_stack(
             np.asarray(log.t[a:b], dtype=float),
             np.asarray(log.q[a:b], dtype=float),
             np.concatenate([np.zeros((1, tau.shape[1])), tau[:-1]]),  # over [t_{k−1}, t_k]
+            regressor=reg,
         )
         st = rebuild_stack(seg, offsets=offsets, drift=drift, velocity="integrated")
         if total is None:
