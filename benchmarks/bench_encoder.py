@@ -33,9 +33,9 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+from rassor_pin.estimation.restack import log_stack, rebuild_stack
 
 from rassor_pin.estimation import payload
-from rassor_pin.estimation.restack import log_stack, rebuild_stack
 from rassor_pin.sim.scenario import default_scenario, run_scenario
 from rassor_pin.sim.simulation import SensorModel
 
@@ -48,8 +48,9 @@ ROUTES = ("online", "offline log", "rassor-pin estimate")
 
 def run_seed(args: tuple[int, int, float]) -> dict[str, tuple[float, float]]:
     """(error [g], σ [g]) of every route for one encoder resolution and seed."""
-    from rassor_pin.estimation.log import estimate_log
     from rassor_pin.io.datalog import read_log, write_log
+
+    from rassor_pin.estimation.log import estimate_log
 
     counts, seed, duration = args
     sc = default_scenario()

@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from rassor_pin.io.datalog import read_log, write_log, write_log_arrays
 
 from rassor_pin.control.trajectory import paper_trajectory
 from rassor_pin.estimation.log import estimate_log
-from rassor_pin.io.datalog import read_log, write_log, write_log_arrays
 from rassor_pin.model.loading import load_model
 from rassor_pin.sim.simulation import SensorModel, simulate
 

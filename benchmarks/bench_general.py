@@ -18,14 +18,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-from rassor_pin.control.gains_scaling import default_gains
 from rassor_pin.control.general_controller import GeneralICLController
 from rassor_pin.design.general_excite import design_general
 from rassor_pin.dynamics.base_params import base_parameters, load_urdf
+from rassor_pin.sim.general import GeneralSensors, simulate_general
+
+from rassor_pin.control.gains_scaling import default_gains
 from rassor_pin.model.example_arm import arm_with_payload
 from rassor_pin.model.loading import urdf_path
-from rassor_pin.sim.general import GeneralSensors, simulate_general
 
 NOISE = GeneralSensors(q_noise_std=1e-4, dq_noise_std=1e-3, tau_noise_std=0.01)
 

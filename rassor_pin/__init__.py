@@ -16,8 +16,8 @@ __version__ = "0.1.0"
 # ``import rassor_pin`` (and ``rassor-pin --help``) does not load numba, the simulator or the
 # estimators until one of them is asked for.
 _LAZY: dict[str, str] = {
-    "Gains": ".control.gains",
     "ICLController": ".control.controller",
+    "Gains": ".control.gains",
     "HistoryStack": ".control.icl",
     "ICLEstimator": ".control.icl",
     "IntegralWindow": ".control.icl",
@@ -26,14 +26,22 @@ _LAZY: dict[str, str] = {
     "JointCosines": ".control.trajectory",
     "Trajectory": ".control.trajectory",
     "paper_trajectory": ".control.trajectory",
+    "DesignLimits": ".design.limits",
+    "design_limits": ".design.limits",
+    "DesignResult": ".design.pipeline",
+    "DesignSettings": ".design.pipeline",
+    "design_excitation": ".design.pipeline",
     "Parameterization": ".dynamics.parameterization",
+    "base_parameterization": ".dynamics.parameterization",
     "parameterization": ".dynamics.parameterization",
     "Regressor": ".dynamics.regressor",
     "DEFAULT_ESTIMATOR": ".estimation.estimators",
     "estimate_all": ".estimation.estimators",
-    "MassEstimate": ".estimation.physical",
+    "estimate_log": ".estimation.log",
     "MassTracker": ".estimation.online",
     "PayloadModel": ".estimation.payload_model",
+    "MassEstimate": ".estimation.physical",
+    "track_log": ".estimation.track",
     "AxisError": ".exceptions",
     "GravityPlaneError": ".exceptions",
     "JointStructureError": ".exceptions",
@@ -47,6 +55,9 @@ _LAZY: dict[str, str] = {
     "SimulationDivergedError": ".exceptions",
     "UrdfError": ".exceptions",
     "UrdfParseError": ".exceptions",
+    "RobotLog": ".io.log_format",
+    "read_log": ".io.log_reading",
+    "write_log": ".io.log_writing",
     "example_robot_urdf": ".model.files",
     "urdf_path": ".model.files",
     "EARTH_GRAVITY": ".model.loading",
@@ -59,6 +70,8 @@ _LAZY: dict[str, str] = {
     "THETA_UNITS": ".params",
     "theta_from_physical": ".params",
     "theta_to_dict": ".params",
+    "Excavation": ".sim.excavation",
+    "PayloadSchedule": ".sim.excavation",
     "Scenario": ".sim.scenario",
     "default_scenario": ".sim.scenario",
     "load_scenario": ".sim.scenario",
@@ -90,12 +103,16 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs
     from .control.gains import Gains
     from .control.icl import HistoryStack, ICLEstimator, IntegralWindow, StackPolicy
     from .control.trajectory import CosineTrajectory, JointCosines, Trajectory, paper_trajectory
-    from .dynamics.parameterization import Parameterization, parameterization
+    from .design.limits import DesignLimits, design_limits
+    from .design.pipeline import DesignResult, DesignSettings, design_excitation
+    from .dynamics.parameterization import Parameterization, base_parameterization, parameterization
     from .dynamics.regressor import Regressor
     from .estimation.estimators import DEFAULT_ESTIMATOR, estimate_all
+    from .estimation.log import estimate_log
     from .estimation.online import MassTracker
     from .estimation.payload_model import PayloadModel
     from .estimation.physical import MassEstimate
+    from .estimation.track import track_log
     from .exceptions import (
         AxisError,
         GravityPlaneError,
@@ -111,14 +128,86 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs
         UrdfError,
         UrdfParseError,
     )
+    from .io.log_format import RobotLog
+    from .io.log_reading import read_log
+    from .io.log_writing import write_log
     from .model.files import example_robot_urdf, urdf_path
     from .model.loading import EARTH_GRAVITY, LUNAR_GRAVITY, MARS_GRAVITY, load_model
     from .model.robot import RobotModel
     from .params import THETA_NAMES, THETA_UNITS, KnownConstants, theta_from_physical, theta_to_dict
+    from .sim.excavation import Excavation, PayloadSchedule
     from .sim.scenario import Scenario, default_scenario, load_scenario, run_scenario
     from .sim.sensors import ActuatorModel, SensorModel
     from .sim.simulation import SimulationResult, simulate
     from .sim.summary import RunSummary, summarize
 
 
-__all__ = sorted([*_LAZY, "__version__"])
+__all__ = [
+    "DEFAULT_ESTIMATOR",
+    "EARTH_GRAVITY",
+    "LUNAR_GRAVITY",
+    "MARS_GRAVITY",
+    "THETA_NAMES",
+    "THETA_UNITS",
+    "ActuatorModel",
+    "AxisError",
+    "CosineTrajectory",
+    "DesignLimits",
+    "DesignResult",
+    "DesignSettings",
+    "Excavation",
+    "Gains",
+    "GravityPlaneError",
+    "HistoryStack",
+    "ICLController",
+    "ICLEstimator",
+    "IntegralWindow",
+    "JointCosines",
+    "JointStructureError",
+    "KnownConstants",
+    "LogError",
+    "MassEstimate",
+    "MassTracker",
+    "MissingInertiaError",
+    "NonPhysicalParameterError",
+    "OffAxisMassError",
+    "OutputExistsError",
+    "Parameterization",
+    "PayloadModel",
+    "PayloadSchedule",
+    "RassorError",
+    "Regressor",
+    "RobotLog",
+    "RobotModel",
+    "RunSummary",
+    "Scenario",
+    "ScenarioError",
+    "SensorModel",
+    "SimulationDivergedError",
+    "SimulationResult",
+    "StackPolicy",
+    "Trajectory",
+    "UrdfError",
+    "UrdfParseError",
+    "__version__",
+    "base_parameterization",
+    "default_scenario",
+    "design_excitation",
+    "design_limits",
+    "estimate_all",
+    "estimate_log",
+    "example_robot_urdf",
+    "load_model",
+    "load_scenario",
+    "paper_trajectory",
+    "parameterization",
+    "read_log",
+    "run_scenario",
+    "simulate",
+    "summarize",
+    "theta_from_physical",
+    "theta_to_dict",
+    "track_log",
+    "urdf_path",
+    "write_log",
+]

@@ -1,10 +1,12 @@
 """The numba decorator of every kernel module, and a notice while kernels compile.
 
 Every ``_*_kernels.py`` module decorates with :data:`jit` (``njit(cache=True, nogil=True)``):
-the machine code is compiled on a kernel's first call and cached on disk next to its module
-(``__pycache__/*.nbi``, ``*.nbc``), so only the very first run on a machine (or after numba,
-the source or the CPU changes) pays the compilation (≈ 10 s for the closed loop); later
-processes load the cache in milliseconds.
+the machine code is compiled on a kernel's first call and cached on disk in the user's cache
+directory (:func:`cache_dir`: ``$RASSOR_PIN_CACHE_DIR``, else platformdirs' user cache dir, e.g.
+``~/.cache/rassor-pin/numba``), never inside the installed package (an installed copy left
+beside an editable one would otherwise shadow it). Only the first run on a machine (or after
+numba, the source or the CPU changes) pays the compilation; later processes load the cache in
+milliseconds. A cache directory that cannot be written means compiling in every process.
 
 numba keys a cached kernel on its own bytecode only, not on the kernels it calls from other
 modules (a stale ``control_step`` would keep an old ``combine_basis`` inlined, silently). So
@@ -31,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import importlib.machinery
 import importlib.util
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -40,9 +43,28 @@ from typing import Any
 
 from numba import njit
 from numba.core import event
-from numba.core.caching import FunctionCache
+from numba.core.caching import (
+    CompileResultCacheImpl,
+    FunctionCache,
+    _CacheLocator,
+    _SourceFileBackedLocatorMixin,
+)
 
-__all__ = ["compile_notice", "jit", "ready"]
+__all__ = ["cache_dir", "compile_notice", "jit", "jit_inline", "ready"]
+
+CACHE_DIR_ENV = "RASSOR_PIN_CACHE_DIR"
+"""Environment variable that overrides :func:`cache_dir`."""
+
+
+def cache_dir() -> Path:
+    """Where the compiled kernels are cached: ``$RASSOR_PIN_CACHE_DIR`` if set, else
+    ``<user cache dir>/rassor-pin/numba``."""
+    env = os.environ.get(CACHE_DIR_ENV)
+    if env:
+        return Path(env).expanduser()
+    from platformdirs import user_cache_dir
+
+    return Path(user_cache_dir("rassor-pin")) / "numba"
 
 
 def _sources_hash() -> str:
@@ -57,8 +79,27 @@ def _sources_hash() -> str:
 _SOURCES = _sources_hash()
 
 
+class _UserCacheLocator(_SourceFileBackedLocatorMixin, _CacheLocator):  # type: ignore[misc]
+    """numba's cache locator for a kernel: a folder per source folder under :func:`cache_dir`."""
+
+    def __init__(self, py_func: Any, py_file: str) -> None:
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = str(cache_dir() / self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+
+class _UserCacheImpl(CompileResultCacheImpl):  # type: ignore[misc]
+    _locator_classes = [_UserCacheLocator]  # noqa: RUF012 (numba's own attribute)
+
+
 class _PackageCache(FunctionCache):  # type: ignore[misc]
-    """numba's on-disk cache, keyed also on the source of every kernel module."""
+    """numba's on-disk cache under :func:`cache_dir`, keyed also on the source of every kernel
+    module."""
+
+    _impl_class = _UserCacheImpl
 
     def _index_key(self, sig: Any, codegen: Any) -> tuple[Any, ...]:
         return (*super()._index_key(sig, codegen), _SOURCES)
@@ -67,8 +108,17 @@ class _PackageCache(FunctionCache):  # type: ignore[misc]
 def jit(fn: Callable[..., Any]) -> Any:
     """``numba.njit(cache=True, nogil=True)``, with the cache key described above."""
     dispatcher = njit(nogil=True)(fn)
-    dispatcher._cache = _PackageCache(dispatcher.py_func)  # type: ignore[attr-defined]
+    try:
+        dispatcher._cache = _PackageCache(dispatcher.py_func)  # type: ignore[attr-defined]
+    except RuntimeError:  # no writable cache directory: compile in every process
+        pass
     return dispatcher
+
+
+def jit_inline(fn: Callable[..., Any]) -> Any:
+    """``numba.njit(inline="always")`` for a few-line helper (a view into a workspace): typed
+    inside each caller instead of compiled once per literal argument, which cuts compilation."""
+    return njit(nogil=True, inline="always")(fn)
 
 
 _DESC = "compiling numba kernels (one-off, cached)"

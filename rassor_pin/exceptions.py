@@ -32,6 +32,18 @@ class UrdfError(RassorError, ValueError):
         super().__init__(where + message)
 
 
+class PayloadLinkError(UrdfError):
+    """A payload link that the robot does not have, or that cannot hold a payload.
+
+    Attributes:
+        link: The link named.
+    """
+
+    def __init__(self, message: str, path: str | Path | None = None, link: str = "") -> None:
+        super().__init__(message, path)
+        self.link = link
+
+
 class UrdfParseError(UrdfError):
     """The file is missing, unreadable or not well-formed URDF/XML (e.g. truncated)."""
 

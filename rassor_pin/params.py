@@ -49,6 +49,23 @@ def column_unit(unit: str) -> str:
     return unit.replace("N*m", "Nm").replace("^", "").replace("*", "_").replace("/", "_")
 
 
+JOINT_UNITS = {"revolute": "rad", "continuous": "rad", "prismatic": "m"}
+"""Unit of a joint's coordinate, by joint type (a URDF's ``revolute``/``continuous`` joints
+turn, its ``prismatic`` joints slide)."""
+RATE_UNITS = {"rad": "rad/s", "m": "m/s"}
+"""Unit of a joint's rate, by the unit of its coordinate."""
+EFFORT_UNITS = {"rad": "N·m", "m": "N"}
+"""Unit of a joint's effort (torque or force), by the unit of its coordinate."""
+EFFORT_COLUMN_SUFFIX = {"rad": "Nm", "m": "N"}
+"""Suffix of a joint's effort column in logs and results (``tau1_Nm``, ``tau3_N``)."""
+
+
+def effort_column(j: int, unit: str) -> str:
+    """The effort column of joint index j (0-based) with coordinate unit ``unit``:
+    ``tau{j+1}_Nm`` or ``tau{j+1}_N``."""
+    return f"tau{j + 1}_{EFFORT_COLUMN_SUFFIX[unit]}"
+
+
 N_THETA = len(THETA_NAMES)
 """Entries of θ."""
 

@@ -14,7 +14,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # for `import urdf_fac
 
 import urdf_factory
 
-from rassor_pin.model.loading import RobotModel, load_model
+from rassor_pin.model.loading import load_model
+from rassor_pin.model.robot import RobotModel
 
 SEED = 12345
 N_STATES = 20

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rassor_pin.estimation.payload import eq17_series
+from rassor_pin.estimation.paper_estimators import eq17_series
 from rassor_pin.params import THETA_NAMES
 from rassor_pin.sim.simulation import SimulationResult
 

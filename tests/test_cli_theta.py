@@ -12,6 +12,7 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.cli import main
+from rassor_pin.model.loading import load_model
 from rassor_pin.params import THETA_NAMES
 
 RTOL_JSON = 1e-9
@@ -91,7 +92,7 @@ def test_theta_json_variant_file(capsys, write_urdf, inertia_robot):
     path = write_urdf(uf.inertia_variant(), "variant.urdf")
     obj, _ = run_json(capsys, ["theta", "--json", "--urdf", str(path)])
     assert obj["urdf"] == str(path)
-    for name, value in zip(THETA_NAMES, inertia_robot.theta, strict=True):
+    for name, value in zip(THETA_NAMES, inertia_robot.paper.theta, strict=True):
         assert obj["theta"][name] == pytest.approx(value, rel=RTOL_JSON), name
 
 
@@ -175,3 +176,36 @@ def test_subprocess_bad_urdf(tmp_path):
     assert proc.returncode == 2
     assert proc.stdout == ""
     assert "not well-formed XML" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("name", "fragment"),
+    [
+        ("rassor_full.urdf", "found 4 actuated joints"),
+        ("excavator_3dof.urdf", "found 3 actuated joints"),
+    ],
+)
+def test_other_structures_exit_2_pointing_to_base_params(capsys, name, fragment):
+    """Robots that load but are not of the paper's structure: the reason, on one line, and
+    where their parameters are."""
+    status = main(["theta", "--json", "--urdf", name, "--gravity", "9.81"])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == ""
+    assert err.startswith("rassor-pin theta: error: "), err
+    assert fragment in err and "rassor-pin base-params" in err and name in err, err
+    assert "Traceback" not in err and err.count("\n") == 1, err
+
+
+def test_bare_shipped_name_and_payload_link(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    obj, _ = run_json(capsys, ["theta", "--json", "--urdf", "rassor_drum.urdf"])
+    assert obj["urdf"] == str(uf.urdf_path("rassor_drum.urdf"))
+    drum = load_model(uf.urdf_path("rassor_drum.urdf"), with_geometry=False).paper.theta
+    for name, value in zip(THETA_NAMES, drum, strict=True):
+        assert obj["theta"][name] == pytest.approx(value, rel=RTOL_JSON), name
+    obj, _ = run_json(capsys, ["theta", "--json", "--payload-link", "regolith"])
+    assert obj["m_reg_kg"] == pytest.approx(3.0)
+    assert_table_1(obj["theta"])
+    status = main(["theta", "--payload-link", "drum"])
+    _, err = capsys.readouterr()
+    assert status == 2 and "'drum' is the child of a moving joint" in err

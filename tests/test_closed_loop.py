@@ -12,7 +12,8 @@ from rassor_pin.control.controller import Gains, ICLController
 from rassor_pin.control.icl import StackPolicy, mask_reversals
 from rassor_pin.control.trajectory import CosineTrajectory, paper_trajectory
 from rassor_pin.dynamics.regressor import Regressor
-from rassor_pin.estimation.payload import eq17, eq17_series
+from rassor_pin.estimation.paper_estimators import eq17, eq17_series
+from rassor_pin.estimation.payload_model import PayloadModel
 from rassor_pin.exceptions import SimulationDivergedError
 from rassor_pin.sim.simulation import simulate
 from rassor_pin.sim.summary import settle_time, summarize
@@ -53,19 +54,44 @@ def test_tracks_and_identifies_theta(paper_run):
 
 def test_mass_estimate_converges(paper_run, robot):
     s = summarize(paper_run)
-    assert s.m_reg_true_kg == pytest.approx(3.0)
-    assert s.mass_abs_error_final_g is not None, s
-    assert s.mass_abs_error_final_g <= ATOL_MASS_G, f"{s.mass_abs_error_final_g=}"
-    assert s.mass_rms_after_7s_g is not None, s
-    assert s.mass_rms_after_7s_g <= ATOL_MASS_G, f"{s.mass_rms_after_7s_g=}"
-    assert s.time_to_1pct_s is not None and s.time_to_1pct_s < 7.0, f"{s.time_to_1pct_s=}"
-    m = eq17_series(paper_run.theta_hat, robot.constants)
+    assert s.payload_links == ["regolith"] and s.headline is s.payloads["regolith"]
+    h = s.payloads["regolith"]
+    assert h["mass_true_kg"] == pytest.approx(3.0)
+    assert h["error_final_g"] is not None, s
+    assert h["error_final_g"] <= ATOL_MASS_G, f"{h['error_final_g']=}"
+    assert h["rms_after_7s_g"] is not None, s
+    assert h["rms_after_7s_g"] <= ATOL_MASS_G, f"{h['rms_after_7s_g']=}"
+    assert h["time_to_1pct_s"] is not None and h["time_to_1pct_s"] < 7.0, f"{h=}"
+    # the one-payload robot keeps the paper route's top-level names
+    d = s.to_dict()
+    assert d["m_reg_true_kg"] == h["mass_true_kg"]
+    assert d["mass_abs_error_final_g"] == h["error_final_g"]
+    m = eq17_series(paper_run.theta_hat, robot.paper.constants)
     # before the window has any data θ̂ = 0: eq. (17) is flagged, never ±1e6 kg
     assert np.isnan(m[0])
     for i in range(0, len(m), EQ17_GUARD_CHECK_STRIDE):
-        est = eq17(paper_run.theta_hat[i], robot.constants)
+        est = eq17(paper_run.theta_hat[i], robot.paper.constants)
         assert est.identifiable == np.isfinite(m[i]), f"{i=} {m[i]=} {est.reason=}"
     assert np.isfinite(m[-1]) and np.nanmax(np.abs(m)) < EQ17_MAX_KG, f"{np.nanmax(np.abs(m))=}"
+
+
+def test_the_papers_drum_has_three_payload_coordinates(robot):
+    """In the paper's θ the regolith acts through three coordinates: its mass (p1, G1 via a1),
+    its first moment along the arm (p3 = a1 h, G2 = g h) and its inertia about the drum axis
+    (p1, p2). θ has no column for a first moment across the arm line, so no fourth direction
+    may be found (a rounding-level response is not one): the physical fit's unknowns."""
+    model = PayloadModel(Regressor(robot))
+    (basis,) = model.bases
+    assert basis.identifiable
+    assert basis.r == 3, f"{basis.r=} acting directions"
+    c = robot.paper.constants
+    a1, g = c.a1, c.g
+    # rows p1, p2, p3, G1, G2 of dθ/d(m, h, I)
+    paper = np.array([[a1 * a1, 0, 1], [0, 0, 1], [0, a1, 0], [g * a1, 0, 0], [0, g, 0]])
+    Q, _ = np.linalg.qr(paper)
+    A = model.A[:5, : basis.r]
+    residual = A - Q @ (Q.T @ A)
+    assert np.abs(residual).max() <= 1e-12 * np.abs(A).max(), f"{residual=}"
 
 
 def test_controller_sees_only_measurements(robot):
@@ -73,7 +99,7 @@ def test_controller_sees_only_measurements(robot):
     its trajectory the feed-forward equals the inverse dynamics."""
     reg = Regressor(robot)
     traj = paper_trajectory()
-    ctrl = ICLController(reg, traj, Gains(), theta_hat0=robot.theta)
+    ctrl = ICLController(robot, traj, Gains(), regressor=reg, theta_hat0=robot.paper.theta)
     qd, dqd, ddqd = traj(0.5)
     tau = ctrl.step(0.5, qd, dqd)
     expected = reg.rnea(qd, dqd, ddqd) + reg.friction(dqd)
@@ -81,10 +107,10 @@ def test_controller_sees_only_measurements(robot):
 
 
 def test_eq17_guard(robot):
-    c = robot.constants
-    assert eq17(robot.theta, c).kg == pytest.approx(3.0, abs=1e-12)
+    c = robot.paper.constants
+    assert eq17(robot.paper.theta, c).kg == pytest.approx(3.0, abs=1e-12)
     for p2 in (0.0, -0.01, 1e-12):
-        th = robot.theta.copy()
+        th = robot.paper.theta.copy()
         th[1] = p2
         est = eq17(th, c)
         assert not est.identifiable and math.isnan(est.kg), f"{p2=}"
@@ -124,9 +150,9 @@ def test_a_joint_held_still_does_not_starve_the_stack(robot):
     r = simulate(robot, traj, Gains(), duration=10.0)
     windows = len(r.t) - 200
     assert r.stack_points >= 0.9 * windows, f"{r.stack_points=} of {windows}"
-    s = summarize(r)
-    assert s.mass_abs_error_final_g is not None, s
-    assert s.mass_abs_error_final_g <= ATOL_MASS_G, f"{s.mass_abs_error_final_g=}"
+    h = summarize(r).payloads["regolith"]
+    assert h["error_final_g"] is not None, h
+    assert h["error_final_g"] <= ATOL_MASS_G, f"{h['error_final_g']=}"
 
 
 def test_mask_reversals_keeps_the_other_row():

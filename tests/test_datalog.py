@@ -12,13 +12,9 @@ import pytest
 
 from rassor_pin.control.trajectory import paper_trajectory
 from rassor_pin.exceptions import LogError
-from rassor_pin.io.datalog import (
-    COLUMNS,
-    LogWarning,
-    read_log,
-    write_log,
-    write_log_arrays,
-)
+from rassor_pin.io.log_format import COLUMNS, LogWarning
+from rassor_pin.io.log_reading import read_log
+from rassor_pin.io.log_writing import write_log, write_log_arrays
 from rassor_pin.sim.simulation import simulate
 
 H = 1e-3

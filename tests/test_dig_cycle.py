@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from rassor_pin.exceptions import ScenarioError
-from rassor_pin.sim.scenario import parse_scenario, run_scenario
+from rassor_pin.sim.scenario import run_scenario
+from rassor_pin.sim.scenario_parse import parse_scenario
 
 SCHEDULE = [[0, 0.0], [8, 0.0], [10, 3.0], [20, 3.0], [21, 0.5]]
 INTERVALS = [[8, 10], [20, 21]]

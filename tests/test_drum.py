@@ -11,10 +11,14 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.control.trajectory import paper_trajectory
-from rassor_pin.estimation import payload
-from rassor_pin.estimation.restack import rebuild_stack
-from rassor_pin.model.loading import RobotModel, load_model, urdf_path
-from rassor_pin.sim.simulation import SensorModel, simulate
+from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.estimation.estimators import DEFAULT_ESTIMATOR, estimate_all
+from rassor_pin.estimation.payload_model import PayloadModel
+from rassor_pin.estimation.windows import rebuild_stack
+from rassor_pin.model.loading import load_model
+from rassor_pin.model.robot import RobotModel
+from rassor_pin.sim.sensors import SensorModel
+from rassor_pin.sim.simulation import simulate
 
 TOL_THETA = 1e-7
 """θ from Pinocchio vs by hand (the URDF's inertias have 12 significant digits) [SI]."""
@@ -45,7 +49,13 @@ def shell_inertia(mass: float, r: float, length: float) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def drum() -> RobotModel:
-    return load_model(urdf_path("rassor_drum.urdf"), G, with_geometry=False)
+    return load_model("rassor_drum.urdf", G, with_geometry=False)
+
+
+@pytest.fixture(scope="module")
+def model(drum: RobotModel) -> PayloadModel:
+    """The payload model in the paper's θ."""
+    return PayloadModel(Regressor(drum))
 
 
 def hand_theta(m_reg: float = REG_M) -> tuple[np.ndarray, dict[str, float]]:
@@ -69,7 +79,7 @@ def hand_theta(m_reg: float = REG_M) -> tuple[np.ndarray, dict[str, float]]:
 
 def test_constants_by_hand(drum: RobotModel) -> None:
     _, known = hand_theta()
-    c = drum.constants
+    c = drum.require_paper().constants
     assert c.m1 == pytest.approx(ROD_M + MOTOR_M, abs=1e-12)
     assert c.a1 == pytest.approx(A1, abs=1e-12)
     assert c.m_ex == pytest.approx(DRUM_M, abs=1e-12)
@@ -78,33 +88,35 @@ def test_constants_by_hand(drum: RobotModel) -> None:
     assert c.I1 == pytest.approx(known["I1"], abs=TOL_THETA)
     assert c.drum_inertia == pytest.approx(known["drum_inertia"], abs=TOL_THETA)
     assert c.drum_first_moment == pytest.approx(0.0, abs=1e-12)  # centred ON its axis
-    assert drum.m_reg == pytest.approx(REG_M)
-    assert drum.m2 == pytest.approx(DRUM_M + REG_M)
+    assert drum.paper.m_reg == pytest.approx(REG_M)
+    assert drum.paper.m2 == pytest.approx(DRUM_M + REG_M)
 
 
 def test_theta_by_hand(drum: RobotModel) -> None:
     theta, _ = hand_theta()
-    np.testing.assert_allclose(drum.theta, theta, rtol=0, atol=TOL_THETA)
+    np.testing.assert_allclose(drum.paper.theta, theta, rtol=0, atol=TOL_THETA)
     # the numbers in the URDF's header comment
     np.testing.assert_allclose(
-        drum.theta[:5], [1.07753333, 0.1459, 0.09, 5.445, 0.495], rtol=0, atol=1e-8
+        drum.paper.theta[:5], [1.07753333, 0.1459, 0.09, 5.445, 0.495], rtol=0, atol=1e-8
     )
 
 
 @pytest.mark.parametrize("m_reg", [0.0, 1.0, 6.0])
 def test_theta_with_other_regolith_mass(drum: RobotModel, m_reg: float) -> None:
-    """with_regolith_mass keeps the lump's centre and scales its inertia."""
+    """with_payload_masses keeps the lump's centre and scales its inertia."""
     theta, _ = hand_theta(m_reg)
-    np.testing.assert_allclose(drum.with_regolith_mass(m_reg).theta, theta, rtol=0, atol=TOL_THETA)
+    other = drum.with_payload_masses({"regolith": m_reg})
+    assert other.payload_masses() == {"regolith": m_reg}
+    np.testing.assert_allclose(other.require_paper().theta, theta, rtol=0, atol=TOL_THETA)
 
 
-def test_estimators_on_exact_theta(drum: RobotModel) -> None:
-    out = payload.estimate_all(drum.theta, drum.constants)
+def test_estimators_on_exact_theta(drum: RobotModel, model: PayloadModel) -> None:
+    out = estimate_all(drum.paper.theta, model)
     assert out["eq17"].kg < 0  # eq. (17) assumes p2 = m2 a2²: nonsense here
     assert out["eq17_p3"].kg < 0
     for name in ("g1", "inertia", "physical"):
         assert out[name].kg == pytest.approx(REG_M, abs=1e-9), name
-    assert payload.DEFAULT_ESTIMATOR in ("g1", "inertia", "physical")
+    assert DEFAULT_ESTIMATOR in ("g1", "inertia", "physical")
 
 
 @pytest.mark.parametrize(
@@ -112,11 +124,13 @@ def test_estimators_on_exact_theta(drum: RobotModel) -> None:
     [(SensorModel(), TOL_CLEAN_G), (SensorModel(tau_noise_std=0.01, seed=3), TOL_NOISE_G)],
     ids=["clean", "tau-noise"],
 )
-def test_closed_loop_recovers_mass(drum: RobotModel, sensors: SensorModel, tol_g: float) -> None:
+def test_closed_loop_recovers_mass(
+    drum: RobotModel, model: PayloadModel, sensors: SensorModel, tol_g: float
+) -> None:
     res = simulate(drum, paper_trajectory(), duration=RUN_S, sensors=sensors)
     stack = rebuild_stack(res, offsets=True, drift=True)
-    out = payload.estimate_all(res.theta_hat[-1], drum.constants, stack=stack)
-    default = out[payload.DEFAULT_ESTIMATOR]
+    out = estimate_all(res.theta_hat[-1], model, stack=stack)
+    default = out[DEFAULT_ESTIMATOR]
     assert default.identifiable
     assert abs(default.kg - REG_M) * 1000 < tol_g
     assert math.isfinite(default.std_kg)

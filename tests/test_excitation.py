@@ -1,432 +1,343 @@
-"""Excitation along q = q_d and the trajectory designer.
+"""The exciting-trajectory design for any robot, and ``rassor-pin excite``.
 
-* the vectorized closed-form regressors of rassor_pin.dynamics.paper equal Pinocchio's row by row;
-* the stack built from them equals what rassor_pin.control.icl.IntegralWindow builds sample
-  by sample;
-* the paper's trajectory is (almost) not exciting along q = q_d: an independent
-  re-implementation found λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} ≈ 1e-9 after 30 s, weakest direction ≈ (p1 + p2)/√2
-  with a little G2 (the drum stays near vertical, so φ̈ ∝ sin φ); we find 4.5e-9 at 30 s
-  (1.4e-9 at 20 s) and check the order of magnitude only;
-* an optimised trajectory satisfies every constraint on a fine grid and beats the paper's
-  λ_min by more than 1e4;
-* ``rassor-pin excite`` writes a scenario that starts on its trajectory and really applies
-  its constraint flags; bad constraints give clear errors.
+Over the shipped robots (rassor.urdf, rassor_drum.urdf, rassor_full.urdf with both drums,
+excavator_3dof.urdf at 9.81 m/s²) and example-robot-data's UR5 with a payload on its flange:
+
+* the fast rows U = Y1 A of the design equal the Regressor's, its torque Pinocchio's;
+* the score's stack (∫ Y1 by the trapezoidal rule at the design rate) predicts the σ of the
+  ICL stack at 1 kHz;
+* a ``--fast`` design respects every limit, checked independently: Pinocchio's RNEA along the
+  trajectory and finite differences of the sampled positions for the rates;
+* its payloads are identified within 1 % in a 3 s closed-loop simulation started at rest on it;
+* the command line writes a scenario that loads and starts on its trajectory at rest, prints
+  one to stdout without ``--out``, and refuses what it cannot honour in one line.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import sys
+from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from rassor_pin.cli import main
-from rassor_pin.control.icl import IntegralWindow, StackPolicy
-from rassor_pin.control.trajectory import CosineTrajectory, paper_trajectory
-from rassor_pin.design.excitation import (
-    excitation,
-    integral_regressors,
-    mass_error_prediction,
-    mass_gradient,
-    reversal_windows,
-    stack_weight,
-)
-from rassor_pin.design.trajectory_design import (
-    DesignConstraints,
+from rassor_pin.cli.excite import scenario_document
+from rassor_pin.design import (
     DesignSettings,
-    check_constraints,
-    design_trajectory,
-    drum_tilt,
+    LinearBand,
+    PayloadResponse,
+    design_excitation,
+    design_limits,
+    excitation,
 )
-from rassor_pin.dynamics import paper
-from rassor_pin.dynamics.regressor import Regressor
-from rassor_pin.exceptions import NonPhysicalParameterError
-from rassor_pin.params import THETA_NAMES
-from rassor_pin.sim.scenario import load_scenario
+from rassor_pin.design.problem import CoefficientProblem
+from rassor_pin.exceptions import NonPhysicalParameterError, UrdfError
+from rassor_pin.model.files import example_robot_urdf, urdf_path
+from rassor_pin.model.loading import load_model
+from rassor_pin.sim.scenario import load_scenario, run_scenario
+from rassor_pin.sim.summary import summarize
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-ATOL_REGRESSOR = 1e-10
-"""Closed forms vs Pinocchio's regressor, entries O(1–10): both exact in float64."""
+PAYLOAD_JOINT = """<link name="payload"><inertial><origin xyz="0 0 0.05"/><mass value="2.0"/>
+<inertia ixx="0.002" iyy="0.002" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="payload_joint" type="fixed"><parent link="tool0"/><child link="payload"/>
+<origin xyz="0 0 0"/></joint></robot>"""
+"""A 2 kg payload fixed to the UR5's flange (tool0), its centre of mass 5 cm out."""
 
-SMALL = DesignSettings(
-    horizon=10.0,
-    omega_grid=2,
-    omega_range=(1.5, 3.0),
-    starts=1,
-    maxiter=50,
-    grid=64,
-    polish=False,
-)
-"""A small search (~2 s) for the tests; the default one is the benchmark's."""
+ROBOTS = {
+    "rassor": ("rassor.urdf", 1.65),
+    "rassor_drum": ("rassor_drum.urdf", 1.65),
+    "rassor_full": ("rassor_full.urdf", 1.65),
+    "excavator_3dof": ("excavator_3dof.urdf", 9.81),
+    "ur5_payload": (None, 9.81),
+}
+"""Name → (shipped URDF, or None for the UR5 + payload; gravity [m/s²])."""
 
-FINE_RATE = 20_000.0
-"""Constraint check: samples per second [Hz] (the designer samples 64 per period)."""
-
-TARGET_FACTOR = 1e4
-"""The optimised λ_min at 20 s must exceed the paper's by this factor (the design target)."""
-
-PREDICTION_HORIZON = 20.0
-"""Data [s] of the mass-error predictions (mass_error_prediction's default)."""
-PREDICTION_RATE = 1000.0
-"""Sample rate [Hz] of the predictions' stack."""
-PREDICTION_WINDOW = 0.2
-"""Δt [s] of the predictions' windows."""
-RTOL_STD_PREDICTION = 0.3
-"""Predicted σ of eq. (17) from torque noise, (Δt σ_τ)² ∇mᵀΣ⁻¹∇m, vs the exact linear
-propagation of per-sample noise through the overlapping windows (measured: 8.7 % high on the
-designed trajectory, 2.9 % on the paper's; a 600-trial Monte Carlo confirmed the exact value)."""
-BIAS_DQ_NOISE_STD = 0.03
-"""q̇ noise [rad/s] of the bias Monte Carlo: large enough that the errors-in-variables bias
-(0.41 kg on θ's mass direction) is ~30 Monte-Carlo standard errors."""
-N_MONTE_CARLO = 40
-"""Trials of the bias Monte Carlo."""
-Z_MAX = 4.0
-"""|MC mean − predicted bias| / MC standard error, per θ component and on the mass
-(measured ≤ 1.7 per component, 0.9 on the mass)."""
-
-
-# --- vectorized regressors ---------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("name", ["robot", "inertia_robot", "double_pendulum"])
-def test_batch_regressors_equal_pinocchio(request, name, rng):
-    r = request.getfixturevalue(name)
-    reg = Regressor(r)
-    n = 25
-    q = rng.uniform(-np.pi, np.pi, (n, 2))
-    dq = rng.uniform(-3, 3, (n, 2))
-    ddq = rng.uniform(-5, 5, (n, 2))
-    dq[0] = [0.0, -1.0]  # sgn(0) = 0 in both
-    P = paper.batch_momentum_regressor(q, dq)
-    Y4 = paper.batch_Y4(q, dq)
-    Y1 = paper.batch_Y1(q, dq, ddq)
-    for k in range(n):
-        for got, want, what in (
-            (P[k], reg.momentum(q[k], dq[k]), "momentum"),
-            (Y4[k], reg.Y4(q[k], dq[k]), "Y4"),
-            (Y1[k], reg.Y1(q[k], dq[k], ddq[k]), "Y1"),
-        ):
-            np.testing.assert_allclose(
-                got, want, rtol=0, atol=ATOL_REGRESSOR, err_msg=f"{what} {name} sample {k}"
-            )
-
-
-def test_batch_regressors_equal_scalar_closed_forms(rng):
-    q, dq, ddq = (rng.normal(size=(8, 2)) for _ in range(3))
-    for k in range(8):
-        np.testing.assert_array_equal(paper.batch_Y4(q, dq)[k], paper.Y4(q[k], dq[k]))
-        np.testing.assert_array_equal(paper.batch_Y1(q, dq, ddq)[k], paper.Y1(q[k], dq[k], ddq[k]))
-        np.testing.assert_array_equal(
-            paper.batch_momentum_regressor(q, dq)[k], paper.momentum_regressor(q[k], dq[k])
-        )
-
-
-# --- the stack along q_d -----------------------------------------------------------------------
-
-
-def _wiggly() -> CosineTrajectory:
-    """Velocity reversals of both joints at various times, for the window tests."""
-    return CosineTrajectory.from_terms(
-        (1.0, -2.5), [(0.1, 2.0, 0.3), (0.05, 5.0, 1.0)], [(0.2, 1.3, -0.4)]
-    )
-
-
-def test_integral_regressors_equal_the_online_window():
-    traj = _wiggly()
-    dt, window = 1e-3, 0.05
-    t = np.arange(1500) * dt
-    q, dq, _ = traj.evaluate(t)
-    calY = integral_regressors(q, dq, dt, window)
-    skip = reversal_windows(dq, dt, window)
-    P, Y4 = paper.batch_momentum_regressor(q, dq), paper.batch_Y4(q, dq)
-    win = IntegralWindow(window, dt)
-    m = win.n
-    assert calY.shape == (len(t) - m - 1, 2, 9)  # windows ending at t > Δt (eq. 19)
-    assert 0 < skip.sum() < len(skip)
-    for k in range(len(t)):
-        out = win.push(P[k], Y4[k], dq[k], np.zeros(2))
-        if k <= m:
-            assert out is None, f"{k=}"
-            continue
-        assert out is not None
-        j = k - m - 1
-        np.testing.assert_allclose(calY[j], out[0], rtol=0, atol=1e-12, err_msg=f"{k=}")
-        assert bool(skip[j]) == (win.reversals > 0), f"{k=}"
-
-
-def test_paper_trajectory_barely_excites_along_qd():
-    ex30 = excitation(paper_trajectory(), horizon=30.0)
-    # the re-implementation's ~1e-9 after 30 s, to an order of magnitude
-    assert 1e-10 < ex30.lambda_min_final < 1e-8, ex30.lambda_min_final
-    v = ex30.weakest_direction_dict()
-    assert abs(v["p1"] + v["p2"]) / math.sqrt(2) > 0.99, v
-    assert 0.01 < abs(v["G2"]) < 0.2, v
-    assert ex30.time_to_threshold is None
-    assert ex30.condition_final > 1e10
-    ex20 = excitation(paper_trajectory(), horizon=20.0)
-    assert ex20.lambda_min_final < ex30.lambda_min_final  # Σ only grows
-    # λ_min never decreases as points are added (up to eigvalsh's rounding, eps·λ_max)
-    assert np.all(np.diff(ex20.lambda_min) >= -1e-12 * np.abs(ex20.S).max())
-
-
-def test_weights_follow_the_stack_policy():
-    traj = _wiggly()
-    assert stack_weight(1000.0) == 1.0
-    assert stack_weight(200.0) == 5.0
-    assert stack_weight(1000.0, StackPolicy("paper")) == 1.0
-    assert stack_weight(500.0, StackPolicy("cumulative", data_gain=1e5)) == 200.0
-    a = excitation(traj, horizon=5.0, rate=1000.0)
-    b = excitation(traj, horizon=5.0, rate=200.0)
-    # Σ is a Riemann sum of a smooth integrand: the same to ~1 % at 200 Hz
-    np.testing.assert_allclose(b.S, a.S, rtol=0, atol=0.02 * np.abs(a.S).max())
-    c = excitation(traj, horizon=5.0, policy=StackPolicy("cumulative", data_gain=1e5))
-    # rows of reversing joints are left out: some windows lose a row, some both
-    assert c.skipped > 0 and c.points < a.points and c.points + c.skipped > a.points
-    assert c.lambda_min_final <= 100 * a.lambda_min_final * (1 + 1e-9)
-
-
-def test_threshold_time_is_the_first_crossing():
-    ex = excitation(_wiggly(), horizon=10.0, threshold=1e-3, every=50)
-    assert ex.time_to_threshold is not None
-    before = excitation(_wiggly(), horizon=ex.time_to_threshold - 1e-3, threshold=1e-3)
-    assert before.lambda_min_final < 1e-3 <= ex.lambda_min_at(10.0)
-
-
-# --- the designer ------------------------------------------------------------------------------
+RTOL_ROWS = 1e-12
+"""U = Y1 A from Pinocchio's regressor vs the Regressor's: the same sums, rounding only
+(entries O(1) after the payload model's column scaling)."""
+RTOL_TORQUE = 1e-10
+"""RNEA + friction vs Y1 θ, relative to the largest torque (rounding of ~10 sums)."""
+RTOL_SCORE = 0.05
+"""σ of the score's stack (trapezoid at the fast rate, 25 Hz) vs the ICL stack at 1 kHz
+(measured: within 1.7 % on every robot)."""
+CHECK_RATE = 20_000.0
+"""Samples per second of the independent limit check [Hz]."""
+FD_RTOL = 1e-4
+"""Central differences at 20 kHz of cosines up to ~10 rad/s: relative error (ωh)²/6 ≈ 5e-8 of
+the peak rate, far below this slack on the limits."""
+SIM_DURATION_S = 3.0
+"""Closed-loop run started at rest on the design [s]."""
+MASS_RTOL = 0.01
+"""Each payload's final estimate within 1 % of the true mass."""
 
 
 @pytest.fixture(scope="module")
-def design(robot):
-    """The shipped robot and a small-search design for it."""
-    return robot, design_trajectory(robot, settings=SMALL)
+def ur5_urdf(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """example-robot-data's UR5 with :data:`PAYLOAD_JOINT` at its flange, in a temporary file."""
+    text = example_robot_urdf("ur_description/urdf/ur5_robot.urdf").read_text()
+    path = tmp_path_factory.mktemp("ur5") / "ur5_payload.urdf"
+    path.write_text(text.replace("</robot>", PAYLOAD_JOINT), encoding="utf-8")
+    return path
 
 
-def _fine_check(traj, r, c, period):
-    return check_constraints(traj, r, c, duration=max(20.0, 3 * period), rate=FINE_RATE)
+def _urdf(name: str, ur5: Path) -> Path:
+    file, _ = ROBOTS[name]
+    return ur5 if file is None else urdf_path(file)
 
 
-def test_design_satisfies_every_constraint_on_a_fine_grid(design):
-    r, res = design
-    c = DesignConstraints()
-    report = _fine_check(res.trajectory, r, c, res.fourier.period)
-    assert report.ok, report.violations()
-    q, dq, ddq = res.trajectory.evaluate(np.linspace(0, 30, 300_001))
-    assert np.degrees(q[:, 0]).min() >= 52.0 and np.degrees(q[:, 0]).max() <= 63.0
-    assert np.abs(np.degrees(drum_tilt(q))).max() <= 5.5
-    assert np.abs(ddq).max() <= 5.0
-    assert np.all(np.abs(dq).max(axis=0) <= r.velocity_limit)
-    tau = paper.batch_Y1(q, dq, ddq) @ r.theta
-    assert np.all(np.abs(tau).max(axis=0) <= r.effort_limit)
-    # both joints at rest at t = 0: starting on the trajectory is starting from rest
-    np.testing.assert_allclose(res.trajectory(0.0)[1], 0.0, atol=1e-12)
+@pytest.fixture(scope="module")
+def designs(ur5_urdf: Path) -> dict[str, tuple]:
+    """Each robot, its payload response and a ``--fast`` design."""
+    out = {}
+    for name, (_, g) in ROBOTS.items():
+        robot = load_model(_urdf(name, ur5_urdf), g, with_geometry=False)
+        response = PayloadResponse(robot)
+        result = design_excitation(robot, settings=DesignSettings.fast(), response=response)
+        out[name] = (robot, response, result)
+    return out
 
 
-def test_design_beats_the_paper_by_the_target_factor(design):
-    _, res = design
-    lam_opt = excitation(res.trajectory, horizon=20.0).lambda_min_final
-    lam_paper = excitation(paper_trajectory(), horizon=20.0).lambda_min_final
-    assert lam_opt >= TARGET_FACTOR * lam_paper, (lam_opt, lam_paper)
-    assert lam_opt > 0.1
-    # and with the default (reversal-free) stack as well
-    pol = StackPolicy()
-    assert excitation(res.trajectory, horizon=20.0, policy=pol).lambda_min_final > (
-        TARGET_FACTOR * excitation(paper_trajectory(), horizon=20.0, policy=pol).lambda_min_final
+# --- the fast rows -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_rows_and_torque_equal_the_regressor(designs, name):
+    robot, response, _ = designs[name]
+    rng = np.random.default_rng(5)
+    q, dq, ddq = (rng.uniform(-1, 1, (12, robot.nv)) for _ in range(3))
+    dq[0, 0] = 0.0  # sgn(0) = 0 in both
+    reg, A = response.regressor, response.model.A
+    want = np.stack([reg.Y1(q[k], dq[k], ddq[k]) @ A for k in range(12)])
+    got = response.rows(q, dq, ddq)
+    np.testing.assert_allclose(got, want, rtol=0, atol=RTOL_ROWS * np.abs(want).max())
+    theta = reg.param.theta_of(robot)
+    tau = np.stack([reg.Y1(q[k], dq[k], ddq[k]) @ theta for k in range(12)])
+    np.testing.assert_allclose(
+        response.torque(q, dq, ddq), tau, rtol=0, atol=RTOL_TORQUE * np.abs(tau).max()
     )
 
 
-def along_qd(traj):
-    """q, q̇ of q = q_d on the predictions' grid, 𝒴 and the mask of reversal-free windows."""
-    dt = 1.0 / PREDICTION_RATE
-    t = np.arange(round(PREDICTION_HORIZON * PREDICTION_RATE) + 1) * dt
-    q, dq, _ = traj.evaluate(t)
-    calY = integral_regressors(q, dq, dt, PREDICTION_WINDOW)
-    return q, dq, calY, ~reversal_windows(dq, dt, PREDICTION_WINDOW)
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_score_predicts_the_icl_stack(designs, name):
+    _, response, result = designs[name]
+    st, s = result.settings, result.series
+    prob = CoefficientProblem(
+        response, result.limits, s.offsets, np.ones(s.offsets.size), s.omega,
+        np.ones(s.offsets.size), st,
+    )  # fmt: skip
+    y = np.hstack([np.zeros((s.offsets.size, 1)), s.amplitudes]).ravel()
+    want = np.array(list(result.sigma.values()))
+    np.testing.assert_allclose(prob.sigmas(y), want, rtol=RTOL_SCORE)
 
 
-def exact_torque_noise_std(traj, r, tau_noise_std):
-    """σ [kg] of ∇mᵀθ̂ for the least-squares θ̂ of the kept windows under white torque noise,
-    propagated exactly: 𝒯ᵢ = h Σ_{j∈i} τⱼ, so θ̂ − θ = S⁻¹ Σⱼ h Zⱼᵀεⱼ with Zⱼ the sum of the
-    kept 𝒴ᵢ whose window holds sample j."""
-    h = 1.0 / PREDICTION_RATE
-    m = round(PREDICTION_WINDOW * PREDICTION_RATE)
-    q, _, calY, keep = along_qd(traj)
-    Y = calY * keep[:, None, None]
-    S = np.einsum("irk,irl->kl", Y, Y)
-    C = np.zeros((len(Y) + 1, 2, 9))
-    np.cumsum(Y, axis=0, out=C[1:])
-    j = np.arange(len(q) - 1)
-    Z = C[np.clip(j + 1, 0, len(Y))] - C[np.clip(j - m + 1, 0, len(Y))]
-    S_inv = np.linalg.inv(S)
-    cov = (h * tau_noise_std) ** 2 * S_inv @ np.einsum("jrk,jrl->kl", Z, Z) @ S_inv
-    grad = mass_gradient(r.theta, r.constants.g)
-    return math.sqrt(grad @ cov @ grad)
+# --- the design --------------------------------------------------------------------------------
 
 
-def test_design_predicts_a_small_mass_error(design):
-    r, res = design
-    pred = res.prediction
-    assert abs(pred.bias_kg) < 0.01 * r.m_reg and pred.std_kg < 0.02 * r.m_reg, pred
-    paper_pred = mass_error_prediction(paper_trajectory(), r.theta, r.constants.g)
-    assert paper_pred.rms_kg > 100 * pred.rms_kg
-    for traj in (res.trajectory, paper_trajectory()):
-        tau_only = mass_error_prediction(traj, r.theta, r.constants.g, dq_noise_std=0.0)
-        assert tau_only.bias_kg == 0.0, tau_only
-        exact = exact_torque_noise_std(traj, r, 0.01)
-        assert tau_only.std_kg == pytest.approx(exact, rel=RTOL_STD_PREDICTION), f"{exact=}"
-
-
-def test_predicted_bias_matches_a_monte_carlo(design):
-    """Noise on q̇ in the momentum regressor (the part the prediction models) biases θ̂ by
-    b = −(Σ + N)⁻¹ N θ on average: a seeded Monte Carlo of the least squares agrees."""
-    r, res = design
-    pred = mass_error_prediction(
-        res.trajectory, r.theta, r.constants.g, dq_noise_std=BIAS_DQ_NOISE_STD, tau_noise_std=0.0
+def _independent_check(robot, limits, trajectory, period):
+    """Margins from Pinocchio's RNEA and central differences of sampled positions."""
+    h = 1.0 / CHECK_RATE
+    t = np.arange(-1, int(period * CHECK_RATE) + 2) * h
+    q = np.column_stack(
+        [j.offset + sum(a * np.cos(w * t + p) for a, w, p in j.terms) for j in trajectory.joints]
     )
-    q, dq, calY, keep = along_qd(res.trajectory)
-    m = round(PREDICTION_WINDOW * PREDICTION_RATE)
-    P0 = paper.batch_momentum_regressor(q, dq)
-    T = (calY @ r.theta)[keep].reshape(-1)
-    rng = np.random.default_rng(11)
-    err = np.empty((N_MONTE_CARLO, 9))
-    for i in range(N_MONTE_CARLO):
-        dP = paper.batch_momentum_regressor(q, dq + rng.normal(0.0, BIAS_DQ_NOISE_STD, dq.shape))
-        # windows end at t_{m+1} … (t > Δt, eq. 19) and start m periods earlier
-        Y = (calY + (dP - P0)[m + 1 :] - (dP - P0)[1:-m])[keep].reshape(-1, 9)
-        err[i] = np.linalg.solve(Y.T @ Y, Y.T @ T) - r.theta
-    mean, sem = err.mean(axis=0), err.std(axis=0, ddof=1) / math.sqrt(N_MONTE_CARLO)
-    z = (mean - pred.theta_bias) / sem
-    assert np.all(np.abs(z) < Z_MAX), dict(zip(THETA_NAMES, z.round(2), strict=True))
-    grad = mass_gradient(r.theta, r.constants.g)
-    mass_err = err @ grad
-    mass_sem = mass_err.std(ddof=1) / math.sqrt(N_MONTE_CARLO)
-    assert abs(pred.bias_kg) > 10 * mass_sem, f"{pred.bias_kg=} {mass_sem=}"
-    assert abs(mass_err.mean() - pred.bias_kg) < Z_MAX * mass_sem, f"{mass_err.mean()=} {pred=}"
-
-
-def test_design_is_deterministic(design):
-    r, res = design
-    again = design_trajectory(r, settings=SMALL)
-    assert again.fourier == res.fourier
-
-
-@pytest.mark.parametrize("objective", ["lambda_min", "mass"])
-def test_objective_gradient_is_exact(robot, objective):
-    from rassor_pin.design.trajectory_design import _initial, _Problem
-
-    st = DesignSettings(horizon=3.0, objective=objective)
-    rng = np.random.default_rng(3)
-    prob = _Problem(robot, DesignConstraints(), st, 2.5, -1.0)
-    x = _initial(prob, rng) + rng.normal(0.0, 0.02, 2 * prob.nc)  # reversals anywhere
-    _, g = prob.objective_and_gradient(x)
-    h = 1e-6
-    fd = np.array(
-        [(prob.objective(x + h * e) - prob.objective(x - h * e)) / (2 * h) for e in np.eye(x.size)]
+    dq = (q[2:] - q[:-2]) / (2 * h)
+    ddq = (q[2:] - 2 * q[1:-1] + q[:-2]) / h**2
+    q = q[1:-1]
+    data = robot.model.createData()
+    tau = np.array(
+        [pin.rnea(robot.model, data, robot.config(q[k]), dq[k], ddq[k]) for k in range(len(q))]
     )
-    np.testing.assert_allclose(g, fd, rtol=0, atol=1e-5 * np.abs(fd).max())
+    tau += np.asarray(robot.model.damping) * dq + np.asarray(robot.model.friction) * np.sign(dq)
+    lo, hi = robot.position_limits
+    slack = 1 + FD_RTOL
+    assert np.all(q >= np.where(np.isfinite(lo), limits.lower, -np.inf) - 1e-12)
+    assert np.all(q <= np.where(np.isfinite(hi), limits.upper, np.inf) + 1e-12)
+    assert np.all(limits.upper <= hi) and np.all(limits.lower >= lo)
+    for name, x, lim in (
+        ("speed", dq, robot.velocity_limit * limits.usage),
+        ("accel", ddq, limits.accel),
+        ("effort", tau, robot.effort_limit * limits.usage),
+    ):
+        assert np.all(np.abs(x).max(axis=0) <= lim * slack), (name, np.abs(x).max(axis=0), lim)
+    for b in limits.bands:
+        v = b.values(q)
+        assert b.lower - 1e-12 <= v.min() and v.max() <= b.upper + 1e-12, b.name
 
 
-def test_tighter_constraints_are_respected(robot):
-    c = DesignConstraints.from_degrees((55.0, 60.0), 3.0, max_accel=2.0)
-    res = design_trajectory(robot, c, SMALL)
-    report = _fine_check(res.trajectory, robot, c, res.fourier.period)
-    assert report.ok, report.violations()
-    assert math.degrees(report.extremes["q1_min"]) >= 55.0  # type: ignore[arg-type]
-    assert math.degrees(report.extremes["tilt_max"]) <= 3.0  # type: ignore[arg-type]
-    assert max(report.extremes["accel"]) <= 2.0  # type: ignore[arg-type]
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_design_respects_every_limit(designs, name):
+    robot, _, result = designs[name]
+    assert result.report.ok, result.report.violations()
+    _independent_check(robot, result.limits, result.trajectory, result.series.period)
+    _, dq0, _ = result.trajectory(0.0)
+    np.testing.assert_array_equal(dq0, 0.0)  # cosines: at rest at t = 0
+    assert all(math.isfinite(s) and s > 0 for s in result.sigma.values())
+    assert result.excitation.identifiable_from is not None
 
 
-@pytest.mark.parametrize(
-    ("kwargs", "name"),
-    [
-        ({"q1_range_deg": (63.0, 52.0)}, "q1_range"),
-        ({"q1_range_deg": (52.0, 52.0)}, "q1_range"),
-        ({"drum_tilt_deg": -1.0}, "drum_tilt"),
-        ({"drum_tilt_deg": 0.0}, "drum_tilt"),
-        ({"max_accel": -5.0}, "max_accel"),
-        ({"max_accel": 0.0}, "max_accel"),
-    ],
-)
-def test_bad_constraints_raise_clear_errors(kwargs, name):
-    with pytest.raises(NonPhysicalParameterError) as info:
-        DesignConstraints.from_degrees(**kwargs)
-    assert info.value.name == name
-    assert isinstance(info.value, ValueError)
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_payloads_identified_in_a_short_simulation(designs, name, tmp_path):
+    robot, _, result = designs[name]
+    doc = scenario_document(result, robot, duration=SIM_DURATION_S, urdf=str(robot.urdf_path))
+    path = tmp_path / "s.toml"
+    import tomli_w
+
+    path.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    sc = load_scenario(path)
+    np.testing.assert_array_equal(np.asarray(sc.initial.q), sc.trajectory(0.0)[0])
+    summary = summarize(run_scenario(sc))
+    assert set(summary.payloads) == set(result.links)
+    for link, p in summary.payloads.items():
+        m = p["mass_true_kg"]
+        assert p["identifiable"], (link, p["reason"])
+        assert abs(p["mass_hat_kg"] - m) < MASS_RTOL * m, (link, p)
+        assert p["time_to_1pct_s"] is not None, (link, p)
 
 
-def test_impossible_constraints_raise(robot):
-    # holding the arm up takes ~3.5 N·m: a 1 N·m motor cannot follow any trajectory
-    c = DesignConstraints(max_torque=(1.0, 20.0))
-    with pytest.raises(NonPhysicalParameterError, match="no trajectory"):
-        design_trajectory(robot, c, DesignSettings(omega_grid=1, starts=1, maxiter=5))
+def test_design_is_deterministic(designs):
+    robot, response, result = designs["rassor"]
+    again = design_excitation(robot, settings=DesignSettings.fast(), response=response)
+    np.testing.assert_array_equal(again.series.amplitudes, result.series.amplitudes)
+    np.testing.assert_array_equal(again.series.offsets, result.series.offsets)
 
 
-# --- the command line ------------------------------------------------------------------------
+def test_bands_are_data(designs):
+    """The paper's robots get §V's bands by default; the others none; any band is a row."""
+    for name, (robot, _, result) in designs.items():
+        expected = {"q1 range", "drum tilt"} if robot.paper is not None else set()
+        assert {b.name for b in result.limits.bands} == expected, name
+    robot = designs["excavator_3dof"][0]
+    band = LinearBand((1.0, 1.0, 0.0), -0.3, 0.0, "boom + stick")
+    assert design_limits(robot, bands=[band]).bands == (band,)
+    with pytest.raises(NonPhysicalParameterError, match="one per joint"):
+        design_limits(robot, bands=[LinearBand((1.0, 1.0), 0.0, 1.0)])
+    with pytest.raises(NonPhysicalParameterError, match="lower < upper"):
+        LinearBand((1.0, 0.0, 0.0), 1.0, 0.0)
 
 
-def test_cli_writes_a_scenario_that_starts_on_its_trajectory(robot, tmp_path, capsys):
-    out = tmp_path / "excite.toml"
-    png = tmp_path / "excite.png"
-    status = main(
-        [
-            "excite",
-            "--fast",
-            "--horizon",
-            "6",
-            "--q1-range",
-            "54",
-            "61",
-            "--drum-tilt",
-            "4",
-            "--max-accel",
-            "3",
-            "--out",
-            str(out),
-            "--plot",
-            str(png),
-        ]
-    )
-    assert status == 0
+def test_limits_that_admit_nothing_raise(designs):
+    robot, response, _ = designs["excavator_3dof"]
+    weak = dataclasses.replace(design_limits(robot), effort=np.full(robot.nv, 1.0))
+    with pytest.raises(NonPhysicalParameterError, match="holding the robot still"):
+        design_excitation(robot, limits=weak, settings=DesignSettings.fast(), response=response)
+
+
+def test_a_robot_without_payload_is_refused(ur5_urdf):
+    robot = load_model(example_robot_urdf("ur_description/urdf/ur5_robot.urdf"), 9.81,
+                       with_geometry=False)  # fmt: skip
+    with pytest.raises(UrdfError, match="--payload-link"):
+        PayloadResponse(robot)
+
+
+def test_excitation_grows_with_the_horizon(designs):
+    _, response, result = designs["rassor_full"]
+    short = excitation(result.trajectory, response, horizon=2.0)
+    long = result.excitation
+    for a, b in zip(short.sigma[-1], long.sigma[-1], strict=True):
+        assert b < a  # more data, smaller σ
+
+
+# --- the command line --------------------------------------------------------------------------
+
+
+def test_cli_writes_a_scenario_that_starts_at_rest(tmp_path, capsys):
+    out, png = tmp_path / "s.toml", tmp_path / "exc.png"
+    assert main(["excite", "--fast", "--quiet", "--out", str(out), "--plot", str(png)]) == 0
     text = capsys.readouterr().out
-    assert "λ_min{Σ} at 6 s" in text and "optimiser:" in text
+    assert "predicted σ" in text and "every limit held" in text and "wrote scenario" in text
     data = tomllib.loads(out.read_text())
-    assert set(data) == {"initial", "trajectory", "run"}
+    assert data["robot"]["urdf"] == "rassor.urdf"  # a shipped URDF by its portable name
     sc = load_scenario(out)
     q0, dq0, _ = sc.trajectory(0.0)
     np.testing.assert_array_equal(np.asarray(data["initial"]["q"]), q0)
-    np.testing.assert_array_equal(np.asarray(data["initial"]["dq"]), dq0)
-    np.testing.assert_allclose(dq0, 0.0, atol=1e-12)
-    c = DesignConstraints.from_degrees((54.0, 61.0), 4.0, max_accel=3.0)
-    report = check_constraints(sc.trajectory, robot, c, duration=30.0, rate=FINE_RATE)
-    assert report.ok, report.violations()
-    assert png.stat().st_size > 10_000
+    np.testing.assert_array_equal(np.asarray(data["initial"]["dq"]), 0.0)
+    np.testing.assert_array_equal(dq0, 0.0)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["exc.png", "s.toml"]  # no temp left
 
 
-def test_cli_json(capsys, tmp_path):
-    import json
+def test_cli_without_out_prints_a_loadable_scenario(tmp_path, capsys, monkeypatch, ur5_urdf):
+    monkeypatch.chdir(tmp_path)
+    args = ["excite", "--fast", "--quiet", "--urdf", str(ur5_urdf), "--gravity", "9.81",
+            "--payload-link", "payload", "--horizon", "3"]  # fmt: skip
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# written by `rassor-pin excite`")
+    (tmp_path / "s.toml").write_text(text, encoding="utf-8")
+    sc = load_scenario(tmp_path / "s.toml")
+    assert sc.robot.payload_links == ("payload",) and sc.robot.nv == 6
 
-    assert main(["excite", "--fast", "--horizon", "4", "--json", "--seed", "1"]) == 0
+
+def test_cli_json_and_a_shipped_urdf_by_bare_name(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the shipped URDF is found from any folder
+    args = [
+        "excite",
+        "--fast",
+        "--quiet",
+        "--json",
+        "--urdf",
+        "rassor_full.urdf",
+        "--out",
+        "s.toml",
+    ]
+    assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["optimised"]["constraints_ok"] is True
-    assert data["paper"]["constraints_ok"] is False  # 51.57°–63.03°, tilt 5.73°
-    assert data["optimised"]["excitation"]["lambda_min"] > data["paper"]["excitation"]["lambda_min"]
-    assert set(data["optimised"]["excitation"]["weakest_direction"]) == set(THETA_NAMES)
+    assert data["limits_ok"] is True and data["written"] == {"scenario": "s.toml"}
+    assert set(data["excitation"]["sigma_kg_per_unit_torque_noise"]) == {
+        "front_regolith", "rear_regolith"
+    }  # fmt: skip
+    assert data["scenario"]["robot"]["urdf"] == "rassor_full.urdf"
+    assert load_scenario(tmp_path / "s.toml").robot.nv == 4
 
 
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
-        (["--q1-range", "63", "52"], "q1_range"),
-        (["--drum-tilt", "-2"], "drum_tilt"),
-        (["--max-accel", "0"], "max_accel"),
-        (["--horizon", "-1"], "--horizon"),
+        (["--out", "{tmp}/missing/s.toml"], "--out {tmp}/missing/s.toml: the folder"),
+        (["--out", "{urdf}"], "would overwrite the input"),
+        (["--out", "{urdf}", "--force"], "would overwrite the input"),
+        (["--plot", "{tmp}/f.jpg"], "--plot {tmp}/f.jpg: the figure is a PNG"),
+        (["--out", "{tmp}/a.png", "--plot", "{tmp}/a.png"], "both name"),
+        (["--urdf", "rassor_full.urdf", "--q1-range", "50", "60"], "--q1-range: rassor_full"),
+        (["--urdf", "excavator_3dof.urdf", "--drum-tilt", "3"], "--drum-tilt: excavator"),
+        (["--no-bands", "--drum-tilt", "3"], "--no-bands"),
+        (["--q1-range", "63", "52"], "--q1-range 63 52"),
+        (["--drum-tilt", "0"], "--drum-tilt 0"),
+        (["--band", "1,0:0.2"], "--band '1,0:0.2': write C1"),
+        (["--band", "1,0,0:0,1"], "3 coefficients for a robot of 2 joints"),
+        (["--band", "1,0:1,0"], "lower < upper"),
+        (["--max-accel", "1", "2", "3"], "--max-accel: 3 values"),
+        (["--q-offset", "0", "0", "0"], "--q-offset 0.0 0.0 0.0"),
+        (["--payload-link", "nolink"], "--payload-link nolink"),
+        (["--urdf", "nothere.urdf"], "nothere.urdf: no such file"),
+        (["--harmonics", "0"], "--harmonics 0"),
+        (["--horizon", "0.3"], "--horizon 0.3"),
+        (["--gravity", "1e9"], "--gravity"),
     ],
 )
-def test_cli_bad_constraints(args, needle, capsys):
-    assert main(["excite", *args]) == 2
+def test_cli_refuses_in_one_line(args, needle, tmp_path, capsys):
+    urdf = str(urdf_path())
+    filled = [a.format(tmp=tmp_path, urdf=urdf) for a in args]
+    assert main(["excite", "--fast", "--quiet", *filled]) == 2
     err = capsys.readouterr().err
-    assert "rassor-pin excite: error:" in err and needle in err
+    assert err.startswith("rassor-pin excite: error: ") and err.count("\n") == 1, err
+    assert needle.format(tmp=tmp_path, urdf=urdf) in err, err
+    assert "Traceback" not in err
+
+
+def test_cli_never_overwrites_without_force(tmp_path, capsys):
+    out = tmp_path / "s.toml"
+    out.write_text("keep", encoding="utf-8")
+    assert main(["excite", "--fast", "--quiet", "--out", str(out)]) == 2
+    assert "exists already" in capsys.readouterr().err
+    assert out.read_text() == "keep"

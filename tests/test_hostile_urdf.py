@@ -1,5 +1,7 @@
 """Hostile URDFs: each class is refused by `rassor-pin theta --urdf BAD` with exit status 2, a
-message on stderr that names the problem (and no traceback), and no file touched.
+message on stderr that names the problem (and no traceback), and no file touched; the
+file-level checks hold at load_model for every robot (the paper's, robots of other
+structures, example-robot-data's UR5), and `rassor-pin base-params` refuses them too.
 
 The bad files are made by text surgery on the shipped URDF (yourdfpy cannot write a trailing
 space or an entity), one class per test; docs/hostile-inputs.md lists the classes.
@@ -8,6 +10,7 @@ space or an entity), one class per test; docs/hostile-inputs.md lists the classe
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,6 +19,13 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.cli import main
+from rassor_pin.exceptions import (
+    AxisError,
+    NonPhysicalParameterError,
+    UrdfMismatchError,
+    UrdfParseError,
+)
+from rassor_pin.model.files import example_robot_urdf, urdf_path
 from rassor_pin.model.loading import MAX_GRAVITY, load_model
 from rassor_pin.model.validation import MAX_LENGTH_M, MAX_LINK_MASS_KG
 
@@ -77,13 +87,35 @@ def test_trailing_space_in_a_mass(capfd, tmp_path):
     assert "is not a float" in err  # the parser's own words, quoted
 
 
-def test_entity_as_a_mass(capfd, tmp_path):
-    """The XML parser expands &m; to 3.0; urdfdom does not and drops the inertial."""
+def entity_text(value: str, text: str = SHIPPED) -> str:
+    """The shipped URDF with the regolith's mass written as an XML entity &m; = value."""
     text = edited(
-        '<?xml version="1.0"?>', '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY m "3.0">]>'
+        '<?xml version="1.0"?>',
+        f'<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY m "{value}">]>',
+        text=text,
     )
-    text = edited(REGOLITH_MASS, '<mass value="&m;"/>', text=text)
-    theta_refuses(capfd, tmp_path, text, "link 'regolith'", "mass", "no XML entities")
+    return edited(REGOLITH_MASS, '<mass value="&m;"/>', text=text)
+
+
+def test_entity_as_a_mass_is_its_value(capfd, tmp_path):
+    """The XML parser expands &m; to 3.0, and Pinocchio is given the expanded text (urdfdom,
+    which does not expand entities, would drop the inertial): the model uses the 3.0 kg the
+    file means, never another number."""
+    path = tmp_path / "entity.urdf"
+    path.write_text(entity_text("3.0"), encoding="utf-8")
+    robot = load_model(path, with_geometry=False)
+    assert robot.payload_masses() == {"regolith": 3.0}
+    assert robot.require_paper().m2 == 8.0
+    assert main(["theta", "--urdf", str(path), "--json"]) == 0
+    out = capfd.readouterr().out
+    assert '"m_reg_kg": 3' in out and '"p1": 1.23771' in out
+
+
+def test_entity_holding_a_trailing_space(capfd, tmp_path):
+    """&m; = "3.0 ": the expanded number has a trailing space that urdfdom drops."""
+    theta_refuses(
+        capfd, tmp_path, entity_text("3.0 "), "link 'regolith'", "mass", "no XML entities"
+    )
 
 
 def test_trailing_space_in_an_inertia_entry(capfd, tmp_path):
@@ -168,6 +200,135 @@ def test_zero_axis(capfd, tmp_path):
         "joint 'arm_joint'",
         "zero length",
     )
+
+
+# --- the file-level checks hold for every robot, at load_model ------------------------------
+
+UR5 = example_robot_urdf("ur_description/urdf/ur5_robot.urdf")
+ROBOTS = {
+    # name: (file, a moving link, its joint, gravity)
+    "rassor": (uf.SHIPPED_URDF, "arm", "arm_joint", 1.65),
+    "rassor_full": (urdf_path("rassor_full.urdf"), "front_drum", "front_drum_joint", 1.65),
+    "excavator_3dof": (urdf_path("excavator_3dof.urdf"), "stick", "stick_joint", 9.81),
+    "ur5": (UR5, "forearm_link", "elbow_joint", 9.81),
+}
+MASS = re.compile(r'<mass value="([^"]*)"\s*/>')
+INERTIA = re.compile(r"<inertia\s[^>]*/>")
+AXIS = re.compile(r'<axis xyz="[^"]*"\s*/>')
+
+
+def _in_link(text: str, link: str, pattern: re.Pattern, repl) -> str:
+    start, end = uf.link_block(text, link)
+    block, n = pattern.subn(repl, text[start:end], count=1)
+    assert n == 1, (link, pattern.pattern)
+    return text[:start] + block + text[end:]
+
+
+def _in_joint(text: str, joint: str, pattern: re.Pattern, repl: str) -> str:
+    start, end = uf.joint_block(text, joint)
+    block, n = pattern.subn(repl, text[start:end], count=1)
+    assert n == 1, (joint, pattern.pattern)
+    return text[:start] + block + text[end:]
+
+
+def _entity(text: str, link: str) -> str:
+    text = re.sub(r"<robot\b", '<!DOCTYPE robot [<!ENTITY m "1.5 ">]>\n<robot', text, count=1)
+    return _in_link(text, link, MASS, '<mass value="&m;"/>')
+
+
+HOSTILE = {
+    # name: (edit(text, link, joint), error, fragments of the message ({link}, {joint}))
+    "truncated": (
+        lambda t, lk, j: t[: int(0.6 * len(t))],
+        UrdfParseError,
+        ("not well-formed XML at line",),
+    ),
+    "trailing_space_mass": (
+        lambda t, lk, j: _in_link(t, lk, MASS, r'<mass value="\1 "/>'),
+        UrdfMismatchError,
+        ("link '{link}'", "mass", "Pinocchio"),
+    ),
+    "entity_mass": (
+        lambda t, lk, j: _entity(t, lk),
+        UrdfMismatchError,
+        ("link '{link}'", "mass", "no XML entities"),
+    ),
+    "negative_mass": (
+        lambda t, lk, j: _in_link(t, lk, MASS, r'<mass value="-\1"/>'),
+        NonPhysicalParameterError,
+        ("link '{link}': mass -", "must be >= 0"),
+    ),
+    "huge_mass": (
+        lambda t, lk, j: _in_link(t, lk, MASS, '<mass value="1e300"/>'),
+        NonPhysicalParameterError,
+        ("link '{link}'", "1e+300 kg"),
+    ),
+    "triangle": (
+        lambda t, lk, j: _in_link(
+            t, lk, INERTIA, '<inertia ixx="1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/>'
+        ),
+        NonPhysicalParameterError,
+        ("link '{link}'", "triangle inequality"),
+    ),
+    "nan_inertia": (
+        lambda t, lk, j: _in_link(
+            t, lk, INERTIA, '<inertia ixx="nan" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+        ),
+        UrdfParseError,
+        ("link '{link}'", "ixx='nan'", "is not a finite number"),
+    ),
+    "zero_axis": (
+        lambda t, lk, j: _in_joint(t, j, AXIS, '<axis xyz="0 0 0"/>'),
+        AxisError,
+        ("joint '{joint}'", "zero length"),
+    ),
+}
+
+
+@pytest.mark.parametrize("hostile", list(HOSTILE))
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_file_level_checks_hold_for_every_robot(name, hostile, tmp_path):
+    """The same bad number (or a truncated file) is refused by load_model for the paper's
+    robot, robots of other structures and a third-party URDF, naming the link or joint."""
+    path, link, joint, g = ROBOTS[name]
+    text = path.read_text(encoding="utf-8")
+    load_model(urdf_string=text, gravity=g, with_geometry=False)  # the file as it is loads
+    edit, error, fragments = HOSTILE[hostile]
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(edit(text, link, joint), encoding="utf-8")
+    with pytest.raises(error) as info:
+        load_model(bad, g, with_geometry=False)
+    message = str(info.value)
+    assert isinstance(info.value, ValueError)
+    for fragment in (str(bad), *fragments):
+        fragment = fragment.format(link=link, joint=joint)
+        assert fragment in message, f"{fragment!r} not in: {message}"
+
+
+@pytest.mark.parametrize("hostile", ["trailing_space_mass", "zero_axis"])
+def test_base_params_refuses_hostile_files(capfd, tmp_path, hostile):
+    """`rassor-pin base-params` (any robot) refuses them too: exit 2, no traceback."""
+    path, link, joint, _ = ROBOTS["excavator_3dof"]
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(HOSTILE[hostile][0](path.read_text(encoding="utf-8"), link, joint))
+    refused(
+        capfd, tmp_path, ["base-params", "--urdf", str(bad), "--gravity", "9.81"], str(bad), "stick"
+    )
+
+
+def test_theta_refuses_another_structure(capfd, tmp_path):
+    """A robot that loads but is not of the paper's structure: `theta` says why, and where
+    its parameters are."""
+    path = tmp_path / "full.urdf"
+    path.write_text(urdf_path("rassor_full.urdf").read_text(encoding="utf-8"))
+    err = refused(
+        capfd,
+        tmp_path,
+        ["theta", "--urdf", str(path)],
+        "found 4 actuated joints",
+        "rassor-pin base-params",
+    )
+    assert err.count("\n") == 1
 
 
 @pytest.mark.parametrize("g", ["1e300", "nan", "inf", "-1.65", "0", "1e-9"])

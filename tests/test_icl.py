@@ -44,8 +44,7 @@ def test_window_matches_direct_quadrature(robot):
     q, dq, _ = traj.evaluate(times)
     checked = 0
     for k, t in enumerate(times):
-        b = reg.basis(q[k])
-        out = win.push(b.momentum(dq[k]), b.Y4(dq[k]), dq[k], np.zeros(2))
+        out = win.push(reg.momentum(q[k], dq[k]), reg.Y4(q[k], dq[k]), dq[k], np.zeros(2))
         if out is None or k % 250:
             continue
         fine = np.linspace(t - window, t, 2001)
@@ -120,10 +119,10 @@ def stack_along_paper_trajectory(robot, rate: float, policy: StackPolicy) -> His
     stack = HistoryStack(policy, h)
     t = np.arange(round(RATE_CHECK_S * rate) + 1) * h
     q, dq, ddq = paper_trajectory().evaluate(t)
-    tau = np.array([paper.Y1(*x) @ robot.theta for x in zip(q, dq, ddq, strict=True)])
+    tau = np.array([paper.Y1(*x) @ robot.paper.theta for x in zip(q, dq, ddq, strict=True)])
     for k in range(len(t)):
-        b = reg.basis(q[k])
-        out = window.push(b.momentum(dq[k]), b.Y4(dq[k]), dq[k], tau[k - 1] if k else tau[0])
+        mom, Y4 = reg.momentum(q[k], dq[k]), reg.Y4(q[k], dq[k])
+        out = window.push(mom, Y4, dq[k], tau[k - 1] if k else tau[0])
         if out is not None:
             stack.add(out[0], out[1], t[k])
     return stack

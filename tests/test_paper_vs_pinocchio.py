@@ -34,12 +34,13 @@ def exact_robot(request):
     """Robots whose Pinocchio dynamics match the paper's structure exactly."""
     r = request.getfixturevalue(request.param)
     assert np.all(r.q_offset == 0.0)
+    assert r.paper is not None
     return r
 
 
 def crba(r, q):
     """Pinocchio's joint-space inertia matrix, symmetrized from its upper triangle."""
-    M = np.array(pin.crba(r.model, r.create_data(), r.to_pinocchio(q)))
+    M = np.array(pin.crba(r.model, r.model.createData(), r.config(q)))
     return np.triu(M) + np.triu(M, 1).T
 
 
@@ -59,7 +60,7 @@ def trajectory(t: float):
 
 
 def test_inertia_matrix_vs_crba(exact_robot, states):
-    th = exact_robot.theta
+    th = exact_robot.paper.theta
     for q, _, _ in states:
         np.testing.assert_allclose(
             paper.inertia_matrix(th, q),
@@ -71,8 +72,8 @@ def test_inertia_matrix_vs_crba(exact_robot, states):
 
 
 def test_coriolis_matrix_vs_pinocchio(exact_robot, states):
-    th = exact_robot.theta
-    data = exact_robot.create_data()
+    th = exact_robot.paper.theta
+    data = exact_robot.model.createData()
     for q, dq, _ in states:
         C = np.array(pin.computeCoriolisMatrix(exact_robot.model, data, q, dq))
         np.testing.assert_allclose(
@@ -85,8 +86,8 @@ def test_coriolis_matrix_vs_pinocchio(exact_robot, states):
 
 
 def test_gravity_vs_pinocchio(exact_robot, states):
-    th = exact_robot.theta
-    data = exact_robot.create_data()
+    th = exact_robot.paper.theta
+    data = exact_robot.model.createData()
     for q, _, _ in states:
         np.testing.assert_allclose(
             paper.gravity_vector(th, q),
@@ -98,8 +99,8 @@ def test_gravity_vs_pinocchio(exact_robot, states):
 
 
 def test_Y1_theta_vs_rnea_plus_friction(exact_robot, states):
-    th = exact_robot.theta
-    data = exact_robot.create_data()
+    th = exact_robot.paper.theta
+    data = exact_robot.model.createData()
     for q, dq, ddq in states:
         tau = np.array(pin.rnea(exact_robot.model, data, q, dq, ddq)) + friction(exact_robot, dq)
         np.testing.assert_allclose(
@@ -113,8 +114,8 @@ def test_Y1_theta_vs_rnea_plus_friction(exact_robot, states):
 
 def test_eq1_terms_sum_to_rnea(exact_robot, states):
     """Eq. (1) assembled from paper.py's M, V_m, G, F_v, F_s equals rnea + friction."""
-    th = exact_robot.theta
-    data = exact_robot.create_data()
+    th = exact_robot.paper.theta
+    data = exact_robot.model.createData()
     for q, dq, ddq in states:
         lhs = (
             paper.inertia_matrix(th, q) @ ddq
@@ -130,8 +131,8 @@ def test_eq1_terms_sum_to_rnea(exact_robot, states):
 
 
 def test_forward_dynamics_vs_aba(exact_robot, states, rng):
-    th = exact_robot.theta
-    data = exact_robot.create_data()
+    th = exact_robot.paper.theta
+    data = exact_robot.model.createData()
     for q, dq, _ in states:
         tau = rng.uniform(-10, 10, 2)
         ddq_pin = np.array(pin.aba(exact_robot.model, data, q, dq, tau - friction(exact_robot, dq)))
@@ -147,15 +148,15 @@ def test_forward_dynamics_vs_aba(exact_robot, states, rng):
 def inertia_from_rnea(r, q):
     """M(q) column by column, M e_j = rnea(q, 0, e_j) − rnea(q, 0, 0): every entry computed,
     no triangle copied onto the other, so its symmetry is a property and not a construction."""
-    data = r.create_data()
-    qp = r.to_pinocchio(q)
+    data = r.model.createData()
+    qp = r.config(q)
     zero = np.zeros(r.model.nv)
     g = np.array(pin.rnea(r.model, data, qp, zero, zero))
     return np.column_stack([np.array(pin.rnea(r.model, data, qp, zero, e)) - g for e in np.eye(2)])
 
 
 def test_property2_inertia_symmetric_positive_definite(exact_robot, states, rng):
-    th = exact_robot.theta
+    th = exact_robot.paper.theta
     # Closed-form bounds of eq. (8) over all q: eigenvalues of M(q) for cos q2 in [-1, 1].
     grid = [paper.inertia_matrix(th, np.array([0.0, q2])) for q2 in np.linspace(0, np.pi, 721)]
     lam_min = min(np.linalg.eigvalsh(M)[0] for M in grid)
@@ -171,7 +172,7 @@ def test_property2_inertia_symmetric_positive_definite(exact_robot, states, rng)
             M_paper, M_ref, rtol=0, atol=ATOL_SYMMETRY, err_msg=f"paper M(q) vs rnea: {q=}"
         )
         M_crba = np.array(
-            pin.crba(exact_robot.model, exact_robot.create_data(), exact_robot.to_pinocchio(q))
+            pin.crba(exact_robot.model, exact_robot.model.createData(), exact_robot.config(q))
         )
         np.testing.assert_allclose(
             np.triu(M_crba), np.triu(M_ref), rtol=0, atol=ATOL_SYMMETRY, err_msg=f"crba: {q=}"
@@ -193,8 +194,8 @@ def test_property2_inertia_symmetric_positive_definite(exact_robot, states, rng)
 
 
 def test_property3_skew_symmetry_along_trajectory(exact_robot, rng):
-    th = exact_robot.theta
-    data = exact_robot.create_data()
+    th = exact_robot.paper.theta
+    data = exact_robot.model.createData()
     for t in np.linspace(0.0, 5.0, N_TRAJECTORY):
         q, dq = trajectory(t)
         Mdot_fd = (

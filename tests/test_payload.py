@@ -1,328 +1,210 @@
-"""Mass estimators: analytic cases (exact θ in → exact mass out), the not-identifiable flags,
-the constrained least squares on synthetic stacks, series."""
+"""Mass estimators: the paper's closed forms on exact θ (point masses and a real drum), their
+not-identifiable flags and first-order σ; the physical fit on synthetic stacks (exact, with
+torque offsets, dropped nuisance columns, empty); its σ with and without the stack's noise
+data; series along θ̂(t)."""
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 
 import numpy as np
 import pytest
+from test_crb import period_rows
 
-from rassor_pin.estimation import payload
-from rassor_pin.model.loading import KnownConstants
-from rassor_pin.params import N_THETA, theta_from_physical
+from rassor_pin.control.icl import StackData
+from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.estimation import crb
+from rassor_pin.estimation.estimators import (
+    DEFAULT_ESTIMATOR,
+    ESTIMATOR_NAMES,
+    estimate_all,
+    series,
+)
+from rassor_pin.estimation.paper_estimators import (
+    PAPER_ESTIMATORS,
+    eq17,
+    eq17_series,
+    point_regolith,
+    theta_covariance,
+)
+from rassor_pin.estimation.payload_model import PayloadModel
+from rassor_pin.estimation.physical import physical_masses
+from rassor_pin.estimation.windows import drift_columns, offset_columns
+from rassor_pin.model.loading import load_model
+from rassor_pin.params import KnownConstants, theta_from_physical
 
 TOL_EXACT_KG = 1e-9
 """Exact θ in → mass out to rounding [kg]."""
 TOL_PHYSICAL_KG = 1e-8
-"""The constrained LS on a noise-free stack (a 7×7 solve on a conditioned S) [kg]."""
+"""The physical fit on a noise-free stack (a 7×7 solve on a conditioned S) [kg]."""
+N_SIGMA = 5.0
+"""A noisy estimate lies within this many of its σ."""
 
-# Paper Table 1 (point masses): m1 = 5 kg at a1 = 0.3 m, m_ex = 5 kg, m_reg = 3 kg at a2.
 M1, A1, A2, M_EX, M_REG, G = 5.0, 0.3, 0.092, 5.0, 3.0, 1.65
 FV, FS = (1.3, 1.1), (0.2, 0.4)
-POINT = KnownConstants(
-    m1=M1,
-    a1=A1,
-    m_ex=M_EX,
-    g=G,
-    m1_lc1=M1 * A1,
-    I1=M1 * A1**2,
-    drum_first_moment=M_EX * A2,
-    drum_inertia=M_EX * A2**2,
-)
-THETA_POINT = theta_from_physical(M1, M_EX + M_REG, A1, A2, G, FV, FS)
-
-# A real arm and drum: arm first moment 0.9 kg·m, inertia 0.21 kg·m²; drum shell centred
-# on its axis (0.1125 kg·m²), a lump of 3 kg at 0.1 m with its own 0.0034 kg·m².
+# A real arm and drum: arm first moment 0.9 kg·m, inertia 0.21 kg·m²; drum shell centred on its
+# axis (0.1125 kg·m²), a lump of 3 kg at 0.1 m with its own 0.0034 kg·m².
 REAL = KnownConstants(
     m1=5.0, a1=0.3, m_ex=5.0, g=1.65, m1_lc1=0.9, I1=0.21163333, drum_first_moment=0.0,
     drum_inertia=0.1125,
 )  # fmt: skip
-H2_REAL = 3.0 * 0.10
-I2_REAL = 0.1125 + 0.0034 + 3.0 * 0.10**2
+H2_REAL, I2_REAL = 3.0 * 0.10, 0.1125 + 0.0034 + 3.0 * 0.10**2
 
 
-def real_theta(m_reg: float = 3.0) -> np.ndarray:
-    """θ = A φ + c for REAL, written out by hand (p1 = I1 + I2 + m2 a1², ...)."""
-    m2 = REAL.m_ex + m_reg
-    a1, g = REAL.a1, REAL.g
+@functools.cache
+def paper():  # type: ignore[no-untyped-def]
+    """(robot, payload model, θ, constants) of the shipped paper arm (Table 1, 3 kg)."""
+    robot = load_model(with_geometry=False)
+    return robot, PayloadModel(Regressor(robot)), robot.paper.theta, robot.paper.constants
+
+
+def real_theta() -> np.ndarray:
+    """θ of REAL written out by hand (p1 = I1 + I2 + m2 a1², ...)."""
+    m2, a1, g = REAL.m_ex + 3.0, REAL.a1, REAL.g
     return np.array(
         [REAL.I1 + I2_REAL + m2 * a1**2, I2_REAL, a1 * H2_REAL, g * (REAL.m1_lc1 + m2 * a1),
          g * H2_REAL, *FV, *FS]
     )  # fmt: skip
 
 
-ALL_POINT_EXACT = ("eq17", "eq17_p3", "point_regolith", "g1", "inertia", "physical")
+def test_the_shipped_arm_is_the_papers_point_masses() -> None:
+    _, _, theta, _ = paper()
+    np.testing.assert_allclose(theta, theta_from_physical(M1, M_EX + M_REG, A1, A2, G, FV, FS))
 
 
-@pytest.mark.parametrize("name", ALL_POINT_EXACT)
-def test_exact_theta_point_mass(name: str) -> None:
-    est = payload.ESTIMATORS[name](THETA_POINT, POINT)
-    assert est.identifiable, est.reason
-    assert est.kg == pytest.approx(M_REG, abs=TOL_EXACT_KG)
-    assert est.name == name
-
-
+@pytest.mark.parametrize("name", sorted(PAPER_ESTIMATORS))
 @pytest.mark.parametrize("m_reg", [0.5, 3.0, 10.0])
-def test_exact_theta_any_mass(m_reg: float) -> None:
+def test_closed_forms_exact_on_point_masses(name: str, m_reg: float) -> None:
+    _, _, _, c = paper()
     theta = theta_from_physical(M1, M_EX + m_reg, A1, A2, G, FV, FS)
-    for name in ALL_POINT_EXACT:
-        assert payload.ESTIMATORS[name](theta, POINT).kg == pytest.approx(m_reg, abs=1e-9)
+    est = PAPER_ESTIMATORS[name](theta, c)
+    assert est.identifiable, est.reason
+    assert est.kg == pytest.approx(m_reg, abs=TOL_EXACT_KG)
 
 
-@pytest.mark.parametrize("name", ["g1", "inertia", "physical"])
-def test_exact_theta_real_drum(name: str) -> None:
-    est = payload.ESTIMATORS[name](real_theta(), REAL)
-    assert est.identifiable
-    assert est.kg == pytest.approx(3.0, abs=TOL_EXACT_KG)
+@pytest.mark.parametrize("name", ["g1", "inertia"])
+def test_closed_forms_exact_on_a_real_drum(name: str) -> None:
+    assert PAPER_ESTIMATORS[name](real_theta(), REAL).kg == pytest.approx(3.0, abs=TOL_EXACT_KG)
 
 
 def test_eq17_is_wrong_on_a_real_drum() -> None:
-    """p2 = I_drum + I_reg ≠ m2 a2²: eq. (17) returns negative kilograms."""
-    est = payload.eq17(real_theta(), REAL)
-    expected = H2_REAL**2 / I2_REAL - REAL.m_ex  # G2²/(p2 g²) − m_ex
-    assert est.kg == pytest.approx(expected, abs=TOL_EXACT_KG)
-    assert est.kg < 0
-    # the point-mass-regolith estimator reads low by a²/(a² + k²) for the lump
-    pr = payload.point_regolith(real_theta(), REAL)
-    assert pr.kg == pytest.approx(H2_REAL**2 / (I2_REAL - 0.1125), abs=TOL_EXACT_KG)
-    assert pr.kg < 3.0
+    """p2 = I_drum + I_reg ≠ m2 a2²: eq. (17) returns negative kilograms; the point-regolith
+    form reads low by a²/(a² + k²)."""
+    assert eq17(real_theta(), REAL).kg == pytest.approx(H2_REAL**2 / I2_REAL - 5.0, abs=1e-9)
+    assert eq17(real_theta(), REAL).kg < 0
+    pr = point_regolith(real_theta(), REAL).kg
+    assert pr == pytest.approx(H2_REAL**2 / (I2_REAL - 0.1125), abs=TOL_EXACT_KG) and pr < 3
 
 
-@pytest.mark.parametrize("p2", [0.0, -0.01, 1e-14])
-@pytest.mark.parametrize("name", ["eq17", "eq17_p3", "point_regolith"])
-def test_p2_not_positive_is_not_identifiable(p2: float, name: str) -> None:
-    theta = THETA_POINT.copy()
-    theta[1] = p2
-    est = payload.ESTIMATORS[name](theta, POINT)
-    assert not est.identifiable
-    assert math.isnan(est.kg) and math.isnan(est.std_kg)
-    assert est.reason
-
-
-@pytest.mark.parametrize("name", sorted(payload.ESTIMATORS))
-def test_zero_theta_is_not_identifiable(name: str) -> None:
-    """θ̂(0) = 0: no estimator reports a mass (no ±1e6 kg)."""
-    est = payload.ESTIMATORS[name](np.zeros(9), POINT)
-    assert not est.identifiable
-    assert math.isnan(est.kg)
-
-
-@pytest.mark.parametrize("name", sorted(payload.ESTIMATORS))
-def test_non_finite_theta(name: str) -> None:
-    theta = THETA_POINT.copy()
-    theta[:5] = np.nan
-    est = payload.ESTIMATORS[name](theta, POINT)
-    assert not est.identifiable
-
-
-def test_registry_and_default() -> None:
-    assert payload.DEFAULT_ESTIMATOR in payload.ESTIMATORS
-    assert "eq17" in payload.ESTIMATORS
-    out = payload.estimate_all(THETA_POINT, POINT)
-    assert set(out) == set(payload.ESTIMATORS)
-    json.dumps({k: v.to_dict() for k, v in out.items()}, allow_nan=False)  # NaN → None
-    assert out["eq17"].to_dict()["std_kg"] is None
+@pytest.mark.parametrize("name", sorted(PAPER_ESTIMATORS))
+@pytest.mark.parametrize("bad", ["zero", "nan", "p2"])
+def test_closed_forms_refuse_unconverged_theta(name: str, bad: str) -> None:
+    _, _, theta, c = paper()
+    th = {"zero": np.zeros(9), "nan": np.full(9, np.nan), "p2": theta * [1, 0, *[1] * 7]}[bad]
+    est = PAPER_ESTIMATORS[name](th, c)
+    if bad == "p2" and name in ("g1", "inertia"):
+        return  # they do not use p2
+    assert not est.identifiable and math.isnan(est.kg) and est.reason
 
 
 def test_eq17_std_from_theta_cov() -> None:
-    cov = np.diag(np.full(9, 1e-8))
-    est = payload.eq17(THETA_POINT, POINT, cov)
-    p2, G2 = THETA_POINT[1], THETA_POINT[4]
-    J1 = -(G2**2) / (p2**2 * G**2)
-    J4 = 2 * G2 / (p2 * G**2)
-    assert est.std_kg == pytest.approx(math.sqrt(1e-8 * (J1**2 + J4**2)), rel=1e-9)
+    _, _, theta, c = paper()
+    est = eq17(theta, c, np.diag(np.full(9, 1e-8)))
+    p2, G2 = theta[1], theta[4]
+    J = np.array([-(G2**2) / (p2**2 * G**2), 2 * G2 / (p2 * G**2)])
+    assert est.std_kg == pytest.approx(math.sqrt(1e-8 * J @ J), rel=1e-9)
 
 
-def test_physical_map_reproduces_theta() -> None:
-    A, c = payload.physical_map(REAL)
-    phi = np.array([8.0, H2_REAL, I2_REAL, *FV, *FS])
-    np.testing.assert_allclose(A @ phi + c, real_theta(), rtol=0, atol=1e-12)
+# --- the physical fit on synthetic stacks ---------------------------------------------------
 
 
-# --- synthetic stacks ----------------------------------------------------------------------
-
-N_WINDOWS = 400
-SIGMA_T = 1e-3
-"""White noise on each 𝒯ᵢ entry [N·m·s] of the synthetic stacks."""
-STD_RATIO_BOUNDS = (0.5, 2.0)
-"""Reported σ / σ from the known noise SIGMA_T, on one seeded stack (measured 0.88 for every
-estimator, 0.83 with offset columns; s² comes from a χ²(2) constraint violation, so σ
-scatters by ~±50 % from seed to seed)."""
-N_SIGMA = 5.0
-"""A noisy estimate lies within this many of its own (bounded) σ."""
-TOL_SERIES_KG = 1e-13
-"""``series("physical")`` vs a weighted least squares written out here (measured 7e-15 kg)."""
-H_GRADIENT = 1e-7
-"""Step of the central differences of an estimator in θ, for its σ by the delta method."""
+def windows(rng: np.random.Generator, x: np.ndarray, noise: float, n: int = 20):  # type: ignore[no-untyped-def]
+    """Windows of n periods of random rows (test_crb.period_rows: the offset columns last)
+    with 𝒯 = 𝒴a x + noise, and their noise data."""
+    Ua = period_rows(rng)
+    tau = Ua @ x + noise * rng.normal(size=Ua.shape[:2])
+    cY = np.concatenate([np.zeros((1, *Ua.shape[1:])), np.cumsum(Ua, axis=0)])
+    cT = np.concatenate([np.zeros((1, 2)), np.cumsum(tau, axis=0)])
+    ends = np.arange(n, Ua.shape[0] + 1)
+    Ya, T = cY[ends] - cY[ends - n], cT[ends] - cT[ends - n]
+    S, b = np.einsum("kri,krj->ij", Ya, Ya), np.einsum("kri,kr->i", Ya, T)
+    j = np.arange(0, Ua.shape[0], crb.STRIDE)
+    noise = crb.stack_noise(Ya, T, ends, np.ones(n), 1.0, (j, Ua[j]))
+    return S, b, noise, float(np.sum(T * T)), T.size
 
 
-def synthetic_rows(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Random 𝒴ᵢ (n, 2, 9) with a paper-like sparsity (p1 only on row 1, G on both...)."""
-    Y = rng.normal(size=(n, 2, 9)) * np.array([0.05, 0.05, 0.05, 0.1, 0.1, 0.02, 0.02, 0.2, 0.2])
-    Y[:, 1, 0] = 0.0  # p1 only in joint 1's row
-    Y[:, 1, 3] = 0.0  # G1 only in joint 1's row
-    Y[:, 0, 6] = Y[:, 0, 8] = 0.0  # joint 2's friction only in its row
-    Y[:, 1, 5] = Y[:, 1, 7] = 0.0
-    return Y
-
-
-def known_noise_std(
-    name: str, constants: KnownConstants, stack: payload.StackData, theta: np.ndarray
-) -> float:
-    """σ [kg] of an estimator on ``stack`` from the known noise SIGMA_T on 𝒯: the physical
-    fit's from (Aₐᵀ S Aₐ)⁻¹ (nuisance columns free), the others' by the delta method on
-    Cov θ̂ = SIGMA_T² (S⁻¹)_θθ with a central-difference gradient at ``theta``."""
-    k = len(stack.extra)
-    n = N_THETA
-    if name.startswith("physical"):
-        A, _ = payload.physical_map(constants)
-        Aa = np.zeros((n + k, A.shape[1] + k))
-        Aa[:n, : A.shape[1]] = A
-        Aa[n:, A.shape[1] :] = np.eye(k)
-        return SIGMA_T * math.sqrt(np.linalg.inv(Aa.T @ stack.S @ Aa)[0, 0])
-    f = payload.ESTIMATORS[name]
-    h = H_GRADIENT
-    grad = np.array(
-        [
-            (f(theta + h * u, constants).kg - f(theta - h * u, constants).kg) / (2 * h)
-            for u in np.eye(n)
-        ]
-    )
-    return SIGMA_T * math.sqrt(grad @ np.linalg.inv(stack.S)[:n, :n] @ grad)
-
-
-def assert_std_bounded(name: str, std: float, expected: float) -> None:
-    ratio = std / expected
-    lo, hi = STD_RATIO_BOUNDS
-    assert lo < ratio < hi, f"{name}: {std=} {expected=} {ratio=}"
-
-
-def make_stack(Y: np.ndarray, T: np.ndarray, extra: tuple[str, ...] = (), cols=None):  # type: ignore[no-untyped-def]
-    Ya = Y if cols is None else np.concatenate([Y, cols], axis=2)
-    S = np.einsum("pri,prj->ij", Ya, Ya)
-    b = np.einsum("pri,pr->i", Ya, T)
-    return payload.StackData(S, b, Y.shape[0], extra)
-
-
-def test_physical_exact_on_noise_free_stack(rng: np.random.Generator) -> None:
-    Y = synthetic_rows(rng, N_WINDOWS)
-    stack = make_stack(Y, Y @ real_theta())
-    est = payload.physical(None, REAL, stack=stack)
-    assert est.identifiable
-    assert est.kg == pytest.approx(3.0, abs=TOL_PHYSICAL_KG)
-    assert est.details["a2_m"] == pytest.approx(H2_REAL / 8.0, rel=1e-8)
-    assert est.std_kg < 1e-9  # no constraint violation, no spread
-
-
-def test_physical_recovers_mass_with_known_noise() -> None:
-    """Over many noisy stacks the error is unbiased and the std is calibrated: mean s²/σ² ≈ 1,
-    |z| < 2 in ≈ 95 % of the trials."""
-    rng = np.random.default_rng(7)
-    trials = 200
-    z = np.empty(trials)
-    ratio = np.empty(trials)
-    for i in range(trials):
-        Y = synthetic_rows(rng, N_WINDOWS)
-        T = Y @ real_theta() + rng.normal(0.0, SIGMA_T, (N_WINDOWS, 2))
-        stack = make_stack(Y, T)
-        fit = payload.fit_physical(stack, REAL)
-        assert fit is not None
-        A, _ = payload.physical_map(REAL)
-        true_var = SIGMA_T**2 * np.linalg.inv(A.T @ stack.S @ A)[0, 0]
-        est = payload.physical(None, REAL, stack=stack)
-        z[i] = (est.kg - 3.0) / math.sqrt(true_var)
-        ratio[i] = fit.s2 / SIGMA_T**2
-    assert abs(z.mean()) < 0.3
-    assert 0.9 < np.mean(np.abs(z) < 2.0) <= 1.0
-    assert ratio.mean() == pytest.approx(1.0, abs=0.25)
-
-
-def test_physical_with_offset_columns(rng: np.random.Generator) -> None:
-    """A torque offset β enters 𝒯 as β Δt: the offset-augmented LS recovers both."""
-    dt_window = 0.2
+def test_physical_exact_on_a_noise_free_stack_with_offsets() -> None:
+    _, model, theta, _ = paper()
     beta = np.array([0.05, -0.03])
-    Y = synthetic_rows(rng, N_WINDOWS)
-    Y[:, 0, 3] += 0.1  # a non-zero mean of the G1 column (cos q1 > 0), as on the robot
-    cols = np.broadcast_to(np.eye(2) * dt_window, (N_WINDOWS, 2, 2))
-    T = Y @ real_theta() + dt_window * beta + rng.normal(0.0, SIGMA_T, (N_WINDOWS, 2))
-    stack = make_stack(Y, T, ("tau_offset1_Nm", "tau_offset2_Nm"), cols)
-    est = payload.physical(None, REAL, stack=stack)
-    assert_std_bounded(
-        "physical", est.std_kg, known_noise_std("physical", REAL, stack, real_theta())
-    )
-    assert est.kg == pytest.approx(3.0, abs=N_SIGMA * est.std_kg)
-    assert est.details["tau_offset1_Nm"] == pytest.approx(beta[0], abs=0.01)
-    assert est.details["tau_offset2_Nm"] == pytest.approx(beta[1], abs=0.01)
-    plain = payload.physical_nooffset(None, REAL, stack=stack)
-    assert abs(plain.kg - 3.0) > 10 * abs(est.kg - 3.0)
+    S, b, noise, *_ = windows(np.random.default_rng(1), np.concatenate([theta, beta]), 0.0)
+    st = crb.NoisyStack(S, b, 100, offset_columns(2), noise=noise)
+    est = physical_masses(model, st)["regolith"]
+    assert est.identifiable and est.name == DEFAULT_ESTIMATOR
+    assert est.kg == pytest.approx(M_REG, abs=TOL_PHYSICAL_KG)
+    assert est.details["tau_offset1_Nm"] == pytest.approx(beta[0], abs=1e-9)
+    plain = physical_masses(model, st, use_extra=False)["regolith"]
+    assert abs(plain.kg - M_REG) > 1e3 * TOL_PHYSICAL_KG  # the offsets matter
+
+
+def test_physical_sigma_with_noise_data_and_without() -> None:
+    """On white noise the noise-data σ and the bare stack's overlap × residual σ agree (both
+    model overlapping windows of white noise), and the estimate lies within N_SIGMA of it."""
+    _, model, theta, _ = paper()
+    x = np.concatenate([theta, [0.05, -0.03]])
+    S, b, noise, tss, rows = windows(np.random.default_rng(2), x, 0.01)
+    rich = physical_masses(model, crb.NoisyStack(S, b, 100, offset_columns(2), noise=noise))
+    bare = physical_masses(model, StackData(S, b, 100, offset_columns(2), tss, 1.0, 20.0, rows))
+    r, p = rich["regolith"], bare["regolith"]
+    assert abs(r.kg - M_REG) < N_SIGMA * r.std_kg
+    assert r.std_kg == pytest.approx(p.std_kg, rel=0.3)
+    assert r.crb_std_kg <= r.std_kg * 1.05 and math.isnan(p.crb_std_kg)
+    assert json.loads(json.dumps(r.to_dict()))["crb_std_kg"] == pytest.approx(r.crb_std_kg)
+
+
+def test_physical_drops_nuisance_columns_it_cannot_separate() -> None:
+    """Offset and drift columns the data cannot tell apart (here all zero) are dropped."""
+    _, model, theta, _ = paper()
+    S9, b9, *_ = windows(np.random.default_rng(3), np.concatenate([theta, [0, 0]]), 0.0)
+    S = np.zeros((13, 13))
+    S[:9, :9] = S9[:9, :9]
+    b = np.concatenate([b9[:9], np.zeros(4)])
+    st = StackData(S, b, 100, offset_columns(2) + drift_columns(2))
+    est = physical_masses(model, st)["regolith"]
+    assert est.identifiable and est.details["nuisance_columns"] == 0
+    assert est.kg == pytest.approx(M_REG, abs=TOL_PHYSICAL_KG)
 
 
 def test_empty_stack_is_not_identifiable() -> None:
-    empty = payload.StackData(np.zeros((9, 9)), np.zeros(9), 0)
-    est = payload.physical(THETA_POINT, POINT, stack=empty)
-    assert not est.identifiable
-    assert "stack" in est.reason
+    _, model, _, _ = paper()
+    est = physical_masses(model, StackData(np.zeros((9, 9)), np.zeros(9), 0))["regolith"]
+    assert not est.identifiable and "stack" in est.reason
 
 
-def test_estimate_all_with_stack_gives_uncertainties(rng: np.random.Generator) -> None:
-    Y = synthetic_rows(rng, N_WINDOWS)
-    T = Y @ THETA_POINT + rng.normal(0.0, SIGMA_T, (N_WINDOWS, 2))
-    stack = make_stack(Y, T)
-    theta_ls = np.linalg.solve(stack.S, stack.b)
-    out = payload.estimate_all(theta_ls, POINT, stack=stack)
+def test_estimate_all_gives_every_estimator_with_sigma() -> None:
+    _, model, theta, _ = paper()
+    S, b, noise, *_ = windows(np.random.default_rng(4), np.concatenate([theta, [0, 0]]), 0.01)
+    st = crb.NoisyStack(S, b, 100, offset_columns(2), noise=noise)
+    theta_ls = np.linalg.solve(S, b)[:9]
+    out = estimate_all(theta_ls, model, stack=st)
+    assert set(out) == set(ESTIMATOR_NAMES)
+    assert theta_covariance(model, st) is not None
     for name, est in out.items():
         assert est.identifiable, name
-        assert_std_bounded(name, est.std_kg, known_noise_std(name, POINT, stack, theta_ls))
         assert abs(est.kg - M_REG) < N_SIGMA * est.std_kg, f"{name}: {est.kg=} {est.std_kg=}"
 
 
-# --- series --------------------------------------------------------------------------------
-
-
 def test_series_matches_pointwise() -> None:
-    rng = np.random.default_rng(3)
-    hist = THETA_POINT + rng.normal(0.0, 1e-3, (20, 9))
-    hist[0] = 0.0  # not identifiable at t = 0
-    for name in payload.ESTIMATORS:
-        s = payload.series(name, hist, POINT)
-        assert s.shape == (20,)
+    _, model, theta, c = paper()
+    hist = theta + np.random.default_rng(5).normal(0.0, 1e-3, (20, 9))
+    hist[0] = 0.0
+    for name in PAPER_ESTIMATORS:
+        s = series(name, hist, model)
         assert math.isnan(s[0]), name
         if name == "eq17":
-            np.testing.assert_array_equal(s, payload.eq17_series(hist, POINT))
+            np.testing.assert_array_equal(s, eq17_series(hist, c))
         for i in (5, 19):
-            est = payload.ESTIMATORS[name](hist[i], POINT)
-            assert s[i] == pytest.approx(est.kg, abs=1e-12), name
-
-
-def test_series_physical_in_stack_metric(rng: np.random.Generator) -> None:
-    Y = synthetic_rows(rng, N_WINDOWS)
-    stack = make_stack(Y, Y @ THETA_POINT)
-    hist = np.vstack([THETA_POINT, THETA_POINT + 1e-4])
-    s = payload.series("physical", hist, POINT, stack=stack)
-    # φ = argmin ‖Lᵀ(A φ + c − θ)‖ with S = L Lᵀ, m_reg = φ₀ − m_ex
-    A, c = payload.physical_map(POINT)
-    L = np.linalg.cholesky(stack.S)
-    ref = [np.linalg.lstsq(L.T @ A, L.T @ (th - c), rcond=None)[0][0] - POINT.m_ex for th in hist]
-    np.testing.assert_allclose(s, ref, rtol=0, atol=TOL_SERIES_KG)
-    assert s[0] == pytest.approx(M_REG, abs=TOL_SERIES_KG)
-    # the metric matters: the identity metric projects the perturbed θ elsewhere (1e-5 kg)
-    plain = payload.series("physical", hist, POINT)
-    assert abs(plain[1] - s[1]) > 1e3 * TOL_SERIES_KG, f"{plain[1] - s[1]=}"
+            assert s[i] == pytest.approx(PAPER_ESTIMATORS[name](hist[i], c).kg, abs=1e-12)
     with pytest.raises(KeyError):
-        payload.series("nope", hist, POINT)
-    with pytest.raises(ValueError):
-        payload.series("eq17", np.zeros((3, 8)), POINT)
-
-
-def test_physical_drops_nuisance_columns_it_cannot_separate(rng: np.random.Generator) -> None:
-    """Offset and drift columns that the data cannot tell apart (here: all zero) are dropped
-    instead of making the default estimator not identifiable."""
-    Y = synthetic_rows(rng, N_WINDOWS)
-    extra = ("tau_offset1_Nm", "tau_offset2_Nm", "tau_drift1_Nm_per_s", "tau_drift2_Nm_per_s")
-    stack = make_stack(Y, Y @ real_theta(), extra, np.zeros((N_WINDOWS, 2, 4)))
-    est = payload.physical(None, REAL, stack=stack)
-    assert est.identifiable
-    assert est.kg == pytest.approx(3.0, abs=TOL_PHYSICAL_KG)
-    assert est.details["nuisance_columns"] == 0
+        series("nope", hist, model)

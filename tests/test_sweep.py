@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import math
 import pickle
@@ -12,12 +11,12 @@ from pathlib import Path
 import pytest
 
 from rassor_pin.cli import main
-from rassor_pin.estimation import payload
+from rassor_pin.estimation.estimators import DEFAULT_ESTIMATOR, ESTIMATOR_NAMES
 from rassor_pin.exceptions import ScenarioError
-from rassor_pin.sim.scenario import Scenario, default_scenario
+from rassor_pin.sim.scenario import Scenario, apply_overrides, default_scenario
+from rassor_pin.sim.scenario_parse import parse_scenario
 from rassor_pin.sim.sweep import (
     SweepTask,
-    apply_overrides,
     column_name,
     expand_grid,
     make_tasks,
@@ -33,13 +32,12 @@ RUN_S = 2.0
 
 @pytest.fixture(scope="module")
 def short() -> Scenario:
-    sc = default_scenario()
-    return dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=RUN_S))
+    return apply_overrides(default_scenario(), {"run.duration": RUN_S})
 
 
 def estimator_columns() -> set[str]:
     cols = set()
-    for name in (*payload.ESTIMATORS, "static"):
+    for name in (*ESTIMATOR_NAMES, "static"):
         cols |= {f"{name}_kg", f"{name}_std_kg", f"{name}_identifiable", f"{name}_error_g"}
     return cols
 
@@ -68,9 +66,11 @@ def test_apply_overrides(short: Scenario) -> None:
         {"sensors.tau_bias": 0.05, "robot.regolith_mass": 1.0, "robot.urdf": "rassor_drum.urdf"},
     )
     assert sc.sensors.tau_bias == (0.05, 0.05)
-    assert sc.robot.regolith_mass == 1.0
-    assert sc.robot.urdf is not None and sc.robot.urdf.endswith("rassor_drum.urdf")
+    assert sc.robot.payload_masses() == {"regolith": 1.0}
+    assert sc.settings.urdf is not None and sc.settings.urdf.endswith("rassor_drum.urdf")
+    assert sc.robot.urdf_path is not None and sc.robot.urdf_path.name == "rassor_drum.urdf"
     assert sc.run.duration == RUN_S  # the rest is kept
+    assert short.robot.urdf_path is not None and short.robot.urdf_path.name == "rassor.urdf"
     with pytest.raises(ScenarioError):
         apply_overrides(short, {"sensors.nope": 1})
     with pytest.raises(ScenarioError):
@@ -84,17 +84,49 @@ def test_run_one_row(short: Scenario) -> None:
     assert row["sensors.tau_noise_std_Nm"] == 0.01
     assert row["m_reg_true_kg"] == 1.0
     assert estimator_columns() <= set(row)
-    d = row[f"{payload.DEFAULT_ESTIMATOR}_error_g"]
-    assert math.isnan(d) or d == pytest.approx(
-        (row[f"{payload.DEFAULT_ESTIMATOR}_kg"] - 1.0) * 1000
-    )
+    d = row[f"{DEFAULT_ESTIMATOR}_error_g"]
+    assert math.isnan(d) or d == pytest.approx((row[f"{DEFAULT_ESTIMATOR}_kg"] - 1.0) * 1000)
+    # 2 s of noisy data: the estimate within 4 of its own σ
+    assert abs(d) < 4.0 * 1000 * row[f"{DEFAULT_ESTIMATOR}_std_kg"], row
     pickle.dumps(row)
 
 
-def test_run_one_failure_is_a_row(short: Scenario) -> None:
-    bad = dataclasses.replace(short, run=dataclasses.replace(short.run, duration=0.1))
-    row = run_one(bad, 0)
-    assert row["status"] != "ok"
+@pytest.mark.parametrize(
+    ("overrides", "error"),
+    [({"run.duration": 0.1}, "ScenarioError"), ({"run.rate": 500}, "SimulationDivergedError")],
+)
+def test_run_one_failure_is_a_row(short: Scenario, overrides, error: str) -> None:
+    """A bad value, or a run that diverges (the paper's k = 50 at 500 Hz): a row whose
+    status says why, with the swept values, not an exception."""
+    row = run_one(short, 0, overrides)
+    assert row["status"].startswith(error), row["status"]
+    assert row["seed"] == 0 and column_name(next(iter(overrides))) in row
+    pickle.dumps(row)
+
+
+def test_run_one_on_a_robot_with_two_payloads() -> None:
+    """rassor_full: the first link's columns, every link's ``physical@<link>`` and true mass;
+    no static weighing (the paper's structure only)."""
+    traj = {f"q{i + 1}": {"offset": 0.5, "cos": [[0.2, 1.0 + 0.4 * i, 0.0]]} for i in range(4)}
+    sc = parse_scenario(
+        {
+            "robot": {"urdf": "rassor_full.urdf", "payload_masses": {"rear_regolith": 2.0}},
+            "trajectory": traj,
+            "run": {"duration": RUN_S},
+        }
+    )
+    row = run_one(sc, 1, {"sensors.tau_noise_std": 0.0})
+    assert row["status"] == "ok", row["status"]
+    assert row["m_reg_true_kg"] == 3.0  # the first payload link's
+    assert row["m_front_regolith_true_kg"] == 3.0 and row["m_rear_regolith_true_kg"] == 2.0
+    for link, m in (("front_regolith", 3.0), ("rear_regolith", 2.0)):
+        name = f"{DEFAULT_ESTIMATOR}@{link}"
+        assert row[f"{name}_identifiable"], row
+        assert row[f"{name}_error_g"] == pytest.approx((row[f"{name}_kg"] - m) * 1000)
+        assert abs(row[f"{name}_error_g"]) < 1.0, row  # noise-free: within 1 g
+    assert row[f"{DEFAULT_ESTIMATOR}_kg"] == row[f"{DEFAULT_ESTIMATOR}@front_regolith_kg"]
+    assert "static_kg" not in row and "eq17_kg" not in row
+    assert {f"tau_peak{j}_Nm" for j in range(1, 5)} <= set(row)
 
 
 def test_sweep_writes_csv(short: Scenario, tmp_path: Path) -> None:
@@ -125,7 +157,7 @@ def test_cli_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert status == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["runs"] == 2 and summary["failed"] == 0
-    assert payload.DEFAULT_ESTIMATOR in summary["estimators"]
+    assert DEFAULT_ESTIMATOR in summary["estimators"]
     assert (out / "runs.csv").is_file()
     assert (out / "errors.png").stat().st_size > 1000
 
@@ -138,7 +170,7 @@ def test_cli_sweep_bad_set(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 
 def test_dask_local_cluster(short: Scenario) -> None:
     pytest.importorskip("dask.distributed")
-    tasks = [SweepTask(short, s) for s in (1, 2)]
+    tasks = [SweepTask(short.to_dict(), short.source, s) for s in (1, 2)]
     rows = run_sweep(tasks, jobs=2, dask="local", progress=False)
     assert [r["seed"] for r in rows] == [1, 2]
     assert all(r["status"] == "ok" for r in rows)

@@ -11,8 +11,14 @@ import pytest
 import urdf_factory as uf
 
 from rassor_pin.cli import build_parser, main
-from rassor_pin.exceptions import NonPhysicalParameterError, OutputExistsError
-from rassor_pin.model.loading import LUNAR_GRAVITY, load_model, urdf_path
+from rassor_pin.exceptions import (
+    JointStructureError,
+    MissingInertiaError,
+    NonPhysicalParameterError,
+    OutputExistsError,
+)
+from rassor_pin.model.files import urdf_path
+from rassor_pin.model.loading import LUNAR_GRAVITY, load_model
 from rassor_pin.model.variant import VariantSettings, build_variant, make_variant, write_variant
 from rassor_pin.params import theta_from_physical
 
@@ -42,9 +48,9 @@ def no_regolith_urdf() -> str:
 
 def test_no_change_is_a_normalized_copy():
     v = build_variant()
-    np.testing.assert_allclose(v.robot.theta, expected_theta(), rtol=RTOL)
+    np.testing.assert_allclose(v.robot.paper.theta, expected_theta(), rtol=RTOL)
     assert any("normalized copy" in n for n in v.notes)
-    assert v.robot.regolith_link == "regolith"
+    assert v.robot.paper.regolith_link == "regolith"
 
 
 @pytest.mark.parametrize(
@@ -70,14 +76,16 @@ def test_no_change_is_a_normalized_copy():
 )
 def test_settings_give_the_point_mass_theta(kwargs, physical):
     v = build_variant(**kwargs)
-    np.testing.assert_allclose(v.robot.theta, expected_theta(**physical), rtol=RTOL, atol=1e-15)
-    c = v.robot.constants
+    np.testing.assert_allclose(
+        v.robot.paper.theta, expected_theta(**physical), rtol=RTOL, atol=1e-15
+    )
+    c = v.robot.paper.constants
     p = {**SHIPPED, **physical}
     assert c.a1 == pytest.approx(p["a1"], rel=RTOL)
     assert c.m1 == pytest.approx(p["m1"], rel=RTOL)
     assert c.m_ex == pytest.approx(p["m_ex"], rel=RTOL)
-    assert v.robot.m_reg == pytest.approx(p["m_reg"], rel=RTOL, abs=1e-15)
-    assert v.robot.m2 == pytest.approx(p["m_ex"] + p["m_reg"], rel=RTOL)
+    assert v.robot.paper.m_reg == pytest.approx(p["m_reg"], rel=RTOL, abs=1e-15)
+    assert v.robot.paper.m2 == pytest.approx(p["m_ex"] + p["m_reg"], rel=RTOL)
     assert c.m1_lc1 == pytest.approx(p["m1"] * p["a1"], rel=RTOL)  # the arm's mass at its tip
     if p["m_reg"] > 0:
         assert v.a2 == pytest.approx(p["a2"], rel=RTOL)
@@ -85,8 +93,8 @@ def test_settings_give_the_point_mass_theta(kwargs, physical):
 
 def test_friction_and_damping():
     v = build_variant(damping=(0.5, 0.25), friction=(0.0, 0.125))
-    np.testing.assert_allclose(v.robot.theta[5:], [0.5, 0.25, 0.0, 0.125])
-    np.testing.assert_allclose(v.robot.theta[:5], expected_theta()[:5], rtol=RTOL)
+    np.testing.assert_allclose(v.robot.paper.theta[5:], [0.5, 0.25, 0.0, 0.125])
+    np.testing.assert_allclose(v.robot.paper.theta[:5], expected_theta()[:5], rtol=RTOL)
 
 
 def test_arm_length_scales_the_arm_visuals():
@@ -112,7 +120,7 @@ def test_settings_dataclass_and_keywords_combine():
     s = VariantSettings(arm_length=0.4)
     v = build_variant(None, s, regolith_mass=1.0)
     assert v.settings == VariantSettings(arm_length=0.4, regolith_mass=1.0)
-    assert v.robot.constants.a1 == pytest.approx(0.4)
+    assert v.robot.paper.constants.a1 == pytest.approx(0.4)
 
 
 # --- other sources ------------------------------------------------------------------------
@@ -123,38 +131,40 @@ def test_real_inertias_and_a_motor():
     iv = uf.InertiaVariant()
     base = load_model(urdf_string=src, with_geometry=False)
     v = build_variant(source_text=src, arm_mass=7.0, drum_mass=2.0, regolith_mass=1.0)
-    c = v.robot.constants
+    c = v.robot.paper.constants
     assert c.m1 == pytest.approx(7.0)  # arm link + motor
-    assert c.m_ex == pytest.approx(2.0) and v.robot.m_reg == pytest.approx(1.0)
+    assert c.m_ex == pytest.approx(2.0) and v.robot.paper.m_reg == pytest.approx(1.0)
     # the drum keeps its centre of mass, its inertia scales with its mass
     assert c.drum_first_moment == pytest.approx(2.0 * iv.c_drum, rel=1e-9)
-    assert c.drum_inertia == pytest.approx(base.constants.drum_inertia * 2.0 / iv.m_drum, rel=1e-9)
+    assert c.drum_inertia == pytest.approx(
+        base.paper.constants.drum_inertia * 2.0 / iv.m_drum, rel=1e-9
+    )
     with pytest.raises(NonPhysicalParameterError, match=r"less than the 1\.5 kg") as info:
         build_variant(source_text=src, arm_mass=1.0)
     assert info.value.name == "arm_mass"
     w = build_variant(source_text=src, arm_length=0.5, com_offset=0.06)
-    assert w.robot.constants.a1 == pytest.approx(0.5)
+    assert w.robot.paper.constants.a1 == pytest.approx(0.5)
     assert w.a2 == pytest.approx(0.06, rel=1e-9)  # drum and regolith both at 0.06 m
 
 
 def test_a_source_without_a_regolith_link_gets_one():
     src = no_regolith_urdf()
-    assert load_model(urdf_string=src, with_geometry=False).regolith_link is None
+    assert load_model(urdf_string=src, with_geometry=False).paper.regolith_link is None
     v = build_variant(source_text=src, regolith_mass=1.5)
-    assert v.robot.regolith_link == "regolith" and v.robot.m_reg == pytest.approx(1.5)
+    assert v.robot.paper.regolith_link == "regolith" and v.robot.paper.m_reg == pytest.approx(1.5)
     assert v.a2 == pytest.approx(SHIPPED["a2"])  # at the drum's centre of mass
     assert any("added a point mass" in n for n in v.notes)
-    np.testing.assert_allclose(v.robot.theta, expected_theta(m_ex=5.0, m_reg=1.5), rtol=RTOL)
+    np.testing.assert_allclose(v.robot.paper.theta, expected_theta(m_ex=5.0, m_reg=1.5), rtol=RTOL)
 
 
 def test_double_pendulum_with_q_offset():
     off = (math.pi / 2, 0.0)
     v = build_variant(uf.DOUBLE_PENDULUM_URDF, gravity=9.81, q_offset=off, arm_length=0.3)
-    assert v.robot.constants.a1 == pytest.approx(0.3)
+    assert v.robot.paper.constants.a1 == pytest.approx(0.3)
     base = load_model(uf.DOUBLE_PENDULUM_URDF, 9.81, q_offset=off, with_geometry=False)
     w = build_variant(uf.DOUBLE_PENDULUM_URDF, gravity=9.81, q_offset=off, com_offset=0.05)
     # G2 = g m2 a2 with the drum's centre of mass moved to a2 = 0.05 m
-    assert w.robot.theta[4] == pytest.approx(9.81 * base.m2 * 0.05, rel=1e-9)
+    assert w.robot.paper.theta[4] == pytest.approx(9.81 * base.paper.m2 * 0.05, rel=1e-9)
 
 
 # --- bad values ---------------------------------------------------------------------------
@@ -189,8 +199,11 @@ def test_com_offset_zero_explains_identifiability():
 
 
 def test_zero_drum_and_regolith_mass_is_refused_by_the_model():
-    with pytest.raises(NonPhysicalParameterError, match="no mass"):
+    """The shipped drum is a point mass: without it the drum joint moves nothing (M(q)
+    singular), which load_model refuses for any robot."""
+    with pytest.raises(MissingInertiaError, match="no mass") as info:
         build_variant(drum_mass=0.0, regolith_mass=0.0)
+    assert "'drum_joint'" in str(info.value)
 
 
 # --- files --------------------------------------------------------------------------------
@@ -204,7 +217,7 @@ def test_write_never_overwrites_without_force(tmp_path):
         write_variant(out, arm_length=0.5)
     assert out.read_bytes() == first
     write_variant(out, arm_length=0.5, force=True)
-    assert load_model(out, with_geometry=False).constants.a1 == pytest.approx(0.5)
+    assert load_model(out, with_geometry=False).paper.constants.a1 == pytest.approx(0.5)
     assert not list(out.parent.glob(".*tmp*"))  # no temporary files left
 
 
@@ -235,7 +248,7 @@ def test_cli_json(tmp_path, capsys):
     )
     assert obj["out"] == str(out) and obj["m_reg_kg"] == pytest.approx(2.0)
     assert obj["a2_m"] == pytest.approx(SHIPPED["a2"])
-    assert load_model(out, with_geometry=False).m_reg == pytest.approx(2.0)
+    assert load_model(out, with_geometry=False).paper.m_reg == pytest.approx(2.0)
 
 
 def test_cli_text_from_and_errors(tmp_path, capsys):
@@ -272,3 +285,16 @@ def test_cli_help_states_units():
         ("q_offset", "[rad]"),
     ):
         assert unit in helps[dest], dest
+
+
+def test_a_source_of_another_structure_is_refused():
+    """rassor_full.urdf loads (four joints), but a variant needs the paper's arm + drum."""
+    with pytest.raises(JointStructureError, match="found 4 actuated joints"):
+        build_variant(urdf_path("rassor_full.urdf"))
+
+
+def test_the_variant_names_its_regolith_payload():
+    v = build_variant(regolith_mass=1.0)
+    assert v.robot.payload_links == ("regolith",)
+    assert v.robot.payload_masses() == pytest.approx({"regolith": 1.0})
+    assert load_model(urdf_string=v.text, with_geometry=False).payload_links == ("regolith",)

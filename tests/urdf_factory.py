@@ -11,6 +11,7 @@ URDF rpy rotation) with which the tests compute θ by hand, independently of ras
 from __future__ import annotations
 
 import copy
+import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import yourdfpy
 
-from rassor_pin.model.loading import example_robot_urdf, urdf_path
+from rassor_pin.model.files import example_robot_urdf, urdf_path
 
 SHIPPED_URDF = urdf_path()
 DOUBLE_PENDULUM_URDF = example_robot_urdf("double_pendulum_description/urdf/double_pendulum.urdf")
@@ -316,3 +317,124 @@ def truncated(path=SHIPPED_URDF, fraction: float = 0.6) -> str:
     """The first ``fraction`` of a URDF's text (not well-formed XML any more)."""
     text = open(path, encoding="utf-8").read()
     return text[: int(len(text) * fraction)]
+
+
+# --- robots of other structures (the model layer takes any fixed-base URDF) ---------------
+
+
+def continuous_drum() -> str:
+    """The shipped URDF with its drum joint ``continuous`` (a drum that turns without end)."""
+    u = shipped()
+    set_joint(u, "drum_joint", type="continuous")
+    return to_string(u)
+
+
+@dataclass(frozen=True)
+class PrismaticLift:
+    """The numbers of :func:`prismatic_lift` (SI).
+
+    A carriage of mass ``m1`` slides on a vertical prismatic joint (axis world +z, q1 [m]); on
+    it a revolute joint about world +y (q2 [rad]) swings a point mass ``m2`` at ``l`` along
+    its x axis. Its position is (l cos q2, 0, q1 − l sin q2), so by Lagrange
+
+        τ1 = (m1 + m2)(q̈1 + g) − m2 l cos q2 q̈2 + m2 l sin q2 q̇2²,
+        τ2 = m2 l² q̈2 − m2 l cos q2 q̈1 − m2 g l cos q2,
+
+    plus the joints' friction ``fv`` q̇ + ``fs`` sgn q̇.
+    """
+
+    m1: float = 2.0
+    m2: float = 0.7
+    l: float = 0.4
+    fv: tuple[float, float] = (3.0, 0.2)
+    fs: tuple[float, float] = (1.5, 0.05)
+
+    def torque(self, q, dq, ddq, g: float) -> np.ndarray:
+        """τ of the rigid bodies (no friction) [N, N·m], from the Lagrange equations above."""
+        m1, m2, l = self.m1, self.m2, self.l
+        c, s = math.cos(q[1]), math.sin(q[1])
+        return np.array(
+            [
+                (m1 + m2) * (ddq[0] + g) - m2 * l * c * ddq[1] + m2 * l * s * dq[1] ** 2,
+                m2 * l * l * ddq[1] - m2 * l * c * ddq[0] - m2 * g * l * c,
+            ]
+        )
+
+
+def prismatic_lift(v: PrismaticLift | None = None) -> str:
+    """URDF text of :class:`PrismaticLift` (one prismatic and one revolute joint)."""
+    v = v or PrismaticLift()
+    zero = 'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'
+    return f"""<?xml version="1.0"?>
+<robot name="prismatic_lift">
+  <link name="base_link"/>
+  <joint name="lift_joint" type="prismatic">
+    <parent link="base_link"/><child link="carriage"/>
+    <origin xyz="0 0 0.5" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-0.4" upper="0.4" effort="200" velocity="0.5"/>
+    <dynamics damping="{v.fv[0]}" friction="{v.fs[0]}"/>
+  </joint>
+  <link name="carriage">
+    <inertial><origin xyz="0 0 0"/><mass value="{v.m1}"/><inertia {zero}/></inertial>
+  </link>
+  <joint name="swing_joint" type="revolute">
+    <parent link="carriage"/><child link="pendulum"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="20" velocity="3"/>
+    <dynamics damping="{v.fv[1]}" friction="{v.fs[1]}"/>
+  </joint>
+  <link name="pendulum">
+    <inertial><origin xyz="{v.l} 0 0"/><mass value="{v.m2}"/><inertia {zero}/></inertial>
+  </link>
+</robot>
+"""
+
+
+ONE_JOINT = """<?xml version="1.0"?>
+<robot name="one_joint"><link name="base_link"/>
+<joint name="j" type="{kind}"><parent link="base_link"/><child link="b"/>
+<origin xyz="0 0 0.3" rpy="0 0 0"/><axis xyz="0 -1 0"/>
+<limit lower="-1" upper="1" effort="5" velocity="2"/><dynamics damping="0.3" friction="0.1"/>
+</joint>
+<link name="b"><inertial><origin xyz="0.2 0 0" rpy="0 0 0"/><mass value="1.5"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.015"/></inertial></link></robot>"""
+"""A one-joint robot (``{kind}``: revolute, continuous or prismatic) about / along world −y."""
+
+
+def link_block(text: str, name: str) -> tuple[int, int]:
+    """(start, end) of ``<link name="name"> … </link>`` in URDF text."""
+    start = text.index(f'<link name="{name}"')
+    return start, text.index("</link>", start) + len("</link>")
+
+
+def edit_link(text: str, name: str, old: str, new: str) -> str:
+    """URDF text with the first ``old`` inside link ``name`` replaced by ``new`` (text surgery:
+    yourdfpy cannot write a trailing space or an entity)."""
+    start, end = link_block(text, name)
+    block = text[start:end]
+    assert old in block, (name, old)
+    return text[:start] + block.replace(old, new, 1) + text[end:]
+
+
+def load_string(text: str) -> yourdfpy.URDF:
+    """A yourdfpy URDF of XML text (no scene graph, no meshes)."""
+    return yourdfpy.URDF.load(
+        io.BytesIO(text.encode("utf-8")),
+        build_scene_graph=False,
+        load_meshes=False,
+        build_collision_scene_graph=False,
+    )
+
+
+def joint_block(text: str, name: str) -> tuple[int, int]:
+    """(start, end) of ``<joint name="name" …> … </joint>`` in URDF text."""
+    start = text.index(f'<joint name="{name}"')
+    return start, text.index("</joint>", start) + len("</joint>")
+
+
+def edit_joint(text: str, name: str, old: str, new: str) -> str:
+    """URDF text with the first ``old`` inside joint ``name`` replaced by ``new``."""
+    start, end = joint_block(text, name)
+    block = text[start:end]
+    assert old in block, (name, old)
+    return text[:start] + block.replace(old, new, 1) + text[end:]

@@ -76,22 +76,6 @@ def _chosen(argv: Sequence[str]) -> str | None:
     return None
 
 
-GENERAL_ROUTE_HINT = (
-    " (the paper's 9-parameter θ fits only its two-joint arm; for any URDF use the general "
-    "route: `rassor-pin base-params --urdf FILE`, `rassor-pin excite --urdf FILE "
-    "--payload-link LINK --out S.toml`, `rassor-pin estimate LOG --urdf FILE --payload-link LINK`)"
-)
-"""Appended to the paper route's refusals of a robot it cannot express."""
-
-
-def _paper_structure(exc: RassorError) -> bool:
-    """Whether the error is the paper route refusing a structure it cannot express (joint
-    count or chain, a centre of mass off the arm's line), not a fixable setting."""
-    from ..exceptions import JointStructureError, OffAxisMassError
-
-    return isinstance(exc, JointStructureError | OffAxisMassError)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 bad input, 3 failed run)."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -106,8 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         status = args.func(args)
     except RassorError as exc:
-        hint = GENERAL_ROUTE_HINT if _paper_structure(exc) else ""
-        print(f"rassor-pin {args.command}: error: {exc}{hint}", file=sys.stderr)
+        print(f"rassor-pin {args.command}: error: {exc}", file=sys.stderr)
         return 3 if isinstance(exc, RuntimeError) else 2
     except KeyboardInterrupt:
         print(f"rassor-pin {args.command}: interrupted", file=sys.stderr)

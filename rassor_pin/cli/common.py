@@ -148,52 +148,31 @@ def input_file(path: str | Path, flag: str) -> Path:
     return Path(path)
 
 
-def _shipped_urdf(value: str) -> str | None:
-    """The shipped URDF named by a bare file name that is not in the working folder."""
-    path = Path(value)
-    if path.exists() or path.name != value:
-        return None
-    from ..model.loading import urdf_path
-
-    shipped = urdf_path(value)
-    return str(shipped) if shipped.is_file() else None
-
-
 def urdf_argument(value: str | None) -> str | None:
     """The URDF to load for ``--urdf VALUE``, as an absolute path: a shipped URDF for a bare
     name not found in the working folder (``--urdf rassor_drum.urdf`` from any folder), else
     the path itself (the loader names a missing file, a folder, a FIFO or a device)."""
     if value is None:
         return None
-    return _shipped_urdf(value) or str(Path(value).resolve())
+    from ..model.files import resolve_urdf
+
+    return str(resolve_urdf(value))
 
 
 def _urdf_type(text: str) -> str:
     """``--urdf``: a shipped URDF's bare name resolved (any other path is left to the loader,
     which names a missing file, a folder, a FIFO or a device as such)."""
-    return _shipped_urdf(text) or text
-
-
-def add_payload_link_option(parser: argparse.ArgumentParser, what: str) -> None:
-    """``--payload-link NAME`` (repeatable): the general route for any URDF."""
-    parser.add_argument(
-        "--payload-link",
-        metavar="NAME",
-        action="append",
-        default=None,
-        help="any URDF (the general route): a link whose inertial parameters are unknown "
-        f"(repeatable); {what}",
-    )
+    return urdf_argument(text) or text
 
 
 def add_robot_options(parser: argparse.ArgumentParser) -> None:
-    """``--urdf FILE``, ``--gravity G`` and ``--q-offset Q1 Q2``."""
+    """``--urdf FILE``, ``--gravity G``, ``--q-offset Q…`` and ``--payload-link NAME…``."""
     parser.add_argument(
         "--urdf",
         metavar="FILE",
         type=_urdf_type,
-        help="URDF of the arm + drum (default: the shipped urdf/rassor.urdf; a bare name such "
-        "as rassor_drum.urdf not found here is a shipped URDF)",
+        help="the robot's URDF (default: the shipped urdf/rassor.urdf; a bare name such as "
+        "rassor_full.urdf not found here is a shipped URDF)",
     )
     parser.add_argument(
         "--gravity",
@@ -204,11 +183,19 @@ def add_robot_options(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--q-offset",
-        metavar=("Q1", "Q2"),
-        type=number("a joint-angle offset [rad]"),
-        nargs=2,
+        metavar="Q",
+        type=number("a joint offset [rad or m]"),
+        nargs="+",
         default=None,
-        help="q_paper = q_urdf + offset [rad], for URDFs with other zero angles (default 0 0)",
+        help="q = q_urdf + offset, one per joint, for URDFs with other zero angles (default 0)",
+    )
+    parser.add_argument(
+        "--payload-link",
+        metavar="NAME",
+        action="append",
+        default=None,
+        help="a payload link whose mass is estimated (repeatable; default: the URDF's links "
+        "named regolith/payload or ending in _regolith/_payload)",
     )
 
 

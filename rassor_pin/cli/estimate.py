@@ -1,4 +1,4 @@
-"""``rassor-pin estimate``: the regolith mass from a logged run (CSV)."""
+"""``rassor-pin estimate``: every payload link's mass from a logged run of any robot."""
 
 from __future__ import annotations
 
@@ -8,16 +8,11 @@ import sys
 import warnings
 from typing import Any
 
-from ..control.gains import Gains
-from ..control.icl import POLICIES, StackPolicy
-from ..estimation.log import estimate_log
-from ..io.datalog import LogWarning, read_log
-from ..io.results import write_estimate
-from ..model.loading import LUNAR_GRAVITY, load_model
+from ..control.icl import POLICIES
 from .common import (
+    CliError,
     OutputDir,
     add_force_option,
-    add_payload_link_option,
     add_robot_options,
     number,
     print_json,
@@ -28,23 +23,34 @@ ESTIMATE = "estimate.json"
 """Written last: it exists only if the figures before it were written."""
 FIGURES = ("mass.png", "residuals.png")
 """The figures ``--out`` holds unless ``--no-figures``."""
+TRACK_FILES = ("mass_track.csv", "trips.csv", "mass_track.png")
+"""What ``estimate --track --out DIR`` writes (the figure last)."""
+BAG = "estimate.mcap"
+"""The estimate (or the track) as a bag on the log's clock, with every ``--out``."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "estimate",
         help="estimate the regolith mass from a logged run (CSV of t, q, τ)",
-        description="Read a log (CSV with columns t_s, q1_rad, q2_rad, tau1_Nm, tau2_Nm and "
-        "optionally dq1_rad_s, dq2_rad_s; τ of row k is applied from t_k to t_k+1), replay "
+        description="Read a log (CSV: t_s, per joint q{i}_rad (q{i}_m for a prismatic joint), "
+        "tau{i}_Nm and optionally dq{i}_rad_s; τ of row k is applied from t_k to t_k+1), replay "
         "the ICL estimator over it (without the tracking term: a log has no desired "
         "trajectory) and solve the batch least squares on the same integral data; report θ̂, "
-        "the regolith mass of every estimator with its uncertainty, λ_min and the "
-        "conditioning. Exit status 0 also when the log does not identify the mass (see "
-        "'identifiable' and 'advice').",
+        "every payload link's mass with its uncertainty, λ_min and the conditioning. Exit "
+        "status 0 also when the log does not identify the mass (see 'identifiable' and "
+        "'advice'). A ROS bag (rosbag2 folder, .mcap, .db3, ROS 1 .bag) is read as a log of its "
+        "JointState topic (docs/ros2.md).",
     )
-    p.add_argument("log", metavar="LOG.csv", help="the log (only read)")
+    p.add_argument(
+        "log",
+        metavar="LOG",
+        help="the log (only read): CSV (.csv, .csv.gz), or a ROS bag (rosbag2 folder, .mcap, "
+        ".db3, ROS 1 .bag)",
+    )
     add_robot_options(p)
     _add_log_options(p)
+    _add_bag_options(p)
     p.add_argument(
         "--policy", choices=POLICIES, default=None, help="ICL stack policy (default cumulative)"
     )
@@ -52,9 +58,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--no-offsets",
         action="store_true",
-        help="do not fit a constant torque offset per joint in the stack-based estimators",
+        help="do not fit a constant torque offset per joint with the masses",
     )
-    p.add_argument("--out", metavar="DIR", help="write estimate.json, mass.png, residuals.png")
+    p.add_argument(
+        "--out", metavar="DIR", help="write estimate.json, estimate.mcap, mass.png, residuals.png"
+    )
     add_force_option(p)
     p.add_argument("--no-figures", action="store_true", help="with --out: no PNG figures")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
@@ -62,11 +70,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--track",
         action="store_true",
-        help="track a mass that changes (dig, haul, dump): the online tracker over the log, "
-        "with the log's 'excavating' 0/1 column if it has one (else changes are detected); "
-        "with --out: mass_track.csv, trips.csv, mass_track.png; --json gives the trips",
+        help="track masses that change (dig, haul, dump): the online tracker over the log, "
+        "with the log's 'excavating' (or 'excavating_<link>') 0/1 columns if it has them (else "
+        "changes are detected); with --out: mass_track.csv, trips.csv, mass_track.png; --json "
+        "gives the trips",
     )
-    add_payload_link_option(p, "reads q{i}_rad, dq{i}_rad_s (optional), tau{i}_Nm for i = 1…N")
     p.set_defaults(func=run)
 
 
@@ -116,41 +124,115 @@ def _add_log_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true", help="treat the log's warnings as errors")
 
 
-def run(args: argparse.Namespace) -> int:
-    log_path = args.log  # read_log names a folder, FIFO or device given as the log
-    urdf = urdf_argument(args.urdf)
-    if args.payload_link:
-        from ..model.loading import urdf_path
-        from .general import run_estimate
+def _add_bag_options(p: argparse.ArgumentParser) -> None:
+    """How a ROS bag is read: topics and the effort convention."""
+    from ..io.bag_reading import EFFORT_CONVENTIONS
 
-        g = LUNAR_GRAVITY if args.gravity is None else args.gravity
-        return run_estimate(log_path, urdf or urdf_path(), args.payload_link, gravity=g,
-                            as_json=args.json)  # fmt: skip
-    if args.track:
-        return _track(args, log_path, urdf)
-    out = None
-    if args.out:
-        names = [ESTIMATE, *(() if args.no_figures else FIGURES)]
-        out = OutputDir(args.out, names, last=ESTIMATE, inputs=[log_path, urdf], force=args.force)
+    p.add_argument(
+        "--joint-states",
+        metavar="TOPIC",
+        help="a bag's sensor_msgs/msg/JointState topic (default /joint_states)",
+    )
+    p.add_argument(
+        "--effort",
+        choices=EFFORT_CONVENTIONS,
+        help="a bag's JointState effort at stamp k: the torque held until stamp k+1 (held, "
+        "default, as in a CSV log) or measured at stamp k over the period before (measured)",
+    )
+    p.add_argument(
+        "--effort-topic",
+        metavar="TOPIC",
+        help="take the torques from a bag's std_msgs/msg/Float64MultiArray command topic (one "
+        "per joint, URDF order; each held from its receive time)",
+    )
+    p.add_argument(
+        "--excavating-topic",
+        metavar="[LINK=]TOPIC",
+        action="append",
+        help="a bag's std_msgs/msg/Bool excavation flags, for every payload link or LINK=TOPIC "
+        "per link (default /excavating/<link> or /excavating if present)",
+    )
+
+
+_BAG_FLAGS = {
+    "joint_states": "--joint-states",
+    "effort": "--effort",
+    "effort_topic": "--effort-topic",
+    "excavating_topic": "--excavating-topic",
+}
+
+
+def _bag_options(args: argparse.Namespace, is_bag: bool) -> dict[str, Any]:
+    """read_bag's topic options given (refused for a CSV log)."""
+    opts = {k: getattr(args, k) for k in _BAG_FLAGS if getattr(args, k) is not None}
+    if opts and not is_bag:
+        used = ", ".join(_BAG_FLAGS[k] for k in opts)
+        raise CliError(f"{used} apply to ROS bags; {args.log} is a CSV log")
+    flags = [f.split("=", 1) for f in opts.pop("excavating_topic", ())]
+    if len(flags) == 1 and len(flags[0]) == 1:
+        opts["excavating_topics"] = flags[0][0]
+    elif flags and all(len(x) == 2 for x in flags):
+        opts["excavating_topics"] = dict(flags)
+    elif flags:
+        raise CliError("--excavating-topic: give one TOPIC, or LINK=TOPIC for each link")
+    return opts
+
+
+def _robot(args: argparse.Namespace) -> Any:
+    from ..model.loading import LUNAR_GRAVITY, load_model
+
     gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
-    robot = load_model(urdf, gravity, q_offset=args.q_offset or (0.0, 0.0), with_geometry=False)
+    return load_model(
+        urdf_argument(args.urdf),
+        gravity,
+        q_offset=args.q_offset,
+        payload_links=args.payload_link,
+        with_geometry=False,
+    )
+
+
+def _read(args: argparse.Namespace, robot: Any) -> Any:
+    from ..io.bag_reading import bag_kind, read_bag
+    from ..io.log_format import LogWarning
+    from ..io.log_reading import ReadOptions, read_log
+
+    is_bag = bag_kind(args.log) is not None
+    bag = _bag_options(args, is_bag)
+    opts = ReadOptions(
+        velocity=args.velocity,
+        angles=args.angles,
+        max_gap_s=args.window if args.max_gap is None else args.max_gap,
+        nonfinite=args.nonfinite,
+        savgol_window_s=args.savgol_window,
+        strict=args.strict,
+    )
+    progress = not (args.quiet or args.json)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LogWarning)  # reported in the result's warnings
-        log = read_log(
-            log_path,
-            velocity=args.velocity,
-            angles=args.angles,
-            max_gap_s=args.window if args.max_gap is None else args.max_gap,
-            nonfinite=args.nonfinite,
-            savgol_window_s=args.savgol_window,
-            strict=args.strict,
-        )
+        if is_bag:
+            return read_bag(args.log, robot, options=opts, progress=progress, **bag)
+        fields = {f.name: getattr(opts, f.name) for f in dataclasses.fields(opts)}
+        return read_log(args.log, robot, progress=progress, **fields)
+
+
+def run(args: argparse.Namespace) -> int:
+    inputs = [args.log, urdf_argument(args.urdf)]
+    if args.track:
+        return _track(args, inputs)
+    out = None
+    if args.out:
+        names = [ESTIMATE, BAG, *(() if args.no_figures else FIGURES)]
+        out = OutputDir(args.out, names, last=ESTIMATE, inputs=inputs, force=args.force)
+    robot = _robot(args)
+    log = _read(args, robot)
     result = _estimate(args, log, robot)
     written = []
     if out is not None:
         with out:
+            from ..io.results import write_estimate
             from ..viz.log_figures import save_figures
 
+            _write_bag(out, result, log, robot)
             write_estimate(result, out.staging, None if args.no_figures else save_figures)
             written = out.commit()
     for w in result.warnings:
@@ -164,29 +246,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-TRACK_FILES = ("mass_track.csv", "trips.csv", "mass_track.png")
-"""What ``estimate --track --out DIR`` writes (the figure last)."""
-
-
-def _track(args: argparse.Namespace, log_path: str, urdf: str | None) -> int:
-    """``estimate --track``: the mass through the log's changes, and the trip ledger."""
+def _track(args: argparse.Namespace, inputs: list[Any]) -> int:
+    """``estimate --track``: the masses through the log's changes, and the trip ledger."""
+    from ..control.icl import StackPolicy
+    from ..estimation.online import TrackerSettings
     from ..estimation.track import track_log
-    from ..io.datalog import read_excavating
     from ..io.results import write_track
 
     out = None
     if args.out:
-        names = list(TRACK_FILES[:2] if args.no_figures else TRACK_FILES)
-        out = OutputDir(args.out, names, last=names[-1], inputs=[log_path, urdf], force=args.force)
-    gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
-    robot = load_model(urdf, gravity, q_offset=args.q_offset or (0.0, 0.0), with_geometry=False)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", LogWarning)
-        log = read_log(log_path, velocity=args.velocity, angles=args.angles, strict=args.strict)
-    flags = read_excavating(log_path, log)
-    track = track_log(log, robot, excavating=flags)
+        names = [BAG, *(TRACK_FILES[:2] if args.no_figures else TRACK_FILES)]
+        out = OutputDir(args.out, names, last=names[-1], inputs=inputs, force=args.force)
+    robot = _robot(args)
+    log = _read(args, robot)
+    policy = StackPolicy(args.policy) if args.policy else None
+    track = track_log(
+        log,
+        robot,
+        excavating=log.excavating,
+        settings=TrackerSettings(window=args.window),
+        policy=policy,
+    )
     if out is not None:
         with out:
+            _write_bag(out, track, log, robot)
             write_track(track, out.staging)
             if not args.no_figures:
                 from ..viz.track_figure import save_track_figure
@@ -194,25 +277,42 @@ def _track(args: argparse.Namespace, log_path: str, urdf: str | None) -> int:
                 save_track_figure(track, out.staging)
             out.commit()
     if args.json:
-        print_json({"log": str(log_path), **track.to_dict()})
+        print_json({"log": str(args.log), **track.to_dict()})
     else:
-        print(_track_text(log_path, track))
+        print(_track_text(args.log, track))
     return 0
 
 
-def _track_text(log_path: str, track: Any) -> str:
-    d = track.to_dict()
-    lines = [f"log: {log_path}; changes ({d['method']}) at {d['changes_s']} s"]
-    if d["m_reg_hat_kg"] is not None:
-        from ..params import format_with_std
+def _write_bag(out: OutputDir, result: Any, log: Any, robot: Any) -> None:
+    from ..io.bag_writing import write_estimate_bag
 
-        lines.append(
-            f"regolith mass now: {format_with_std(d['m_reg_hat_kg'], d['m_reg_std_kg'], 'kg')}"
+    write_estimate_bag(out.path(BAG), result, log, robot)
+
+
+def _track_text(log_path: str, track: Any) -> str:
+    from ..params import format_with_std
+
+    d = track.to_dict()
+    lines = [f"log: {log_path}; payload masses by {d['method']}"]
+    for link, v in d["links"].items():
+        now = (
+            format_with_std(v["mass_kg"], v["std_kg"], "kg")
+            if v["mass_kg"] is not None
+            else "not identifiable"
         )
+        changes = ", ".join(f"{x:.4g}" for x in v["changes_s"]) or "none"
+        lines.append(f"payload {link!r} now: {now}; changes at [{changes}] s")
+    if not d["trips"]:
+        lines.append("trips: none")
     for trip in d["trips"]:
+        status = (
+            ""
+            if trip.get("status", "ok") == "ok"
+            else f"  [{trip['status']}: {trip.get('reason', '')}]"
+        )
         lines.append(
-            f"  trip {trip['trip']}: dumped at t = {trip['t_dump_s']:.4g} s: "
-            f"{trip['dumped_kg']:.4f} ± {trip['std_kg']:.4f} kg"
+            f"  trip {trip['trip']} ({trip['link']}): dumped at t = {trip['t_dump_s']:.4g} s: "
+            f"{format_with_std(trip['dumped_kg'], trip['std_kg'], 'kg')}{status}"
         )
     return "\n".join(lines)
 
@@ -220,10 +320,16 @@ def _track_text(log_path: str, track: Any) -> str:
 def _estimate(args: argparse.Namespace, log: Any, robot: Any) -> Any:
     """:func:`estimate_log` with a progress bar (unless ``--quiet``), and the note on an
     assumed gravity."""
-    gains = Gains() if args.policy is None else Gains(policy=StackPolicy(args.policy))
-    bar = None
-    progress = None
-    if not args.quiet:
+    from ..control.gains_scaling import default_gains
+    from ..control.icl import StackPolicy
+    from ..dynamics.regressor import Regressor
+    from ..estimation.log import estimate_log
+    from ..model.loading import LUNAR_GRAVITY
+
+    policy = StackPolicy(args.policy) if args.policy else StackPolicy()
+    gains = default_gains(Regressor(robot), 1.0 / float(log.dt), window=args.window, policy=policy)
+    bar = progress = None
+    if not (args.quiet or args.json):
         from tqdm import tqdm
 
         bar = tqdm(
@@ -233,7 +339,6 @@ def _estimate(args: argparse.Namespace, log: Any, robot: Any) -> Any:
             file=sys.stderr,
             leave=False,
             mininterval=0.5,
-            disable=None,  # off when stderr is not a terminal
         )
         done = [0]
 

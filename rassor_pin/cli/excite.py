@@ -1,599 +1,359 @@
-"""``rassor-pin excite``: design an exciting trajectory within RASSOR's constraints.
+"""``rassor-pin excite``: design a trajectory that identifies the payload masses from the start.
 
-Optimises an "offset + sum of cosines" trajectory (:mod:`rassor_pin.design.trajectory_design`),
-prints the excitation along q = q_d of the paper's trajectory and of the optimised one
-(:mod:`rassor_pin.design.excitation`), and writes a scenario that starts on the optimised trajectory
-([initial] q = q_d(0), dq = q̇_d(0)).
+One design for every robot (:func:`rassor_pin.design.design_excitation`); it writes a scenario
+that starts on the trajectory at rest ([initial] q = q_d(0), dq = 0). With ``--out S.toml`` the
+report goes to stdout and the scenario to S.toml (atomically); without it stdout is the
+scenario itself with the report as TOML comments at its top (``rassor-pin excite > S.toml``).
+``--json`` prints one JSON object (report, scenario mapping, files written) instead. Inputs are
+never written: an output naming the URDF is refused, with or without ``--force``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..control.icl import StackPolicy
-from ..control.trajectory import CosineTrajectory, paper_trajectory
-from ..design.excitation import Excitation, excitation, mass_error_prediction
-from ..design.trajectory_design import (
-    OBJECTIVES,
-    ConstraintReport,
-    DesignConstraints,
-    DesignResult,
-    DesignSettings,
-    check_constraints,
-    design_trajectory,
-    drum_tilt,
-)
-from ..model.loading import LUNAR_GRAVITY, RobotModel, load_model
+from ..exceptions import RassorError
 from .common import (
     CliError,
     add_force_option,
-    add_payload_link_option,
     add_robot_options,
     check_output_file,
     number,
     print_json,
-    urdf_argument,
     write_file_atomically,
 )
 
-__all__ = ["register", "run", "scenario_document", "write_plot"]
+__all__ = ["MAX_HARMONICS", "register", "run", "scenario_document"]
+
+MAX_HARMONICS = 8
+"""Most harmonics the search takes (its cost grows with their number)."""
+RUN_RATE_HZ = 1000.0
+"""[run] rate of the scenario written [Hz] (the paper's controller)."""
+MIN_RUN_DURATION_S = 10.0
+"""[run] duration of the scenario written, at least [s] (default: max(this, horizon))."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "excite",
         help="design a trajectory that identifies the regolith mass from the start",
-        description="Optimise an offset + sum-of-cosines trajectory (a Fourier series on a "
-        "base frequency) that excites every direction of θ along q = q_d, within the arm's "
-        "angle range, the drum's tilt from vertical, and the joints' speed, acceleration and "
-        "torque limits; print the excitation of the paper's trajectory and of the optimised "
-        "one, and write a scenario that starts on the optimised trajectory.",
+        description="Optimise an offset + sum-of-cosines trajectory inside the robot's position, "
+        "velocity, acceleration and effort limits (and linear bands: §V's arm range and drum tilt "
+        "for the paper's robot) that identifies every payload mass from the start, scored by the "
+        "predicted σ of each mass under unit torque noise; write a scenario that starts on it at "
+        "rest. Without --out the scenario is printed, the report as TOML comments.",
     )
     add_robot_options(p)
-    add_payload_link_option(
-        p,
-        "the trajectory is designed for every joint within the URDF's position, velocity "
-        "and effort limits, and the scenario's [trajectory] has q1 … qN",
-    )
-    p.add_argument(
-        "--regolith-mass",
-        metavar="KG",
-        type=number("a mass [kg]", low=0.0, low_inclusive=True),
-        help="regolith mass m_reg [kg] (URDF's)",
-    )
-    _add_constraint_options(p)
-    _add_search_options(p)
-    p.add_argument(
-        "--duration",
-        metavar="S",
-        type=number("a time [s]", low=0.0),
-        default=None,
-        help="[run] duration of the scenario written [s] (default: max(horizon, 20))",
-    )
-    p.add_argument("--out", metavar="FILE.toml", help="write the scenario here")
-    p.add_argument("--plot", metavar="FILE.png", help="plot both trajectories and λ_min(t)")
+    arg = p.add_argument
+    arg("--q1-range", metavar=("LO", "HI"), type=number("an arm angle [deg]"), nargs=2,
+        help="paper's robot only: arm angle band [deg] (default §V's 52 63)")  # fmt: skip
+    arg("--drum-tilt", metavar="DEG", type=number("an angle [deg]"),
+        help="paper's robot only: largest |q1 + q2 + 90°| [deg] (default §V's 5.5)")  # fmt: skip
+    arg("--no-bands", action="store_true",
+        help="drop the paper robot's §V bands (only the URDF's limits)")  # fmt: skip
+    arg("--band", metavar="C1,…,CN:LO,HI", action="append",
+        help="an extra band LO <= Σ Ci qi <= HI [rad or m] (repeatable)")  # fmt: skip
+    arg("--max-accel", metavar="A", type=number("an acceleration", low=0.0), nargs="+",
+        help="largest |q̈_i| [rad/s² or m/s²], one or one per joint (default 5)")  # fmt: skip
+    arg("--usage", metavar="F", type=number("a fraction", low=0.0, high=1.0),
+        help="fraction of the URDF's position range, velocity and effort limits the "
+        "trajectory may use (default 0.9)")  # fmt: skip
+    arg("--horizon", metavar="S", type=number("a time [s]", low=0.0),
+        help="the score is the σ after this much data [s] (default 5)")  # fmt: skip
+    arg("--harmonics", metavar="K", type=int,
+        help=f"cosines per joint, 1 to {MAX_HARMONICS} (default 3; --fast 2)")  # fmt: skip
+    arg("--seed", metavar="N", type=int, default=0, help="seed of the search")
+    arg("--fast", action="store_true",
+        help="a quick search (seconds): two base frequencies, one start each")  # fmt: skip
+    arg("--duration", metavar="S", type=number("a time [s]", low=0.0),
+        help=f"[run] duration of the scenario [s] (default max(horizon, "
+        f"{MIN_RUN_DURATION_S:g}))")  # fmt: skip
+    arg("--out", metavar="FILE.toml", help="write the scenario here (atomically)")
+    arg("--plot", metavar="FILE.png", help="draw the trajectory, its limits and σ(t)")
     add_force_option(p)
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    arg("--json", action="store_true", help="one JSON object on stdout")
+    arg("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def _add_constraint_options(p: argparse.ArgumentParser) -> None:
-    """The §V constraints: arm angle range, drum tilt, joint acceleration."""
-    p.add_argument(
-        "--q1-range",
-        metavar=("LO", "HI"),
-        type=number("an arm angle [deg]"),
-        nargs=2,
-        default=(52.0, 63.0),
-        help="arm angle range [deg] (default 52 63: the drum off the ground)",
-    )
-    p.add_argument(
-        "--drum-tilt",
-        metavar="DEG",
-        type=number("an angle [deg]"),  # its range: DesignConstraints
-        default=5.5,
-        help="largest angle of the drum's centre of mass from vertical, |q1 + q2 + 90°| "
-        "[deg] (default 5.5: the regolith still)",
-    )
-    p.add_argument(
-        "--max-accel",
-        metavar="A",
-        type=number("an acceleration [rad/s²]"),
-        default=5.0,
-        help="largest joint acceleration |q̈_i| [rad/s²] (default 5); speed and torque limits "
-        "come from the URDF's <limit velocity effort>",
+def _urdf_file(value: str | None) -> Path:
+    from ..model.files import resolve_urdf
+
+    path = resolve_urdf(value)
+    if not path.is_file():
+        msg = "no such file (nor a shipped URDF of that name); give the path of a .urdf file"
+        raise CliError(f"--urdf {value}: {msg}")
+    return path
+
+
+def _check_arguments(args: argparse.Namespace, urdf: Path) -> None:
+    if args.harmonics is not None and not 1 <= args.harmonics <= MAX_HARMONICS:
+        raise CliError(f"--harmonics {args.harmonics}: give 1 to {MAX_HARMONICS}")
+    if args.seed < 0:
+        raise CliError(f"--seed {args.seed}: give a seed >= 0")
+    if args.no_bands and (args.q1_range is not None or args.drum_tilt is not None):
+        msg = "drops the §V bands that --q1-range / --drum-tilt set: give one or the other"
+        raise CliError(f"--no-bands {msg}")
+    if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
+        raise CliError(f"--plot {args.plot}: the figure is a PNG; give a name ending in .png")
+    if args.out and args.plot and Path(args.out).resolve() == Path(args.plot).resolve():
+        raise CliError(f"--out and --plot both name {args.out}: give two files")
+    for flag, path, other in (("--out", args.out, args.plot), ("--plot", args.plot, args.out)):
+        folder = Path(path).parent if path is not None else Path()
+        if str(folder) and not folder.exists():
+            raise CliError(
+                f"{flag} {path}: the folder {folder} does not exist; create it first "
+                f"(mkdir -p {folder}) or choose another path"
+            )
+        check_output_file(path, flag, inputs=[str(urdf), other], force=args.force)
+
+
+def _parse_band(text: str, n: int) -> Any:
+    from ..design import LinearBand
+
+    try:
+        coeffs, bounds = text.split(":")
+        c = [float(v) for v in coeffs.split(",")]
+        lo, hi = (float(v) for v in bounds.split(","))
+    except ValueError:
+        raise CliError(
+            f"--band {text!r}: write C1,…,CN:LO,HI (one coefficient per joint, "
+            f"{n} here), e.g. --band {','.join(['1'] + ['0'] * (n - 1))}:-0.5,0.5"
+        ) from None
+    if len(c) != n:
+        msg = f"{len(c)} coefficients for a robot of {n} joints; give one per joint"
+        raise CliError(f"--band {text!r}: {msg}")
+    try:
+        return LinearBand(tuple(c), lo, hi, f"band {text}")
+    except RassorError as exc:
+        raise CliError(f"--band {text!r}: {exc}") from None
+
+
+def _robot(args: argparse.Namespace, urdf: Path) -> Any:
+    """The robot, each refusal naming the option it comes from."""
+    from ..exceptions import NonPhysicalParameterError, UrdfError
+    from ..model.loading import LUNAR_GRAVITY, check_gravity, load_model
+
+    g = LUNAR_GRAVITY if args.gravity is None else args.gravity
+    try:
+        check_gravity(g)
+        return load_model(
+            urdf, g, payload_links=args.payload_link, q_offset=args.q_offset, with_geometry=False
+        )
+    except NonPhysicalParameterError as exc:
+        if exc.name == "q_offset":
+            raise CliError(f"--q-offset {' '.join(map(str, args.q_offset))}: {exc}") from None
+        if exc.name == "gravity":
+            raise CliError(f"--gravity {args.gravity}: {exc}") from None
+        raise
+    except UrdfError as exc:
+        if args.payload_link and "payload" in str(exc):
+            raise CliError(f"--payload-link {' '.join(args.payload_link)}: {exc}") from None
+        raise
+
+
+def _limits(args: argparse.Namespace, robot: Any) -> Any:
+    from ..design import DEFAULT_MAX_ACCEL, DEFAULT_USAGE, design_limits, paper_bands
+    from ..design.limits import PAPER_DRUM_TILT_DEG, PAPER_Q1_RANGE_DEG
+
+    flags = {"--q1-range": args.q1_range, "--drum-tilt": args.drum_tilt}
+    flags["--no-bands"] = args.no_bands or None
+    paper_flags = [f for f, v in flags.items() if v is not None]
+    if robot.paper is None and paper_flags:
+        raise CliError(
+            f"{paper_flags[0]}: {robot.name} is not the paper's two-joint arm + drum, so it has "
+            "no §V bands; give a band on its joints with --band C1,…,CN:LO,HI"
+        )
+    bands: list[Any] = []
+    if robot.paper is not None and not args.no_bands:
+        q1 = args.q1_range if args.q1_range is not None else PAPER_Q1_RANGE_DEG
+        tilt = args.drum_tilt if args.drum_tilt is not None else PAPER_DRUM_TILT_DEG
+        try:
+            bands += paper_bands(q1, tilt)
+        except RassorError as exc:
+            if getattr(exc, "name", "") == "q1_range":
+                raise CliError(f"--q1-range {' '.join(f'{v:g}' for v in q1)}: {exc}") from None
+            raise CliError(f"--drum-tilt {tilt:g}: {exc}") from None
+    bands += [_parse_band(b, robot.nv) for b in args.band or ()]
+    accel = args.max_accel if args.max_accel is not None else [DEFAULT_MAX_ACCEL]
+    if len(accel) not in (1, robot.nv):
+        msg = f"{len(accel)} values for {robot.nv} joints; give one, or one per joint"
+        raise CliError(f"--max-accel: {msg}")
+    usage = args.usage if args.usage is not None else DEFAULT_USAGE
+    return design_limits(
+        robot, bands=bands, max_accel=accel[0] if len(accel) == 1 else accel, usage=usage
     )
 
 
-def _add_search_options(p: argparse.ArgumentParser) -> None:
-    """What the optimiser optimises, and how hard it works."""
-    p.add_argument(
-        "--horizon",
-        metavar="S",
-        type=number("a time [s]", low=0.0),
-        default=20.0,
-        help="the objective is evaluated on the stack at this time [s] (default 20)",
-    )
-    p.add_argument(
-        "--threshold",
-        metavar="L",
-        type=number("a λ_min threshold", low=0.0),
-        default=1.0,
-        help="λ_min threshold for the 'time to threshold' row, Σ with weight 1 per 1 kHz "
-        "sample (default 1)",
-    )
-    p.add_argument(
-        "--objective",
-        choices=OBJECTIVES,
-        default="mass",
-        help="mass: smallest predicted error of eq. (17) under sensor noise (default); "
-        "lambda_min: largest λ_min{Σ} at the horizon",
-    )
-    p.add_argument("--harmonics", metavar="K", type=int, default=3, help="harmonics (default 3)")
-    p.add_argument("--seed", metavar="N", type=int, default=0, help="seed of the random starts")
-    p.add_argument("--fast", action="store_true", help="a quicker, smaller search (a few seconds)")
+def _settings(args: argparse.Namespace) -> Any:
+    from ..design import DesignSettings
 
-
-# --- the scenario file -------------------------------------------------------------------------
+    base = DesignSettings.fast() if args.fast else DesignSettings()
+    changes = {"seed": args.seed, "horizon": args.horizon, "harmonics": args.harmonics}
+    try:
+        return dataclasses.replace(base, **{k: v for k, v in changes.items() if v is not None})
+    except ValueError as exc:
+        raise CliError(f"--horizon {args.horizon}: {exc}") from None
 
 
 def scenario_document(
-    trajectory: CosineTrajectory,
-    *,
-    duration: float = 20.0,
-    rate: float = 1000.0,
-    urdf: str | None = None,
-    gravity: float | None = None,
-    regolith_mass: float | None = None,
-    q_offset: tuple[float, float] | None = None,
+    result: Any, robot: Any, *, duration: float, urdf: str | None, q_offset: Any = None
 ) -> dict[str, Any]:
-    """The scenario-file mapping that starts on ``trajectory``: [initial] q = q_d(0),
-    dq = q̇_d(0); [trajectory]; [run]; [robot] only with the keys given."""
-    q0, dq0, _ = trajectory(0.0)
-    doc: dict[str, Any] = {}
-    robot: dict[str, Any] = {}
-    if urdf is not None:
-        robot["urdf"] = urdf
-    if gravity is not None:
-        robot["gravity"] = float(gravity)
-    if regolith_mass is not None:
-        robot["regolith_mass"] = float(regolith_mass)
+    """The scenario that starts on the design at rest: [robot] (URDF, gravity, payload links,
+    q_offset if given), [initial] q = q_d(0), dq = q̇_d(0) = 0, [trajectory], [run]."""
+    traj = result.trajectory
+    q0, dq0, _ = traj(0.0)
+    rob: dict[str, Any] = {} if urdf is None else {"urdf": urdf}
+    rob |= {"gravity": float(robot.gravity), "payload_links": list(result.links)}
     if q_offset is not None:
-        robot["q_offset"] = [float(v) for v in q_offset]
-    if robot:
-        doc["robot"] = robot
-    doc["initial"] = {"q": [float(v) for v in q0], "dq": [float(v) for v in dq0]}
-    doc["trajectory"] = {
-        "q1": trajectory.joints[0].to_dict(),
-        "q2": trajectory.joints[1].to_dict(),
+        rob["q_offset"] = [float(v) for v in q_offset]
+    return {
+        "robot": rob,
+        "initial": {"q": [float(v) for v in q0], "dq": [float(v) for v in dq0]},
+        "trajectory": traj.to_dict(),
+        "run": {"duration": float(duration), "rate": RUN_RATE_HZ},
     }
-    doc["run"] = {"duration": float(duration), "rate": float(rate)}
-    return doc
+
+
+def _urdf_entry(urdf: Path) -> str:
+    """A shipped URDF by its bare name (portable), any other by its absolute path."""
+    from ..model.files import urdf_path
+
+    shipped = urdf_path(urdf.name)
+    return urdf.name if shipped.is_file() and shipped.resolve() == urdf.resolve() else str(urdf)
 
 
 def _toml(doc: dict[str, Any], header: list[str]) -> str:
     import tomli_w
 
-    return "".join(f"# {line}\n" for line in header) + tomli_w.dumps(doc)
+    return "".join(f"# {line}".rstrip() + "\n" for line in header) + tomli_w.dumps(doc)
 
 
-# --- the table ---------------------------------------------------------------------------------
+def _fmt(x: float) -> str:
+    return "∞" if not math.isfinite(x) else f"{x:.3g}"
 
 
-def _fmt_time(t: float | None) -> str:
-    return "never" if t is None else f"{t:.2f} s"
-
-
-def _row(label: str, a: str, b: str) -> str:
-    return f"  {label:<34s} {a:>22s}  {b:>22s}"
-
-
-def _constraint_rows(
-    reports: tuple[ConstraintReport, ConstraintReport], c: DesignConstraints, lim: dict
-) -> list[str]:
-    rows = []
-    lo, hi = (math.degrees(v) for v in c.q1_range)
-
-    def q1(r: ConstraintReport) -> str:
-        e = r.extremes
-        m = min(r.margins["q1_low"], r.margins["q1_high"])
-        return (
-            f"{math.degrees(e['q1_min']):.2f}–{math.degrees(e['q1_max']):.2f}° "  # type: ignore[arg-type]
-            f"({math.degrees(m):+.2f}°)"
+def _limit_rows(result: Any, robot: Any) -> list[str]:
+    rep = result.report
+    lines = [f"  {'joint':<22s}{'speed':>9s}{'accel':>9s}{'effort':>9s}{'position margin':>17s}"]
+    for j, unit in zip(robot.joint_names, robot.joint_units, strict=True):
+        cells = [
+            f"{100 * (rep.worst[f'{k} {j}'] / rep.limit[f'{k} {j}']):7.1f}%"
+            if math.isfinite(rep.limit[f"{k} {j}"])
+            else "   —"
+            for k in ("speed", "accel", "effort")
+        ]
+        lines.append(
+            f"  {j:<22s} {cells[0]:>8s} {cells[1]:>8s} {cells[2]:>8s} "
+            f"{rep.margins[f'position {j}']:>12.4g} {unit}"
         )
+    for b in result.limits.bands:
+        margin = rep.margins[f"band {b.name}"]
+        lines.append(f"  band {b.name}: [{b.lower:.5g}, {b.upper:.5g}], margin {margin:.3g}")
+    ok = "yes" if rep.ok else "NO " + str(sorted(rep.violations()))
+    return [*lines, f"  every limit held on {rep.samples} samples of one period: {ok}"]
 
-    def tilt(r: ConstraintReport) -> str:
-        return (
-            f"{math.degrees(r.extremes['tilt_max']):.2f}° "  # type: ignore[arg-type]
-            f"({math.degrees(r.margins['drum_tilt']):+.2f}°)"
+
+def _report(result: Any, robot: Any, wall: float, written: dict[str, str]) -> list[str]:
+    ex, s = result.excitation, result.series
+    lines = [
+        f"robot {robot.name}: {robot.nv} joints {list(robot.joint_names)}, g = {robot.gravity:g} "
+        f"m/s², payload links {list(result.links)}",
+        f"trajectory: {s.harmonics} cosines per joint on ω0 = {s.omega:.4g} rad/s (period "
+        f"{s.period:.3g} s); design {wall:.1f} s, {result.solves} local optimisations, "
+        f"{result.evaluations} evaluations, seed {result.settings.seed}"
+        + (f", shrunk ×{result.shrink:.3f}" if result.shrink < 1 else ""),
+        f"predicted σ of each payload mass after {ex.horizon:g} s along q = q_d (1 kHz ICL "
+        "stack, unit torque noise per 1 kHz sample, torque offsets fitted alongside):",
+    ]
+    for link, m in zip(result.links, ex.nominal_masses, strict=True):
+        sig = result.sigma[link]
+        lines.append(
+            f"  {link:<22s} URDF mass {m:.4g} kg   σ {_fmt(sig)} kg per N·m "
+            f"({_fmt(100 * sig / m) if m > 0 else '—'} % per N·m)"
         )
-
-    def pair(r: ConstraintReport, key: str) -> str:
-        v = r.extremes[key]
-        return f"{v[0]:.2f}, {v[1]:.2f}"  # type: ignore[index]
-
-    rows.append(_row(f"q1 within [{lo:g}°, {hi:g}°] (margin)", q1(reports[0]), q1(reports[1])))
-    rows.append(
-        _row(
-            f"drum tilt <= {math.degrees(c.drum_tilt):g}° (margin)",
-            tilt(reports[0]),
-            tilt(reports[1]),
-        )
-    )
-    for key, unit, name in (
-        ("speed", "rad/s", "|q̇|"),
-        ("accel", "rad/s²", "|q̈|"),
-        ("torque", "N·m", "|τ|"),
-    ):
-        limit = ", ".join("∞" if not math.isfinite(v) else f"{v:g}" for v in lim[key])
-        rows.append(
-            _row(f"max {name} <= [{limit}] {unit}", pair(reports[0], key), pair(reports[1], key))
-        )
-    ok = ["ok" if r.ok else "violated" for r in reports]
-    rows.append(_row("all constraints", ok[0], ok[1]))
-    for name, r in zip(("paper", "optimised"), reports, strict=True):
-        if not r.ok:
-            rows.append(f"    {name} violates: " + ", ".join(sorted(r.violations())))
-    return rows
-
-
-def _summary(
-    ex: Excitation, ex_stack: Excitation, pred: Any, report: ConstraintReport
-) -> dict[str, Any]:
-    return {
-        "excitation": ex.to_dict(),
-        "lambda_min_default_stack": ex_stack.lambda_min_final,
-        "default_stack_weight": ex_stack.weight,
-        "predicted_mass_error": {
-            "bias_kg": pred.bias_kg,
-            "std_kg": pred.std_kg,
-            "rms_kg": pred.rms_kg,
-        },
-        "constraints_ok": report.ok,
-        "margins": report.margins,
-        "extremes": report.extremes,
-    }
-
-
-# --- the plot ----------------------------------------------------------------------------------
-
-
-def write_plot(
-    path: str | Path,
-    trajectories: dict[str, CosineTrajectory],
-    excitations: dict[str, Excitation],
-    constraints: DesignConstraints,
-    robot: RobotModel,
-    duration: float,
-) -> None:
-    """q1(t), the drum tilt, the torque of the true model and λ_min{Σ(t)} (PNG, Agg)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from ..dynamics.paper import batch_Y1
-
-    t = np.linspace(0.0, duration, int(duration * 200) + 1)
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
-    ax_q1, ax_tilt, ax_tau, ax_lam = axes.ravel()
-    lo, hi = (math.degrees(v) for v in constraints.q1_range)
-    tilt_max = math.degrees(constraints.drum_tilt)
-    lim = constraints.limits(robot)
-    for name, traj in trajectories.items():
-        q, dq, ddq = traj.evaluate(t)
-        ax_q1.plot(t, np.degrees(q[:, 0]), label=name)
-        ax_tilt.plot(t, np.degrees(drum_tilt(q)), label=name)
-        tau = batch_Y1(q, dq, ddq) @ robot.theta
-        (line,) = ax_tau.plot(t, tau[:, 0], label=f"{name}: τ1")
-        ax_tau.plot(t, tau[:, 1], "--", color=line.get_color(), label=f"{name}: τ2")
-        ex = excitations[name]
-        ax_lam.semilogy(ex.t, np.clip(ex.lambda_min, 1e-16, None), label=name)
-    for ax, (a, b) in ((ax_q1, (lo, hi)), (ax_tilt, (-tilt_max, tilt_max))):
-        ax.axhspan(a, b, color="0.9", zorder=0, label="allowed")
-    ax_q1.set(title="arm angle q1", ylabel="q1 [deg]", xlabel="t [s]")
-    ax_tilt.set(
-        title="drum centre of mass from vertical, q1 + q2 + 90°", ylabel="[deg]", xlabel="t [s]"
-    )
-    for i, v in enumerate(lim["torque"]):
-        if math.isfinite(v):
-            ax_tau.axhline(v, color="k", lw=0.6, ls=":" if i else "-")
-            ax_tau.axhline(-v, color="k", lw=0.6, ls=":" if i else "-")
-    ax_tau.set(
-        title="torque of the true model, Y1(q_d, q̇_d, q̈_d) θ", ylabel="[N·m]", xlabel="t [s]"
-    )
-    thr = next(iter(excitations.values())).threshold
-    ax_lam.axhline(thr, color="k", lw=0.6, ls="--", label=f"threshold {thr:g}")
-    ax_lam.set(
-        title=r"$\lambda_{\min}\{\sum\,\mathcal{Y}_i^T\mathcal{Y}_i\}$ along $q = q_d$ "
-        "(weight 1 per 1 kHz sample)",
-        xlabel="t [s]",
-        ylabel="λ_min",
-    )
-    for ax in axes.ravel():
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-# --- the command -------------------------------------------------------------------------------
-
-
-def run(args: argparse.Namespace) -> int:
-    if args.payload_link:  # any URDF: the general route
-        from ..model.loading import LUNAR_GRAVITY, urdf_path
-        from .general import run_excite
-
-        general_urdf = urdf_argument(args.urdf) or str(urdf_path())
-        g = LUNAR_GRAVITY if args.gravity is None else args.gravity
-        return run_excite(general_urdf, args.payload_link, args.out, gravity=g, fast=args.fast,
-                          as_json=args.json, force=args.force)  # fmt: skip
-    if not 1 <= args.harmonics <= MAX_HARMONICS:
-        raise CliError(f"--harmonics {args.harmonics} must be 1 to {MAX_HARMONICS}")
-    if args.seed < 0:
-        raise CliError(f"--seed {args.seed} must be >= 0")
-    urdf = urdf_argument(args.urdf)
-    check_output_file(args.out, "--out", inputs=[urdf, args.plot], force=args.force)
-    check_output_file(args.plot, "--plot", inputs=[urdf, args.out], force=args.force)
-    constraints = DesignConstraints.from_degrees(
-        tuple(args.q1_range), args.drum_tilt, args.max_accel
-    )
-    robot = _robot(args, urdf)
-    settings = _settings(args)
-    start = time.perf_counter()
-    from tqdm import tqdm
-
-    with tqdm(
-        desc="excite: local optimisations",
-        unit="solve",
-        file=sys.stderr,
-        leave=False,
-        disable=args.quiet,
-    ) as bar:
-        result: DesignResult = design_trajectory(
-            robot,
-            constraints,
-            settings,
-            threshold=args.threshold,
-            progress=lambda k: bar.update(k - bar.n),
-        )
-    wall = time.perf_counter() - start
-    ev = _Evaluation.of(result, robot, constraints, settings, args)
-    written: dict[str, str] = {}
-    if args.out:
-        text = _toml(_document(args, result, urdf), _header(args, result, ev))
-        write_file_atomically(Path(args.out), lambda p: p.write_text(text, encoding="utf-8"))
-        written["scenario"] = str(args.out)
-    if args.plot:
-        span = max(args.horizon, 20.0)
-        write_file_atomically(
-            Path(args.plot),
-            lambda p: write_plot(p, ev.trajectories, ev.excit, constraints, robot, span),
-        )
-        written["plot"] = str(args.plot)
-    if args.json:
-        print_json(_json_report(args, result, ev, constraints, wall, written))
-    else:
-        print(
-            "\n".join(_text_report(args, result, ev, constraints, robot, settings, wall, written))
-        )
-    return 0
-
-
-MAX_HARMONICS = 20
-"""Most harmonics the search takes (its cost grows with their number; 3 is the default)."""
-
-
-def _robot(args: argparse.Namespace, urdf: str | None) -> RobotModel:
-    gravity = LUNAR_GRAVITY if args.gravity is None else args.gravity
-    q_offset = tuple(args.q_offset) if args.q_offset else (0.0, 0.0)
-    robot = load_model(urdf, gravity, q_offset=q_offset, with_geometry=False)
-    if args.regolith_mass is not None:
-        robot = robot.with_regolith_mass(args.regolith_mass)
-    return robot
-
-
-def _settings(args: argparse.Namespace) -> DesignSettings:
-    base = DesignSettings.fast() if args.fast else DesignSettings()
-    return DesignSettings(
-        **{
-            **{f: getattr(base, f) for f in base.__dataclass_fields__},
-            "horizon": args.horizon,
-            "objective": args.objective,
-            "harmonics": args.harmonics,
-            "seed": args.seed,
-            "grid": max(base.grid, 8 * args.harmonics),
-        }
-    )
-
-
-@dataclass(frozen=True)
-class _Evaluation:
-    """The paper's and the optimised trajectory side by side: excitation (weight 1 per
-    1 kHz sample, and the default stack's), predicted mass error, constraint margins."""
-
-    trajectories: dict[str, CosineTrajectory]
-    excit: dict[str, Excitation]
-    stack: dict[str, Excitation]
-    preds: dict[str, Any]
-    reports: dict[str, ConstraintReport]
-    check_span: float
-
-    @classmethod
-    def of(
-        cls,
-        result: DesignResult,
-        robot: RobotModel,
-        constraints: DesignConstraints,
-        settings: DesignSettings,
-        args: argparse.Namespace,
-    ) -> _Evaluation:
-        trajectories = {"paper": paper_trajectory(), "optimised": result.trajectory}
-        horizon = args.horizon
-        check_span = max(horizon, result.fourier.period, 20.0)
-        each = trajectories.items()
-        return cls(
-            trajectories=trajectories,
-            excit={k: excitation(tr, horizon=horizon, threshold=args.threshold) for k, tr in each},
-            stack={k: excitation(tr, horizon=horizon, policy=StackPolicy()) for k, tr in each},
-            preds={
-                k: mass_error_prediction(
-                    tr,
-                    robot.theta,
-                    robot.constants.g,
-                    horizon=horizon,
-                    dq_noise_std=settings.dq_noise_std,
-                    tau_noise_std=settings.tau_noise_std,
-                )
-                for k, tr in each
-            },
-            reports={
-                k: check_constraints(tr, robot, constraints, duration=check_span) for k, tr in each
-            },
-            check_span=check_span,
-        )
-
-    def summary(self, name: str) -> dict[str, Any]:
-        return _summary(self.excit[name], self.stack[name], self.preds[name], self.reports[name])
-
-
-def _document(args: argparse.Namespace, result: DesignResult, urdf: str | None) -> dict[str, Any]:
-    duration = args.duration if args.duration is not None else max(args.horizon, 20.0)
-    return scenario_document(
-        result.trajectory,
-        duration=duration,
-        urdf=urdf,
-        gravity=args.gravity,
-        regolith_mass=args.regolith_mass,
-        q_offset=tuple(args.q_offset) if args.q_offset else None,
-    )
-
-
-def _header(args: argparse.Namespace, result: DesignResult, ev: _Evaluation) -> list[str]:
-    horizon = args.horizon
-    ex = ev.excit["optimised"]
+    q0, dq0, _ = result.trajectory(0.0)
     return [
-        "written by `rassor-pin excite`: a trajectory that excites θ along q = q_d, starting on it",
-        f"constraints: q1 in [{args.q1_range[0]:g}, {args.q1_range[1]:g}] deg, drum tilt "
-        f"<= {args.drum_tilt:g} deg, |q̈| <= {args.max_accel:g} rad/s², URDF speed/torque",
-        f"objective {args.objective}, horizon {horizon:g} s, seed {args.seed}; "
-        f"lambda_min(Σ, {horizon:g} s) = {ex.lambda_min_final:.4g} "
-        f"(paper: {ev.excit['paper'].lambda_min_final:.3g}), weight 1 per 1 kHz sample",
-        f"base frequency {result.fourier.omega:.6g} rad/s (period "
-        f"{result.fourier.period:.4g} s), {result.fourier.harmonics} harmonics",
+        *lines,
+        f"  identifiable from t = {_fmt(ex.identifiable_from or math.inf)} s; "
+        f"λ_min of the payload block {ex.lambda_min[-1]:.3g}",
+        f"limits used (fraction {result.limits.usage:g} of the URDF's):",
+        *_limit_rows(result, robot),
+        f"starts at rest on the trajectory: q(0) = {np.round(q0, 6).tolist()}, "
+        f"max |q̇(0)| = {np.abs(dq0).max():.2g}",
+        *(f"wrote {k}: {v}" for k, v in written.items()),
     ]
 
 
-def _json_report(
-    args: argparse.Namespace,
-    result: DesignResult,
-    ev: _Evaluation,
-    constraints: DesignConstraints,
-    wall: float,
-    written: dict[str, str],
+def _json(
+    result: Any, robot: Any, doc: dict[str, Any], wall: float, written: dict[str, str]
 ) -> dict[str, Any]:
+    rep = result.report
+    rob = {"urdf": str(robot.urdf_path), "joints": list(robot.joint_names)}
+    design = {"wall_s": wall, "solves": result.solves, "evaluations": result.evaluations}
+    design |= {"objective": result.objective, "shrink": result.shrink}
     return {
-        "constraints": constraints.to_dict(),
-        "objective": args.objective,
-        "horizon_s": args.horizon,
-        "threshold": args.threshold,
-        "seed": args.seed,
-        "paper": ev.summary("paper"),
-        "optimised": ev.summary("optimised"),
-        "trajectory": {
-            "q1": result.trajectory.joints[0].to_dict(),
-            "q2": result.trajectory.joints[1].to_dict(),
-        },
-        "base_frequency_rad_s": result.fourier.omega,
-        "harmonics": result.fourier.harmonics,
-        "optimizer": {
-            "wall_s": wall,
-            "evaluations": result.evaluations,
-            "solves": result.solves,
-            "scan": [list(s) for s in result.scan],
-        },
+        "robot": rob | {"gravity_m_s2": robot.gravity, "payload_links": list(result.links)},
+        "limits": result.limits.to_dict(),
+        "excitation": result.excitation.to_dict(),
+        "limits_ok": rep.ok,
+        "margins": rep.margins,
+        "fraction_used": rep.fraction_used(),
+        "base_frequency_rad_s": result.series.omega,
+        "harmonics": result.series.harmonics,
+        "design": design | {"scan": [list(v) for v in result.scan], "seed": result.settings.seed},
+        "scenario": doc,
         "written": written,
     }
 
 
-def _text_report(
-    args: argparse.Namespace,
-    result: DesignResult,
-    ev: _Evaluation,
-    constraints: DesignConstraints,
-    robot: RobotModel,
-    settings: DesignSettings,
-    wall: float,
-    written: dict[str, str],
-) -> list[str]:
-    horizon = args.horizon
-    ep, eo = ev.excit["paper"], ev.excit["optimised"]
-    sp, so = ev.stack["paper"], ev.stack["optimised"]
-    pp, po = ev.preds["paper"], ev.preds["optimised"]
-    lines = [
-        f"excitation along q = q_d (no tracking error) over {horizon:g} s; Σ = Σ w 𝒴ᵢᵀ𝒴ᵢ "
-        "with w = 1 per 1 kHz sample",
-        _row("", "paper §V", "optimised"),
-        _row(
-            f"λ_min{{Σ}} at {horizon:g} s",
-            f"{ep.lambda_min_final:.3e}",
-            f"{eo.lambda_min_final:.3e}",
-        ),
-        _row(
-            "  ratio optimised / paper",
-            "",
-            f"{eo.lambda_min_final / max(ep.lambda_min_final, 1e-300):.3g}",
-        ),
-        _row(
-            f"λ_min, default stack (w = {so.weight:g})",
-            f"{sp.lambda_min_final:.3e}",
-            f"{so.lambda_min_final:.3e}",
-        ),
-        _row(
-            "λ_min, column-normalized Σ",
-            f"{ep.lambda_min_normalized_final:.3e}",
-            f"{eo.lambda_min_normalized_final:.3e}",
-        ),
-        _row("condition number of Σ", f"{ep.condition_final:.3g}", f"{eo.condition_final:.3g}"),
-        _row(
-            f"time to λ_min >= {args.threshold:g}",
-            _fmt_time(ep.time_to_threshold),
-            _fmt_time(eo.time_to_threshold),
-        ),
-        _row(
-            "predicted eq.17 bias ± std [kg]",
-            f"{pp.bias_kg:+.3g} ± {pp.std_kg:.3g}",
-            f"{po.bias_kg:+.3g} ± {po.std_kg:.3g}",
-        ),
-        f"    (white noise σ_q̇ = {settings.dq_noise_std:g} rad/s, σ_τ = "
-        f"{settings.tau_noise_std:g} N·m per 1 kHz sample, reversal-free windows)",
-        f"  weakest direction, paper:     {ep.describe_weakest()}",
-        f"  weakest direction, optimised: {eo.describe_weakest()}",
-        f"constraints (sampled at 5 kHz over {ev.check_span:g} s; worst value per joint):",
-        *_constraint_rows(
-            (ev.reports["paper"], ev.reports["optimised"]),
-            constraints,
-            constraints.limits(robot),
-        ),
-        f"optimiser: {wall:.1f} s, {result.solves} SLSQP solves, {result.evaluations} objective "
-        f"evaluations, objective {args.objective}, seed {args.seed}; base frequency "
-        f"{result.fourier.omega:.4g} rad/s (period {result.fourier.period:.3g} s), "
-        f"{result.fourier.harmonics} harmonics",
-    ]
-    q0, dq0, _ = result.trajectory(0.0)
-    lines.append(
-        f"starts on the trajectory: q(0) = [{q0[0]:.6f}, {q0[1]:.6f}] rad, "
-        f"q̇(0) = [{dq0[0]:.3g}, {dq0[1]:.3g}] rad/s"
+def run(args: argparse.Namespace) -> int:
+    urdf = _urdf_file(args.urdf)
+    _check_arguments(args, urdf)
+    robot = _robot(args, urdf)
+    limits, settings = _limits(args, robot), _settings(args)
+    duration = max(settings.horizon, MIN_RUN_DURATION_S) if args.duration is None else args.duration
+    if not duration > 2 * settings.window:
+        raise CliError(f"--duration {duration:g}: give more than 2 Δt = {2 * settings.window:g} s")
+    from tqdm import tqdm
+
+    from ..design import design_excitation
+
+    start = time.perf_counter()
+    bar = tqdm(total=settings.solves, desc="excite: local optimisations", unit="solve",
+               file=sys.stderr, leave=False, disable=args.quiet)  # fmt: skip
+    with bar:
+        result = design_excitation(
+            robot, args.payload_link, limits, settings, progress=lambda d, _: bar.update(d - bar.n)
+        )
+    wall = time.perf_counter() - start
+    doc = scenario_document(
+        result, robot, duration=duration, urdf=_urdf_entry(urdf), q_offset=args.q_offset
     )
-    lines += [f"wrote {k}: {v}" for k, v in written.items()]
-    return lines
+    written: dict[str, str] = {}
+    if args.plot:
+        from ..design.figure import write_design_figure
+
+        write_file_atomically(Path(args.plot), lambda p: write_design_figure(p, result, robot))
+        written["plot"] = str(args.plot)
+    if args.out:
+        header = ["written by `rassor-pin excite`: starts at rest on an exciting trajectory"]
+        text = _toml(doc, header + _report(result, robot, wall, {}))
+        write_file_atomically(Path(args.out), lambda p: p.write_text(text, encoding="utf-8"))
+        written["scenario"] = str(args.out)
+    if args.json:
+        print_json(_json(result, robot, doc, wall, written))
+    elif args.out:
+        print("\n".join(_report(result, robot, wall, written)))
+    else:
+        header = ["written by `rassor-pin excite`", *_report(result, robot, wall, written)]
+        sys.stdout.write(_toml(doc, header))
+    return 0

@@ -1,21 +1,20 @@
-"""``rassor-pin simulate``: the paper's closed loop (or any scenario), summary and figures.
+"""``rassor-pin simulate``: the closed loop of any scenario (the paper's by default), its
+summary and figures.
 
 With ``--out DIR`` the outputs are checked before the run (``DIR`` not a file, not an input,
 writable; existing outputs refused without ``--force``) and written all at once when it
 succeeded, ``summary.json`` last. The run's scenario is saved as ``DIR/scenario.toml``; when
-that file is the ``--scenario`` given, the command refuses (inputs are never written).
+that file is the ``--scenario`` given, the command refuses (inputs are never written). Every
+option applies to every robot; one that a scenario cannot honour is refused with the reason.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from typing import Any
 
 from ..control.icl import POLICIES
-from ..exceptions import ScenarioError
-from ..sim.scenario import Scenario, default_scenario, load_scenario, parse_scenario, run_scenario
 from .common import (
     OutputDir,
     _urdf_type,
@@ -30,6 +29,8 @@ from .common import (
 
 SUMMARY = "summary.json"
 """Written last: it exists only for a run whose every other output was written."""
+RUN_BAG = "run.mcap"
+"""What ``--bag`` adds to ``--out``."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,22 +38,32 @@ def register(sub: argparse._SubParsersAction) -> None:
         "simulate",
         help="run the ICL closed loop (the paper's §V simulation by default)",
         description="Simulate the tracking controller (15) with the ICL update law (26) on the "
-        "Pinocchio plant, and report the regolith-mass estimate (17 and alternatives). Without "
-        "options this is the paper's Table 1 / §V set-up at a 1 kHz controller.",
+        "Pinocchio plant of any robot, and report its payload masses. Without options this is "
+        "the paper's Table 1 / §V set-up at a 1 kHz controller.",
     )
-    p.add_argument("--scenario", metavar="FILE", help="scenario TOML (missing keys: the paper's)")
+    p.add_argument(
+        "--scenario", metavar="FILE", help="scenario TOML (missing keys: the robot's defaults)"
+    )
     p.add_argument(
         "--urdf",
         metavar="FILE",
         type=_urdf_type,
-        help="URDF of the arm + drum (default: shipped; a bare shipped name works anywhere)",
+        help="the robot's URDF (default: the shipped rassor.urdf; a bare shipped name works "
+        "anywhere)",
     )
     p.add_argument("--gravity", metavar="G", type=gravity, help="gravity magnitude [m/s²]")
+    p.add_argument(
+        "--payload-link",
+        metavar="NAME",
+        action="append",
+        default=None,
+        help="a payload link (repeatable; default: the URDF's links named regolith/payload)",
+    )
     p.add_argument(
         "--regolith-mass",
         metavar="KG",
         type=number("a mass [kg]", low=0.0, low_inclusive=True),
-        help="regolith mass m_reg [kg]",
+        help="the mass of the robot's one payload link [kg]",
     )
     p.add_argument("--duration", metavar="S", type=number("a time [s]", low=0.0), help="[s]")
     p.add_argument("--rate", metavar="HZ", type=number("a rate [Hz]", low=0.0), help="[Hz]")
@@ -70,61 +81,67 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with --out: also write DIR/animation.html (meshcat, plays offline)",
     )
     p.add_argument("--no-figures", action="store_true", help="with --out: skip the PNG figures")
+    p.add_argument(
+        "--bag",
+        action="store_true",
+        help="with --out: also write DIR/run.mcap (joint states, desired trajectory, commands, "
+        "excavation flags) for Foxglove, ros2 bag play or 'rassor-pin estimate'",
+    )
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
-def _scenario(args: argparse.Namespace) -> Scenario:
-    """The scenario file (or the paper's) with the command line's overrides, validated as a
-    scenario file's keys are."""
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The command line's dotted-key overrides of the scenario."""
+    pairs = (
+        ("robot.urdf", urdf_argument(args.urdf)),
+        ("robot.gravity", args.gravity),
+        ("robot.payload_links", args.payload_link),
+        ("robot.regolith_mass", args.regolith_mass),
+        ("run.duration", args.duration),
+        ("run.rate", args.rate),
+        ("gains.policy", args.policy),
+    )
+    return {k: v for k, v in pairs if v is not None}
+
+
+def _scenario(args: argparse.Namespace) -> Any:
+    """The scenario file (or the defaults) with the command line's overrides, validated as a
+    scenario file's keys are (an error names the option's key)."""
+    from ..sim.scenario import load_scenario
+    from ..sim.scenario_parse import merge_overrides, parse_scenario
+
     if args.scenario:
         input_file(args.scenario, "--scenario")
-    sc = load_scenario(args.scenario) if args.scenario else default_scenario()
-    if args.duration is not None and not args.duration > sc.gains.window:
-        raise ScenarioError(
-            f"must exceed the window Δt = {sc.gains.window} s", "--duration", args.duration
-        )
-    overrides: dict[str, dict[str, Any]] = {"robot": {}, "run": {}, "gains": {}}
-    for section, key, value in (
-        ("robot", "urdf", urdf_argument(args.urdf)),
-        ("robot", "gravity", args.gravity),
-        ("robot", "regolith_mass", args.regolith_mass),
-        ("run", "duration", args.duration),
-        ("run", "rate", args.rate),
-        ("gains", "policy", args.policy),
-    ):
-        if value is not None:
-            overrides[section][key] = value
-    merged = parse_scenario({k: v for k, v in overrides.items() if v}, None, base=sc)
-    return dataclasses.replace(merged, source=sc.source)
+        return load_scenario(args.scenario, _overrides(args))
+    return parse_scenario(merge_overrides({}, _overrides(args)))
 
 
 def _outputs(args: argparse.Namespace) -> list[str]:
     names = [SUMMARY, "scenario.toml", "timeseries.csv", "log.csv"]
     if not args.no_figures:
-        from ..viz.plots import PAPER_FIGURES
+        from ..viz.plots import figure_names
 
-        names += list(PAPER_FIGURES)
+        names += list(figure_names())
     if args.html:
         names.append("animation.html")
+    if args.bag:
+        names.append(RUN_BAG)
     return names
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.scenario:
-        from .general import is_general_scenario_file, run_simulate
-
-        if is_general_scenario_file(args.scenario):  # [robot] payload_links: any URDF
-            return run_simulate(args.scenario, as_json=args.json)
+    for flag in ("html", "no_figures", "bag"):
+        if getattr(args, flag) and not args.out:
+            raise _cli_error(f"--{flag.replace('_', '-')} needs --out DIR (it writes a file there)")
     sc = _scenario(args)
     check_memory(sc.run.duration, sc.run.rate, "--duration" if args.duration else "[run] duration")
     out = None
     if args.out:
-        inputs = [args.scenario, sc.robot.urdf]
+        inputs = [args.scenario, sc.robot.urdf_path]
         out = OutputDir(args.out, _outputs(args), last=SUMMARY, inputs=inputs, force=args.force)
-    robot = sc.load_robot(with_geometry=bool(args.html))
-    result = _simulate(sc, robot, quiet=args.quiet)
+    result = _simulate(sc, quiet=args.quiet or args.json)
     from ..sim.summary import summarize
 
     summary = summarize(result)
@@ -141,10 +158,18 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate(sc: Scenario, robot: Any, *, quiet: bool) -> Any:
+def _cli_error(message: str) -> Exception:
+    from .common import CliError
+
+    return CliError(message)
+
+
+def _simulate(sc: Any, *, quiet: bool) -> Any:
     """Run the scenario with a progress bar on stderr (unless ``quiet``)."""
+    from ..sim.scenario import run_scenario
+
     if quiet:
-        return run_scenario(sc, None, robot=robot)
+        return run_scenario(sc, None)
     from tqdm import tqdm
 
     n = int(round(sc.run.duration * sc.run.rate)) + 1
@@ -156,16 +181,14 @@ def _simulate(sc: Scenario, robot: Any, *, quiet: bool) -> Any:
         done[0] = k
 
     try:
-        return run_scenario(sc, progress, robot=robot)
+        return run_scenario(sc, progress)
     finally:
         bar.close()
 
 
-def _write(
-    out: OutputDir, args: argparse.Namespace, sc: Scenario, result: Any, summary: Any
-) -> None:
+def _write(out: OutputDir, args: argparse.Namespace, sc: Any, result: Any, summary: Any) -> None:
     """Every output into the staging folder, the summary last."""
-    from ..io.datalog import write_log
+    from ..io.log_writing import write_log
     from ..io.results import write_json, write_timeseries
 
     out.path("scenario.toml").write_text(sc.to_toml(), encoding="utf-8")
@@ -175,11 +198,15 @@ def _write(
         import matplotlib
 
         matplotlib.use("Agg")
-        from ..viz.plots import save_paper_figures
+        from ..viz.plots import save_figures
 
-        save_paper_figures(result, out.staging)
+        save_figures(result, out.staging, progress=not args.quiet)
     if args.html:
         from ..viz.html import export_html
 
-        export_html(result, out.path("animation.html"))
+        export_html(result, out.path("animation.html"), progress=not args.quiet)
+    if args.bag:
+        from ..io.bag_writing import write_run_bag
+
+        write_run_bag(result, out.path(RUN_BAG))
     write_json(out.path(SUMMARY), summary.to_dict())

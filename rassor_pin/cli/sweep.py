@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -12,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ScenarioError
-from ..sim.scenario import default_scenario, load_scenario
+from ..sim.scenario import apply_overrides, default_scenario, load_scenario
 from ..sim.sweep import error_names, make_tasks, parse_set, plot_errors, run_sweep, write_csv
 from .common import (
     CliError,
@@ -107,12 +106,11 @@ def run(args: argparse.Namespace) -> int:
             raise ScenarioError(
                 f"must exceed the window Δt = {base.gains.window} s", "--duration", args.duration
             )
-        base = dataclasses.replace(base, run=dataclasses.replace(base.run, duration=args.duration))
+        base = apply_overrides(base, {"run.duration": args.duration})
     sets = [parse_set(s) for s in args.sets]
     seeds = range(args.seed_start, args.seed_start + args.seeds)
     tasks = make_tasks(base, sets, seeds, gradient=args.gradient)
-    for task in tasks:
-        check_memory(task.scenario.run.duration, task.scenario.run.rate)
+    check_memory(base.run.duration, base.run.rate)
     out = OutputDir(args.out, [RUNS, ERRORS], last=RUNS, inputs=[args.scenario], force=args.force)
     if args.dask is not None:
         try:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from ..model.loading import LUNAR_GRAVITY, describe
+from ..model.loading import LUNAR_GRAVITY
+from ..model.paper_view import describe
 from ..model.variant import VariantSettings, write_variant
 from .common import print_json
 
@@ -85,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         settings,
         force=args.force,
         gravity=LUNAR_GRAVITY if args.gravity is None else args.gravity,
-        q_offset=args.q_offset or (0.0, 0.0),
+        q_offset=args.q_offset,
     )
     robot = variant.robot
     if args.json:
@@ -95,10 +96,10 @@ def run(args: argparse.Namespace) -> int:
                 "source": str(variant.source) if variant.source else None,
                 "changes": settings.changes(),
                 "gravity_m_s2": robot.gravity,
-                "theta": robot.theta_dict(),
-                "constants": dataclasses.asdict(robot.constants),
-                "m_reg_kg": robot.m_reg,
-                "m2_kg": robot.m2,
+                "theta": robot.require_paper().theta_dict(),
+                "constants": dataclasses.asdict(robot.require_paper().constants),
+                "m_reg_kg": robot.require_paper().m_reg,
+                "m2_kg": robot.require_paper().m2,
                 "a2_m": variant.a2,
                 "notes": list(variant.notes),
             }

@@ -1,4 +1,8 @@
-"""``rassor-pin view DIR``: replay a saved run in a live meshcat viewer."""
+"""``rassor-pin view DIR``: replay a saved run in a live meshcat viewer.
+
+Only the argument parser is built at import; the replay, meshcat and the robot model load in
+:func:`run`, so that ``rassor-pin view --help`` is quick.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +13,12 @@ import sys
 import threading
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
-from ..viz.replay import load_replay
-from ..viz.scene import DEFAULT_FPS
-from ..viz.viewer import Viewer
+from ..viz.timing import DEFAULT_FPS
+
+if TYPE_CHECKING:
+    from ..viz.replay import Replay
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,12 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "view",
         help="replay a run saved by `simulate --out DIR` in a live meshcat viewer",
         description="Start a meshcat server on 127.0.0.1, load the run saved in DIR "
-        "(summary.json + timeseries.csv, as written by `rassor-pin simulate --out DIR`) and "
-        "hand it to the viewer as an animation: the robot at q, the desired pose q_d as a "
-        "green ghost, the true (yellow) and estimated (magenta) centres of mass of drum + "
-        "regolith, and a sphere whose volume follows the default estimator's m̂_reg "
-        "(physical). Prints the "
-        "URL to open in a browser (the animation plays when the page opens; meshcat's "
+        "(summary.json + timeseries.csv, as written by `rassor-pin simulate --out DIR`; any "
+        "robot) and hand it to the viewer as an animation: the robot at q, the desired pose "
+        "q_d as a green ghost, and per payload link a magenta sphere whose volume follows the "
+        "estimated mass inside a yellow ring for the true mass (on the paper's arm also the "
+        "true (yellow) and estimated (magenta) centres of mass of drum + regolith). Prints "
+        "the URL to open in a browser (the animation plays when the page opens; meshcat's "
         "'Open Controls' → Animations has play/pause/reset and a time scrubber), then waits "
         "for Ctrl-C and stops the server.",
     )
@@ -57,11 +63,20 @@ def run(args: argparse.Namespace) -> int:
         if not (math.isfinite(value) and value > 0):
             print(f"rassor-pin view: error: {flag} {value} must be a number > 0", file=sys.stderr)
             return 2
+    from ..viz.replay import load_replay
+
     try:
         replay = load_replay(args.directory)
     except (FileNotFoundError, ValueError) as exc:
         print(f"rassor-pin view: error: {exc}", file=sys.stderr)
         return 2
+    return _serve(replay, args)
+
+
+def _serve(replay: Replay, args: argparse.Namespace) -> int:
+    """Hand the replay to a live viewer, print its URL, wait for Ctrl-C (or SIGTERM)."""
+    from ..viz.viewer import Viewer
+
     stop = threading.Event()
 
     def on_term(signum: int, frame: FrameType | None) -> None:
@@ -70,8 +85,8 @@ def run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, on_term)
     try:
         with Viewer(replay.robot) as viewer:
+            print(viewer.url, flush=True)  # a browser that connects now gets the animation too
             viewer.load_animation(replay, speed=args.speed, fps=args.fps)
-            print(viewer.url, flush=True)
             if args.no_wait:
                 return 0
             print(

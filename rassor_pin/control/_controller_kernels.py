@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, jit_inline
 from ..dynamics._regressor_kernels import (
     direct_inputs,
     direct_momentum_y4,
@@ -31,8 +31,18 @@ from ..dynamics._regressor_kernels import (
 from ._icl_kernels import H_REACHED, icl_step, theta_view
 from ._trajectory_kernels import cosines
 
-__all__ = ["NOT_FINITE", "NOT_SPD", "OK", "REACHED", "REGIONS", "config_into", "direct_main", "direct_pre",
-           "layout", "polar_step"]  # fmt: skip
+__all__ = [
+    "NOT_FINITE",
+    "NOT_SPD",
+    "OK",
+    "REACHED",
+    "REGIONS",
+    "config_into",
+    "direct_main",
+    "direct_pre",
+    "layout",
+    "polar_step",
+]
 
 OK, REACHED, NOT_FINITE, NOT_SPD = 0, 1, 2, 3
 
@@ -40,12 +50,57 @@ OK, REACHED, NOT_FINITE, NOT_SPD = 0, 1, 2, 3
 L_N, L_R, L_P, L_K, L_TRAJ, L_CLIP, L_NQ, L_WIN, L_WG = range(9)
 N_HEADER = 10
 REGIONS = (
-    "desired", "e", "r", "a", "y", "tau", "applied", "applied_prev", "limit", "kvec",
-    "grad", "Y2", "momentum", "Y4", "G", "Mc", "Cb", "P_in", "P_g", "coef", "offset",
-    "config", "scalars", "zero",
-)  # fmt: skip
-(R_DES, R_E, R_R, R_A, R_Y, R_TAU, R_APP, R_PREV, R_LIM, R_K, R_GRAD, R_Y2, R_MOM, R_Y4,
- R_G, R_MC, R_CB, R_PIN, R_PG, R_COEF, R_OFF, R_CONF, R_SC, R_ZERO) = range(len(REGIONS))  # fmt: skip
+    "desired",
+    "e",
+    "r",
+    "a",
+    "y",
+    "tau",
+    "applied",
+    "applied_prev",
+    "limit",
+    "kvec",
+    "grad",
+    "Y2",
+    "momentum",
+    "Y4",
+    "G",
+    "Mc",
+    "Cb",
+    "P_in",
+    "P_g",
+    "coef",
+    "offset",
+    "config",
+    "scalars",
+    "zero",
+)
+(
+    R_DES,
+    R_E,
+    R_R,
+    R_A,
+    R_Y,
+    R_TAU,
+    R_APP,
+    R_PREV,
+    R_LIM,
+    R_K,
+    R_GRAD,
+    R_Y2,
+    R_MOM,
+    R_Y4,
+    R_G,
+    R_MC,
+    R_CB,
+    R_PIN,
+    R_PG,
+    R_COEF,
+    R_OFF,
+    R_CONF,
+    R_SC,
+    R_ZERO,
+) = range(len(REGIONS))
 S_ALPHA, S_SCALE = 0, 1  # slots of "scalars"
 
 
@@ -54,13 +109,31 @@ def layout(
 ) -> tuple[np.ndarray, dict[str, tuple[int, tuple[int, ...]]]]:
     """The int64 layout and {region: (start, shape)} of a workspace."""
     shapes: dict[str, tuple[int, ...]] = {
-        "desired": (3, n), "e": (n,), "r": (n,), "a": (n,), "y": (n,), "tau": (n,),
-        "applied": (n,), "applied_prev": (n,), "limit": (n,), "kvec": (n,), "grad": (p,),
-        "Y2": (n, p), "momentum": (n, p), "Y4": (n, p), "G": (n, r), "Mc": (n, n, r),
-        "Cb": (n, n, n, r), "P_in": (r, width_in), "P_g": (r, width_g),
-        "coef": (n, 2 + 3 * n_terms), "offset": (n,), "config": (nq,), "scalars": (4,),
+        "desired": (3, n),
+        "e": (n,),
+        "r": (n,),
+        "a": (n,),
+        "y": (n,),
+        "tau": (n,),
+        "applied": (n,),
+        "applied_prev": (n,),
+        "limit": (n,),
+        "kvec": (n,),
+        "grad": (p,),
+        "Y2": (n, p),
+        "momentum": (n, p),
+        "Y4": (n, p),
+        "G": (n, r),
+        "Mc": (n, n, r),
+        "Cb": (n, n, n, r),
+        "P_in": (r, width_in),
+        "P_g": (r, width_g),
+        "coef": (n, 2 + 3 * n_terms),
+        "offset": (n,),
+        "config": (nq,),
+        "scalars": (4,),
         "zero": (n,),
-    }  # fmt: skip
+    }
     lay = np.zeros(N_HEADER + len(REGIONS) + 1, dtype=np.int64)
     lay[[L_N, L_R, L_P, L_K, L_NQ, L_WIN, L_WG]] = (n, r, p, n_terms, nq, width_in, width_g)
     regions = {}
@@ -73,13 +146,13 @@ def layout(
     return lay, regions
 
 
-@jit
+@jit_inline
 def _v(ws, lay, k, size):  # type: ignore[no-untyped-def]
     o = lay[N_HEADER + k]
     return ws[o : o + size]
 
 
-@jit
+@jit_inline
 def _m(ws, lay, k, rows, cols):  # type: ignore[no-untyped-def]
     o = lay[N_HEADER + k]
     return ws[o : o + rows * cols].reshape((rows, cols))

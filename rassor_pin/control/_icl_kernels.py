@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from .._jit import jit as _jit
+from .._jit import jit_inline as _jit_inline
 
 __all__ = [
     "F_H",
@@ -41,9 +42,28 @@ H_BAD = 14  # the implicit system was not positive definite
 N_HEADER = 16
 O_FIRST = N_HEADER  # float offsets of the regions, in REGIONS order
 REGIONS = (
-    "P", "dY", "dT", "cross", "sumY", "sumT", "prevY4", "prevdq", "calY", "calT",
-    "candY", "candT", "S", "b", "Ginv", "G", "L", "A", "theta", "rhs", "y",
-)  # fmt: skip
+    "P",
+    "dY",
+    "dT",
+    "cross",
+    "sumY",
+    "sumT",
+    "prevY4",
+    "prevdq",
+    "calY",
+    "calT",
+    "candY",
+    "candT",
+    "S",
+    "b",
+    "Ginv",
+    "G",
+    "L",
+    "A",
+    "theta",
+    "rhs",
+    "y",
+)
 N_REGIONS = len(REGIONS)
 O_END = O_FIRST + N_REGIONS  # then nj reversal counts, then nj Coulomb columns
 
@@ -109,20 +129,20 @@ def coulomb_period(a, b, h):  # type: ignore[no-untyped-def]
     return h * (f * _sgn(a) + (1.0 - f) * _sgn(b))
 
 
-@_jit
+@_jit_inline
 def _region(f, i, k, shape0, shape1, shape2):  # type: ignore[no-untyped-def]
     o = i[O_FIRST + k]
     m = shape0 * shape1 * shape2
     return f[o : o + m].reshape((shape0, shape1, shape2))
 
 
-@_jit
+@_jit_inline
 def _vec(f, i, k, size):  # type: ignore[no-untyped-def]
     o = i[O_FIRST + k]
     return f[o : o + size]
 
 
-@_jit
+@_jit_inline
 def _mat(f, i, k, rows, cols):  # type: ignore[no-untyped-def]
     o = i[O_FIRST + k]
     return f[o : o + rows * cols].reshape((rows, cols))

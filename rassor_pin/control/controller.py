@@ -26,6 +26,7 @@ from . import _controller_kernels as _k
 from .gains import Gains
 from .gains_scaling import default_gains
 from .icl import HistoryStack, ICLEstimator
+from .laws import UpdateLaw, make_law
 from .trajectory import CosineTrajectory, Trajectory
 
 __all__ = ["Gains", "ICLController", "StepObserver"]
@@ -65,7 +66,8 @@ class StepObserver(Protocol):
 
 
 class ICLController:
-    """τ = Y2 θ̂ + e + K r (eq. 15) with θ̂ from the ICL law (26), for any robot.
+    """τ = Y2 θ̂ + e + K r (eq. 15) with θ̂ from the ICL law (26), or another update law
+    (``gains.law``, :mod:`rassor_pin.control.laws`), for any robot.
 
     Args:
         robot: The robot (its URDF's structure gives the regressors).
@@ -86,6 +88,7 @@ class ICLController:
 
     Attributes (after each :meth:`step`; views of the workspace, overwritten by the next
     step: copy them to keep them):
+        law: The update law object (``None``: the paper's ICL, inside the compiled step).
         theta_hat: θ̂ for the next period.
         e, r: Tracking error (10) and filtered error (11).
         qd, dqd: Desired coordinates and rates at the last step.
@@ -109,7 +112,9 @@ class ICLController:
         tau_limit: np.ndarray | Sequence[float] | None = None,
         observer: StepObserver | None = None,
     ) -> None:
-        if isinstance(rate, bool) or not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
+        if isinstance(rate, bool) or not (
+            isinstance(rate, int | float) and math.isfinite(rate) and rate > 0
+        ):
             raise ValueError(f"rate = {rate!r} Hz must be a positive number")
         self.robot = robot
         self.regressor = regressor or Regressor(robot, parameterization)
@@ -121,10 +126,19 @@ class ICLController:
         self.trajectory = trajectory
         theta0 = _vector("theta_hat0", theta_hat0, p, np.zeros(p))
         self.estimator = ICLEstimator(
-            self.gains.gamma_matrix(p), self.gains.k_icl, self.gains.window, self.dt,
-            self.gains.policy, theta0, implicit, n_joints=n,
+            self.gains.gamma_matrix(p),
+            self.gains.k_icl,
+            self.gains.window,
+            self.dt,
+            self.gains.policy,
+            theta0,
+            implicit,
+            n_joints=n,
             coulomb_columns=self.param.coulomb_columns,
-        )  # fmt: skip
+        )
+        self.law: UpdateLaw | None = make_law(
+            self.gains.law, self.estimator, self.gains.gamma_matrix(p)
+        )
         self.tau_limit = None if tau_limit is None else _vector("tau_limit", tau_limit, n, None)
         if self.tau_limit is not None and np.any(self.tau_limit <= 0):
             raise ValueError(f"tau_limit {self.tau_limit.tolist()} must be > 0 per joint")
@@ -146,11 +160,15 @@ class ICLController:
             n, reg.r, reg.p, reg.P_in.shape[1], reg.P_g.shape[1], terms, reg.model.nq
         )
         self._ws = np.zeros(int(self._lay[-1]))
-        v = {name: self._ws[s : s + int(np.prod(sh))].reshape(sh) for name, (s, sh) in regions.items()}
+        v = {
+            name: self._ws[s : s + int(np.prod(sh))].reshape(sh)
+            for name, (s, sh) in regions.items()
+        }
         self._desired, self.qd, self.dqd = v["desired"], v["desired"][0], v["desired"][1]
         self.e, self.r, self.tau, self.applied = v["e"], v["r"], v["tau"], v["applied"]
         self._Y2, self._mom, self._Y4 = v["Y2"], v["momentum"], v["Y4"]
         self._rows = (self._mom, self._Y4)
+        self._grad = v["grad"]
         v["kvec"][:] = self.gains.k_vector(n)
         v["scalars"][_k.S_ALPHA] = float(self.gains.alpha)
         v["offset"][:] = self.robot.q_offset
@@ -218,10 +236,14 @@ class ICLController:
             q = self._array("q", q)
         if not (type(dq) is np.ndarray and dq.shape == self._shape and dq.dtype == _F64):
             dq = self._array("dq", dq)
-        measured = self.applied if tau_measured is None else self._array("tau_measured", tau_measured)
+        measured = (
+            self.applied if tau_measured is None else self._array("tau_measured", tau_measured)
+        )
+        if self._evaluate_trajectory:  # a trajectory in Python: refuse before it writes
+            if not (np.isfinite(q).all() and np.isfinite(dq).all() and np.isfinite(measured).all()):
+                self._fail(_k.NOT_FINITE, q, dq, measured)
+            self.trajectory.evaluate_into(t, self._desired)
         if self._polar:
-            if self._evaluate_trajectory:
-                self.trajectory.evaluate_into(t, self._desired)
             config = q
             if self._needs_config:
                 _k.config_into(self._cmap, self._offset, q, self._config)
@@ -238,16 +260,15 @@ class ICLController:
             if status != _k.REACHED:
                 self._fail(status, q, dq, measured)
             self.estimator.stack.excitation_time = t
+        if self.law is not None:
+            self.law.step(self._grad)
         self._t_last = t
         if self.observer is not None:
             self.observer.push(t, q, dq, self._prev, excavating, self._observer_rows)
         return self.tau
 
     def _direct_step(self, t: float, q: np.ndarray, dq: np.ndarray, measured: np.ndarray) -> int:
-        reg = self.regressor
-        ev = reg.direct_evals
-        if self._evaluate_trajectory:
-            self.trajectory.evaluate_into(t, self._desired)
+        ev = self.regressor.direct_evals
         status = _k.direct_pre(self._lay, self._ws, t, q, dq, measured, ev.V, ev.A, self._cmap)
         if status != _k.OK:
             return int(status)
@@ -281,9 +302,14 @@ class ICLController:
 
     def _fail(self, status: int, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> None:
         if status == _k.NOT_FINITE:
+            bad = [
+                f"{name}={x.tolist()}"
+                for name, x in (("q", q), ("dq", dq), ("tau_measured", tau))
+                if not np.isfinite(x).all()
+            ]
             raise ValueError(
-                f"step(q={q.tolist()}, dq={dq.tolist()}, tau_measured={tau.tolist()}): the "
-                "measurements must be finite (a sensor fault?); nothing was changed"
+                f"step({', '.join(bad)}): the measurements must be finite (a sensor fault?); "
+                "nothing was changed"
             )
         raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")
 

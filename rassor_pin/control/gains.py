@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .icl import StackPolicy
+from .laws import LAW_NAMES
 
 __all__ = ["PAPER_K", "Gains"]
 
@@ -42,6 +43,8 @@ class Gains:
         k_icl: k_icl of eq. (26).
         window: Δt of eqs (19)–(20) [s].
         policy: History-stack policy.
+        law: The update law of θ̂, one of :data:`~rassor_pin.control.laws.LAW_NAMES`
+            (``"icl"``: the paper's (26)).
     """
 
     k: float | tuple[float, ...] = PAPER_K
@@ -50,8 +53,11 @@ class Gains:
     k_icl: float = 0.05
     window: float = 0.2
     policy: StackPolicy = field(default_factory=StackPolicy)
+    law: str = "icl"
 
     def __post_init__(self) -> None:
+        if self.law not in LAW_NAMES:
+            raise ValueError(f"law = {self.law!r} must be one of {LAW_NAMES}")
         for name in ("alpha", "k_icl", "window"):
             _positive(name, getattr(self, name))
         ks = (self.k,) if isinstance(self.k, int | float) else tuple(self.k)
@@ -106,4 +112,6 @@ class Gains:
         }
         if self.policy.skip_reversals is not None:
             out["skip_reversals"] = self.policy.skip_reversals
+        if self.law != "icl":
+            out["law"] = self.law
         return out

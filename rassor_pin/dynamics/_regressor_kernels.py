@@ -1,22 +1,11 @@
-"""Compiled kernels of :mod:`rassor_pin.dynamics.regressor` (numba): Pinocchio's joint-torque
-regressors combined into the ICL regressors, for any number of joints N and parameters p.
+"""Compiled kernels (numba) of :mod:`rassor_pin.dynamics.regressor`, whose module doc has the
+maths and the two plans: Pinocchio's regressors combined into the ICL regressors, any N and p.
 
-Pinocchio's regressors are read where Pinocchio wrote them: each evaluation has its own
-``Data`` whose ``jointTorqueRegressor`` (N × 10N, column-major) stays at one address, passed
-as an int64 table ``ptrs`` and read through :func:`regressor_at` (no copy, no allocation).
-
-Projections onto the parameter columns are sparse: ``P`` (p, 1 + 2m) per column c holds
-[count, j₁, B[j₁, c], j₂, B[j₂, c], …] (:func:`sparse_projection`); ``P_in`` projects the
-inertial part of a regressor, ``P_g`` the gravity part (the same for a ``base``
-parameterization).
-
-Two evaluation plans (see :mod:`rassor_pin.dynamics.regressor` for the maths):
-
-* ``polar`` (N ≤ 3): 1 + N + N(N+1)/2 evaluations at fixed inputs give g(q), the columns of
-  M(q) and the symmetric bilinear Coriolis form C(q; e_j, e_k), from which Y2, M q̇ and Y4
-  follow for any (q̇, q̈_d, e).
-* ``direct`` (any N): 2N + 4 evaluations at inputs built from the state each step:
-  [g, M q̇, c(q̇ ± s e_i) for each i, Y2's two].
+Each evaluation's ``jointTorqueRegressor`` (N × 10N, column-major) stays at one address, passed
+as an int64 table ``ptrs`` and read in place through :func:`regressor_at` (no copy). A sparse
+projection ``P`` (p, 1 + 2m) holds per column c [count, j₁, B[j₁, c], j₂, B[j₂, c], …]
+(:func:`sparse_projection`); ``P_in`` projects the inertial part of a regressor, ``P_g`` the
+gravity part (the same for a ``base`` parameterization).
 """
 
 from __future__ import annotations
@@ -28,18 +17,6 @@ from numba import carray, types
 from numba.extending import intrinsic
 
 from .._jit import jit
-
-__all__ = [
-    "direct_inputs",
-    "direct_momentum_y4",
-    "direct_y2",
-    "polar_blocks",
-    "polar_inputs",
-    "polar_rows",
-    "polar_y4",
-    "regressor_at",
-    "sparse_projection",
-]
 
 
 @intrinsic
@@ -56,7 +33,7 @@ def _as_pointer(typingctx, addr):  # type: ignore[no-untyped-def]
 @jit
 def regressor_at(ptrs, k, n, ncol):  # type: ignore[no-untyped-def]
     """Evaluation k's regressor as an (ncol, n) array: element [j, i] is Y_π[i, j]."""
-    return carray(_as_pointer(ptrs[k]), (ncol, n))
+    return carray(_as_pointer(ptrs[k]), (ncol, n))  # type: ignore[call-arg]
 
 
 def sparse_projection(B: np.ndarray) -> np.ndarray:
@@ -83,30 +60,29 @@ def _proj(R, i, P, c):  # type: ignore[no-untyped-def]
 
 
 @jit
+def _zero_friction(r, out):  # type: ignore[no-untyped-def]
+    """Zero the friction columns (from column r on) of out (N, p)."""
+    for i in range(out.shape[0]):
+        for c in range(r, out.shape[1]):
+            out[i, c] = 0.0
+
+
+@jit
 def _friction(dq, r, out):  # type: ignore[no-untyped-def]
     """Friction columns [diag q̇ | diag sgn q̇] from column r on, into out (N, p)."""
     n = dq.size
+    _zero_friction(r, out)
     for i in range(n):
-        for j in range(n):
-            out[i, r + j] = 0.0
-            out[i, r + n + j] = 0.0
         out[i, r + i] = dq[i]
         out[i, r + n + i] = 0.0 if dq[i] == 0.0 else math.copysign(1.0, dq[i])
-
-
-# --- the polar plan (N <= 3) -------------------------------------------------------------------
 
 
 def polar_inputs(n: int) -> tuple[np.ndarray, np.ndarray]:
     """(q̇, q̈) of the polar plan's evaluations: (0, 0); (0, e_j); (e_j, 0); (e_j + e_k, 0),
     j < k. Shapes (K, n)."""
-    E = np.eye(n)
-    V = [np.zeros(n)] + [np.zeros(n)] * n + [E[j] for j in range(n)]
-    A = [np.zeros(n)] + [E[j] for j in range(n)] + [np.zeros(n)] * n
-    for j in range(n):
-        for k in range(j + 1, n):
-            V.append(E[j] + E[k])
-            A.append(np.zeros(n))
+    E, Z = list(np.eye(n)), np.zeros(n)
+    pairs = [E[j] + E[k] for j in range(n) for k in range(j + 1, n)]
+    V, A = [Z] * (1 + n) + E + pairs, [Z, *E] + [Z] * (n + len(pairs))
     return np.ascontiguousarray(V, dtype=float), np.ascontiguousarray(A, dtype=float)
 
 
@@ -114,10 +90,8 @@ def polar_inputs(n: int) -> tuple[np.ndarray, np.ndarray]:
 def polar_blocks(ptrs, n, P_in, P_g, G, Mc, Cb):  # type: ignore[no-untyped-def]
     """g (n, r), M's columns Mc[j] (n, r) and the bilinear Coriolis form Cb[j, k] (n, r) from
     the polar plan's evaluations (r: the rigid columns)."""
-    ncol = 10 * n
-    r = G.shape[1]
+    ncol, r = 10 * n, G.shape[1]
     R0 = regressor_at(ptrs, 0, n, ncol)
-    pair = 1 + 2 * n
     for c in range(r):
         for i in range(n):
             z = _proj(R0, i, P_in, c)
@@ -125,13 +99,11 @@ def polar_blocks(ptrs, n, P_in, P_g, G, Mc, Cb):  # type: ignore[no-untyped-def]
             for j in range(n):
                 Mc[j, i, c] = _proj(regressor_at(ptrs, 1 + j, n, ncol), i, P_in, c) - z
                 Cb[j, j, i, c] = _proj(regressor_at(ptrs, 1 + n + j, n, ncol), i, P_in, c) - z
-            m = pair
+            m = 1 + 2 * n
             for j in range(n):
                 for k in range(j + 1, n):
                     cjk = _proj(regressor_at(ptrs, m, n, ncol), i, P_in, c) - z
-                    v = 0.5 * (cjk - Cb[j, j, i, c] - Cb[k, k, i, c])
-                    Cb[j, k, i, c] = v
-                    Cb[k, j, i, c] = v
+                    Cb[j, k, i, c] = Cb[k, j, i, c] = 0.5 * (cjk - Cb[j, j, i, c] - Cb[k, k, i, c])
                     m += 1
 
 
@@ -150,9 +122,7 @@ def polar_rows(G, Mc, Cb, a, x, y, dq, full, out):  # type: ignore[no-untyped-de
     if full:
         _friction(dq, r, out)
     else:
-        for i in range(n):
-            for c in range(r, out.shape[1]):
-                out[i, c] = 0.0
+        _zero_friction(r, out)
 
 
 @jit
@@ -169,9 +139,6 @@ def polar_y4(G, Cb, dq, out):  # type: ignore[no-untyped-def]
     _friction(dq, r, out)
 
 
-# --- the direct plan (any N) --------------------------------------------------------------------
-
-
 @jit
 def direct_inputs(dq, u, y, a, V, A):  # type: ignore[no-untyped-def]
     """(q̇, q̈) of the direct plan's evaluations into V, A (K, n); returns the scale s.
@@ -184,36 +151,26 @@ def direct_inputs(dq, u, y, a, V, A):  # type: ignore[no-untyped-def]
     s = 0.0
     for i in range(n):
         s = max(s, abs(dq[i]))
-    if s == 0.0:
-        s = 1.0
+    s = 1.0 if s == 0.0 else s
+    k = 2 * n + 2
     for i in range(n):
-        V[0, i] = 0.0
-        A[0, i] = 0.0
-        V[1, i] = 0.0
+        V[0, i] = A[0, i] = V[1, i] = 0.0
         A[1, i] = u[i]
         for m in range(n):
-            V[2 + 2 * m, i] = dq[i] + (s if i == m else 0.0)
-            V[3 + 2 * m, i] = dq[i] - (s if i == m else 0.0)
-            A[2 + 2 * m, i] = 0.0
-            A[3 + 2 * m, i] = 0.0
-    if V.shape[0] == 2 * n + 4:
-        k = 2 * n + 2
-        for i in range(n):
-            V[k, i] = 0.5 * (dq[i] + y[i])
-            A[k, i] = a[i]
-            V[k + 1, i] = 0.5 * (dq[i] - y[i])
-            A[k + 1, i] = 0.0
+            step = s if i == m else 0.0
+            V[2 + 2 * m, i], V[3 + 2 * m, i] = dq[i] + step, dq[i] - step
+            A[2 + 2 * m, i] = A[3 + 2 * m, i] = 0.0
+        if V.shape[0] == k + 2:
+            V[k, i], A[k, i] = 0.5 * (dq[i] + y[i]), a[i]
+            V[k + 1, i], A[k + 1, i] = 0.5 * (dq[i] - y[i]), 0.0
     return s
 
 
 @jit
 def direct_momentum_y4(ptrs, n, P_in, P_g, dq, s, mom, Y4):  # type: ignore[no-untyped-def]
     """M u (n, p) and Y4(q, q̇) (n, p) from the direct plan's first 2n + 2 evaluations."""
-    ncol = 10 * n
-    r = int(P_in.shape[0])
-    R0 = regressor_at(ptrs, 0, n, ncol)
-    RM = regressor_at(ptrs, 1, n, ncol)
-    w = -0.25 / s
+    ncol, r, w = 10 * n, int(P_in.shape[0]), -0.25 / s
+    R0, RM = regressor_at(ptrs, 0, n, ncol), regressor_at(ptrs, 1, n, ncol)
     for c in range(r):
         for i in range(n):
             z = _proj(R0, i, P_in, c)
@@ -224,19 +181,15 @@ def direct_momentum_y4(ptrs, n, P_in, P_g, dq, s, mom, Y4):  # type: ignore[no-u
             for m in range(n):
                 acc += dq[m] * (_proj(Rp, m, P_in, c) - _proj(Rm, m, P_in, c))
             Y4[i, c] = _proj(R0, i, P_g, c) + w * acc
-    for i in range(n):
-        for c in range(r, mom.shape[1]):
-            mom[i, c] = 0.0
+    _zero_friction(r, mom)
     _friction(dq, r, Y4)
 
 
 @jit
 def direct_y2(ptrs, n, P_in, P_g, dq, out):  # type: ignore[no-untyped-def]
     """Y2 (n, p) = M a + C(q̇, y) + g + F(q̇) from the direct plan's last two evaluations."""
-    ncol = 10 * n
-    r = int(P_in.shape[0])
-    R0 = regressor_at(ptrs, 0, n, ncol)
-    RA = regressor_at(ptrs, 2 * n + 2, n, ncol)
+    ncol, r = 10 * n, int(P_in.shape[0])
+    R0, RA = regressor_at(ptrs, 0, n, ncol), regressor_at(ptrs, 2 * n + 2, n, ncol)
     RB = regressor_at(ptrs, 2 * n + 3, n, ncol)
     for c in range(r):
         for i in range(n):

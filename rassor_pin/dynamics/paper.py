@@ -1,10 +1,6 @@
-"""The paper's closed-form model, equation by equation (eqs 2–7, 14, 23, 24).
-
-Hand-written in terms of θ = [p1, p2, p3, G1, G2, f_v1, f_v2, f_s1, f_s2]; knows nothing of
-Pinocchio. This is the independent cross-check of :mod:`rassor_pin.dynamics.regressor` (the fast
-path), used by the tests and the benchmarks. Angles [rad], rates [rad/s], accelerations
-[rad/s²], torques [N·m].
-"""
+"""The paper's closed-form model, eqs 2–7, 14, 23, 24, hand-written in θ = [p1, p2, p3, G1, G2,
+f_v1, f_v2, f_s1, f_s2] without Pinocchio: the tests' independent check of
+:mod:`rassor_pin.dynamics.regressor`. Angles [rad], rates [rad/s], torques [N·m]."""
 
 from __future__ import annotations
 
@@ -110,16 +106,8 @@ def Y2(
     ddqd: np.ndarray,
     alpha: float,
 ) -> np.ndarray:
-    """Y2 of eq. (14): Y2 θ = M(q̈_d + α ė) + V_m(q, q̇)(q̇_d + α e) + G + F_v q̇ + F_s(q̇).
-
-    Args:
-        q, dq: Measured joint angles [rad] and rates [rad/s].
-        qd, dqd, ddqd: Desired angles, rates, accelerations.
-        alpha: The gain α of eq. (11) [1/s].
-
-    Returns:
-        shape (2, 9), with e = q_d − q (eq. 10).
-    """
+    """Y2 of eq. (14): Y2 θ = M(q̈_d + α ė) + V_m(q, q̇)(q̇_d + α e) + G + F_v q̇ + F_s(q̇),
+    e = q_d − q (eq. 10), α the gain of eq. (11) [1/s]; shape (2, 9)."""
     e = np.asarray(qd) - q
     de = np.asarray(dqd) - dq
     a = np.asarray(ddqd) + alpha * de
@@ -170,11 +158,7 @@ def Y4(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return Y
 
 
-# --- vectorized batches (appended for rassor_pin.design.excitation) -------------------------------
-#
-# The same closed forms as :func:`momentum_regressor`, :func:`Y4` and :func:`Y1`, evaluated on
-# n samples at once: q, q̇, q̈ of shape (n, 2) in, regressors of shape (n, 2, 9) out. They
-# depend on the robot only through the paper's structure (eqs 2–6), never on θ.
+# --- the same closed forms on n samples at once: (n, 2) in, (n, 2, 9) out -----------------------
 
 __all__ += ["batch_Y1", "batch_Y4", "batch_momentum_regressor"]
 

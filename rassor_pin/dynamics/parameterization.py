@@ -1,33 +1,23 @@
 """Which parameter vector the controller and the estimators use, and its maps to Pinocchio.
 
-Pinocchio writes inverse dynamics as τ = Y_π(q, q̇, q̈) π, with π the 10 standard parameters of
-every body (:mod:`rassor_pin.model.inertia`). A :class:`Parameterization` picks p = r + 2N
+Pinocchio writes inverse dynamics as τ = Y_π(q, q̇, q̈) π, π the 10 standard parameters of
+every body (:mod:`rassor_pin.model.inertia`). A :class:`Parameterization` has p = r + 2N
 columns: r rigid parameters θ_r = K π and, per joint, a viscous (q̇_i) and a Coulomb
 (sgn q̇_i) friction column. Its regressor is
 
     Y(q, q̇, q̈) = [Y_π(q, q̇, q̈) − Y_π(q, 0, 0)] B_in + Y_π(q, 0, 0) B_g + [diag q̇ | diag sgn q̇]
 
-so that Y θ = Y_π π + F(q̇) for every π of the structure. Three kinds, all data behind this
-one type:
+so that Y θ = Y_π π + F(q̇) for every π of the structure. Three kinds (:data:`KINDS`):
 
-``base``
-    The base (identifiable) parameters of any robot (:func:`base_parameterization`):
-    B_in = B_g = E, a column selection of Y_π found numerically (pivoted QR on random states),
-    K = [I | β] regrouping the dependent columns (for a planar arm the first is
-    arm.Izz + a1² drum.m).
-``split``
-    The gravity-split base parameters: the inertial part Y_π(q, q̇, q̈) − Y_π(q, 0, 0) and the
-    gravity part Y_π(q, 0, 0) each get their own base columns (:func:`base_parameterization`
-    with ``split=True``). A first moment then appears twice (once in M and C, once in g), as
-    in the paper, where p3 = a1 G2 / g.
-``paper``
-    The paper's θ = [p1, p2, p3, G1, G2, f_v1, f_v2, f_s1, f_s2] of a robot of its structure
-    (:func:`paper_parameterization`, from :mod:`rassor_pin.model.paper_view`). It is an exact
-    linear view of the split base parameters: θ_split = V θ for every θ (:func:`embedding`,
-    tested: Y_split V = Y_θ), V of full column rank, so θ = V⁺ θ_split on that structure.
-
-Ranks. RANK_RTOL separates genuine from rounding-level diagonal entries of the pivoted QR
-(derivation below); the rank depends on gravity's direction, never its magnitude.
+* ``base``: the base (identifiable) parameters of any robot: B_in = B_g = E, a column
+  selection of Y_π found numerically (pivoted QR on random states), K = [I | β] regrouping the
+  dependent columns (for a planar arm the first is arm.Izz + a1² drum.m).
+* ``split``: the gravity-split base parameters: the inertial part Y_π(q, q̇, q̈) − Y_π(q, 0, 0)
+  and the gravity part Y_π(q, 0, 0) each get their own base columns, so a first moment appears
+  twice (in M and C, and in g), as in the paper, where p3 = a1 G2 / g.
+* ``paper``: the paper's θ = [p1, p2, p3, G1, G2, f_v1, f_v2, f_s1, f_s2] of a robot of its
+  structure (:mod:`rassor_pin.model.paper_view`), an exact linear view of the split base
+  parameters: θ_split = V θ for every θ (:func:`embedding`).
 """
 
 from __future__ import annotations
@@ -41,56 +31,33 @@ import pinocchio as pin
 
 from ..model.inertia import PARAMETER_NAMES
 from ..model.robot import RobotModel
-from ..params import THETA_NAMES, THETA_UNITS
-
-__all__ = [
-    "KINDS",
-    "RANK_RTOL",
-    "Parameterization",
-    "base_parameterization",
-    "default_parameterization",
-    "paper_parameterization",
-    "parameterization",
-    "random_states",
-    "embedding",
-]
+from ..params import THETA_NAMES, THETA_UNITS, unit_text
 
 KINDS = ("paper", "base", "split")
 """The parameterizations by name."""
-
 RANK_RTOL = 1e-9
-"""Relative tolerance of the numerical rank, on |R_jj| / |R_00| of the regressor stack with
-unit-norm columns.
-
-An entry of Y_π is a sum of products along the chain, computed with a relative error of a few
-hundred ε (ε = 2.2e-16), so a column that is exactly a combination of others leaves |R_jj| of
-order √rows · 100 ε ≈ 1e-13 √rows relative (measured ≤ 3e-14 on the shipped robots and random
-4-joint trees, tests/test_base_params.py). A genuine base parameter leaves |R_jj| of the order
-of the robot's smallest relative lever (1 mm on a 1 m arm: 1e-3; measured ≥ 1e-3 on the
-shipped robots). 1e-9 sits in the gap, four decades above rounding."""
+"""Numerical rank tolerance on |R_jj| / |R_00| (pivoted QR, unit-norm columns). Y_π carries a
+few hundred ε of relative error, so a dependent column leaves ≈ √rows · 1e-13 (measured ≤ 3e-14,
+tests/test_base_params.py); a genuine one the smallest relative lever (1 mm on a 1 m arm: 1e-3;
+measured ≥ 1e-3). 1e-9 sits in the gap; the rank depends on gravity's direction, not its size."""
 BETA_ZERO = 1e-11
 """Regrouping coefficients (unit-norm columns) below this are rounding, set to 0."""
+ZERO_COLUMN_RTOL = 1e-12
+"""A stack column below this times the largest column's norm is rounding (a UR5 gravity column
+of 1e-15 next to ~10): left out, as scaling it to unit norm would make it independent."""
 N_SAMPLES = 40
 """Random states in the rank stack: 40 N rows for 10 N columns."""
-
 _UNITS = {"m": "kg", "mx": "kg*m", "my": "kg*m", "mz": "kg*m"}
 
 
 @dataclass(frozen=True, eq=False)
 class Parameterization:
-    """A parameter vector θ = [θ_r; f_v; f_s] and its maps (see the module doc).
-
-    Attributes:
-        kind: One of :data:`KINDS`.
-        n_joints: N.
-        names: One per column (rigid, then ``fv{i}``, ``fs{i}`` — θ's names for ``paper``).
-        units: SI unit of each column.
-        K: θ_r = K π, shape (r, 10 N).
-        B_inertial: Inertial part of the regressor's map, shape (10 N, r).
-        B_gravity: Gravity part, shape (10 N, r).
-        body_links: The body (child link) of each of Pinocchio's 10-parameter blocks.
-        rank_diagonal: |R_jj| / |R_00| of the pivoted QR (``base`` and ``split``), descending.
-    """
+    """A parameter vector θ = [θ_r; f_v; f_s] and its maps (see the module doc): ``kind`` (one of
+    :data:`KINDS`), ``n_joints`` N, the columns' ``names`` (rigid, then ``fv{i}``, ``fs{i}``;
+    θ's for ``paper``) and SI ``units``, ``K`` (θ_r = K π, (r, 10 N)), ``B_inertial`` and
+    ``B_gravity`` (B_in, B_g, (10 N, r) each), ``body_links`` (the body of each of Pinocchio's
+    10-parameter blocks), ``rank_diagonal`` (|R_jj| / |R_00| of the pivoted QR, descending;
+    ``base`` and ``split``)."""
 
     kind: str
     n_joints: int
@@ -120,12 +87,12 @@ class Parameterization:
     @property
     def viscous_columns(self) -> tuple[int, ...]:
         """Column of each joint's f_v q̇ term."""
-        return tuple(self.n_rigid + i for i in range(self.n_joints))
+        return tuple(range(self.n_rigid, self.n_rigid + self.n_joints))
 
     @property
     def coulomb_columns(self) -> tuple[int, ...]:
         """Column of each joint's f_s sgn(q̇) term."""
-        return tuple(self.n_rigid + self.n_joints + i for i in range(self.n_joints))
+        return tuple(range(self.n_rigid + self.n_joints, self.n))
 
     @property
     def split(self) -> bool:
@@ -134,34 +101,23 @@ class Parameterization:
 
     def values(self, pi: np.ndarray, damping: np.ndarray, friction: np.ndarray) -> np.ndarray:
         """θ of standard parameters π (10 N,) and friction coefficients (N,) each."""
-        return np.concatenate(
-            [
-                self.K @ np.asarray(pi, dtype=float),
-                np.asarray(damping, dtype=float),
-                np.asarray(friction, dtype=float),
-            ]
-        )
+        parts = (self.K @ np.asarray(pi, dtype=float), damping, friction)
+        return np.concatenate([np.asarray(x, dtype=float) for x in parts])
 
     def theta_of(self, robot: RobotModel) -> np.ndarray:
         """The robot's own θ (its URDF's numbers)."""
         return self.values(robot.pi, robot.model.damping, robot.model.friction)
 
-    def standard_name(self, k: int) -> tuple[str, str]:
-        """(link, parameter name) of π's entry k."""
-        return self.body_links[k // 10], PARAMETER_NAMES[k % 10]
-
     def combination(self, i: int) -> list[tuple[str, str, float]]:
         """Column i as [(link, parameter name, coefficient), …] of standard parameters
         (friction columns: [(joint's child link, "fv" or "fs", 1.0)])."""
-        r = self.n_rigid
-        if i < r:
-            return [
-                (*self.standard_name(int(k)), float(self.K[i, k]))
-                for k in np.flatnonzero(np.abs(self.K[i]) > 1e-15)
-            ]
-        j = (i - r) % self.n_joints
-        kind = "fv" if i - r < self.n_joints else "fs"
-        return [(self.body_links[j], kind, 1.0)]
+        r, N = self.n_rigid, self.n_joints
+        if i >= r:
+            return [(self.body_links[(i - r) % N], "fv" if i - r < N else "fs", 1.0)]
+        return [
+            (self.body_links[k // 10], PARAMETER_NAMES[k % 10], float(self.K[i, k]))
+            for k in np.flatnonzero(np.abs(self.K[i]) > 1e-15)
+        ]
 
     def describe(self, robot: RobotModel) -> str:
         """One line per column: name = value = combination."""
@@ -174,12 +130,24 @@ class Parameterization:
         ]
         for i, name in enumerate(self.names):
             terms = " + ".join(f"{c:.9g}·{link}.{p}" for link, p, c in self.combination(i))
-            lines.append(f"  {name:18s} = {theta[i]:.9g} {self.units[i]}  = {terms}")
+            lines.append(f"  {name:18s} = {theta[i]:.9g} {unit_text(self.units[i])}  = {terms}")
         return "\n".join(lines)
 
     def to_dict(self, robot: RobotModel) -> dict[str, Any]:
         """JSON-friendly form: counts and each column as its combination."""
         theta = self.theta_of(robot)
+        columns = [
+            {
+                "name": name,
+                "unit": self.units[i],
+                "value": float(theta[i]),
+                "combination": [
+                    {"link": link, "name": p, "coefficient": c}
+                    for link, p, c in self.combination(i)
+                ],
+            }
+            for i, name in enumerate(self.names)
+        ]
         return {
             "urdf": str(robot.urdf_path) if robot.urdf_path else None,
             "gravity_m_s2": robot.gravity,
@@ -187,22 +155,8 @@ class Parameterization:
             "kind": self.kind,
             "n_base_rigid": self.n_rigid,
             "n_friction": 2 * self.n_joints,
-            "base_parameters": [
-                {
-                    "name": name,
-                    "unit": self.units[i],
-                    "value": float(theta[i]),
-                    "combination": [
-                        {"link": link, "name": p, "coefficient": c}
-                        for link, p, c in self.combination(i)
-                    ],
-                }
-                for i, name in enumerate(self.names)
-            ],
+            "base_parameters": columns,
         }
-
-
-# --- random states and the rank stack ----------------------------------------------------------
 
 
 def random_states(
@@ -213,13 +167,12 @@ def random_states(
     q̇, q̈ in [−1, 1]."""
     lo, hi = robot.position_limits
     wide = np.array([1.0 if t == "prismatic" else math.pi for t in robot.joint_types])
-    center = np.where(np.isfinite(lo + hi), 0.5 * (lo + hi), robot.q_offset)
-    lo = np.where(np.isfinite(lo), np.maximum(lo, center - wide), center - wide)
-    hi = np.where(np.isfinite(hi), np.minimum(hi, center + wide), center + wide)
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    center = np.where(finite, 0.5 * (np.nan_to_num(lo) + np.nan_to_num(hi)), robot.q_offset)
+    lo, hi = np.maximum(lo, center - wide), np.minimum(hi, center + wide)  # ±inf: ±wide
     hi = np.where(hi > lo, hi, lo + 1e-3)
-    N = robot.nv
-    q = lo + (hi - lo) * rng.random((n, N))
-    return q, rng.uniform(-1, 1, (n, N)), rng.uniform(-1, 1, (n, N))
+    q = lo + (hi - lo) * rng.random((n, robot.nv))
+    return q, rng.uniform(-1, 1, (n, robot.nv)), rng.uniform(-1, 1, (n, robot.nv))
 
 
 def _stacks(robot: RobotModel, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -243,7 +196,8 @@ def _select(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     n_std = W.shape[1]
     norms = np.linalg.norm(W, axis=0)
-    nonzero = np.flatnonzero(norms > 0)
+    acts = norms > ZERO_COLUMN_RTOL * norms.max(initial=0.0)
+    nonzero = np.flatnonzero(acts)
     if nonzero.size == 0:
         return np.zeros(0, dtype=np.intp), np.zeros((0, n_std)), np.zeros(0)
     Ws = W[:, nonzero] / norms[nonzero]
@@ -257,71 +211,45 @@ def _select(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         keep = np.sort(perm[:r])
     independent = nonzero[keep]
     dependent = np.setdiff1d(np.arange(n_std), independent)
-    scale_dep = np.where(norms[dependent] > 0, norms[dependent], 1.0)
+    scale_dep = np.where(acts[dependent], norms[dependent], 1.0)
     beta_s = np.linalg.lstsq(Ws[:, keep], W[:, dependent] / scale_dep, rcond=None)[0]
     beta_s[np.abs(beta_s) < BETA_ZERO] = 0.0
-    beta = beta_s / norms[independent][:, None] * np.where(norms[dependent] > 0, scale_dep, 0.0)
+    beta = beta_s / norms[independent][:, None] * np.where(acts[dependent], scale_dep, 0.0)
     K = np.zeros((r, n_std))
     K[np.arange(r), independent] = 1.0
     K[:, dependent] = beta
     return independent, K, rel
 
 
-def _selection(independent: np.ndarray, n_std: int) -> np.ndarray:
-    E = np.zeros((n_std, independent.size))
-    E[independent, np.arange(independent.size)] = 1.0
-    return E
-
-
-def _friction_names(robot: RobotModel) -> tuple[list[str], list[str]]:
-    N = robot.nv
-    names = [f"fv{i + 1}" for i in range(N)] + [f"fs{i + 1}" for i in range(N)]
-    units = [
-        "N*s/m" if t == "prismatic" else "N*m*s/rad" for t in robot.joint_types
-    ] + ["N" if t == "prismatic" else "N*m" for t in robot.joint_types]
-    return names, units
-
-
-def _unit(name: str) -> str:
-    return _UNITS.get(name, "kg*m^2")
-
-
 def base_parameterization(
     robot: RobotModel, *, split: bool = False, seed: int = 0, n_samples: int | None = None
 ) -> Parameterization:
     """The base parameters of ``robot`` (``split``: gravity-split), found numerically."""
-    n = n_samples or N_SAMPLES
-    Wi, Wg = _stacks(robot, n, seed)
-    links = robot.body_links
-    fnames, funits = _friction_names(robot)
-    n_std = 10 * robot.nv
-    if split:
-        ii, Ki, reli = _select(Wi)
-        ig, Kg, relg = _select(Wg)
-        r_in, r_g = ii.size, ig.size
-        B_in = np.hstack([_selection(ii, n_std), np.zeros((n_std, r_g))])
-        B_g = np.hstack([np.zeros((n_std, r_in)), _selection(ig, n_std)])
-        K = np.vstack([Ki, Kg])
-        idx = [*ii, *ig]
-        names = [f"{links[k // 10]}.{PARAMETER_NAMES[k % 10]}" for k in ii]
-        names += [f"{links[k // 10]}.{PARAMETER_NAMES[k % 10]}@g" for k in ig]
-        rel = np.concatenate([reli, relg])
-    else:
-        ib, K, rel = _select(Wi + Wg)
-        B_in = B_g = _selection(ib, n_std)
-        idx = list(ib)
-        names = [f"{links[k // 10]}.{PARAMETER_NAMES[k % 10]}" for k in ib]
-    units = [_unit(PARAMETER_NAMES[k % 10]) for k in idx]
+    Wi, Wg = _stacks(robot, n_samples or N_SAMPLES, seed)
+    links, n_std, types = robot.body_links, 10 * robot.nv, robot.joint_types
+    picks = [_select(Wi), _select(Wg)] if split else [_select(Wi + Wg)]  # (columns, K, rel)
+    B = [np.zeros((n_std, sum(p[0].size for p in picks))) for _ in picks]
+    start = 0
+    for Bk, (cols, _, _) in zip(B, picks, strict=True):
+        Bk[cols, start + np.arange(cols.size)] = 1.0
+        start += cols.size
+    tags = ("", "@g")[: len(picks)]
+    std = [(k, tag) for (cols, _, _), tag in zip(picks, tags, strict=True) for k in cols]
+    names = [f"{links[k // 10]}.{PARAMETER_NAMES[k % 10]}{suffix}" for k, suffix in std]
+    names += [f"{kind}{i + 1}" for kind in ("fv", "fs") for i in range(robot.nv)]
+    units = [_UNITS.get(PARAMETER_NAMES[k % 10], "kg*m^2") for k, _ in std]
+    units += ["N*s/m" if t == "prismatic" else "N*m*s/rad" for t in types]
+    units += ["N" if t == "prismatic" else "N*m" for t in types]
     return Parameterization(
         kind="split" if split else "base",
         n_joints=robot.nv,
-        names=tuple(names + fnames),
-        units=tuple(units + funits),
-        K=K,
-        B_inertial=B_in,
-        B_gravity=B_g,
+        names=tuple(names),
+        units=tuple(units),
+        K=np.vstack([p[1] for p in picks]),
+        B_inertial=B[0],
+        B_gravity=B[-1],
         body_links=links,
-        rank_diagonal=rel,
+        rank_diagonal=np.concatenate([p[2] for p in picks]),
     )
 
 
@@ -332,16 +260,15 @@ def paper_parameterization(robot: RobotModel) -> Parameterization:
         UrdfError: the robot does not have the paper's structure (the error says why).
     """
     view = robot.require_paper()
-    z = np.zeros((view.B.shape[0], 3))
-    z2 = np.zeros((view.B.shape[0], 2))
+    n_std = view.B.shape[0]
     return Parameterization(
         kind="paper",
         n_joints=2,
         names=THETA_NAMES,
         units=THETA_UNITS,
         K=view.K,
-        B_inertial=np.hstack([view.B[:, :3], z2]),
-        B_gravity=np.hstack([z, view.B[:, 3:]]),
+        B_inertial=np.hstack([view.B[:, :3], np.zeros((n_std, 2))]),
+        B_gravity=np.hstack([np.zeros((n_std, 3)), view.B[:, 3:]]),
         body_links=robot.body_links,
     )
 
@@ -364,20 +291,18 @@ def parameterization(robot: RobotModel, kind: str | None = None) -> Parameteriza
 
 def default_parameterization(robot: RobotModel) -> Parameterization:
     """The paper's θ for a robot of the paper's structure, else the base parameters."""
-    if robot.paper is not None:
-        return paper_parameterization(robot)
-    return base_parameterization(robot)
+    return (
+        paper_parameterization(robot) if robot.paper is not None else base_parameterization(robot)
+    )
 
 
 def embedding(source: Parameterization, target: Parameterization) -> np.ndarray:
     """V with θ_target = V θ_source, exact for every θ_source, into a gravity-split target.
 
-    A split target's inertial columns regroup Pinocchio's inertial regressor (its K rows of
-    the inertial columns turn any π into them) and its gravity columns the gravity regressor,
-    so the source's inertial bodies B_in and gravity bodies B_g map separately:
-    V_r = K_t,in B_s,in + K_t,g B_s,g; friction maps to itself. With source = ``paper`` and
-    target = ``split`` this is the paper's θ as a view of the split base parameters:
-    Y_split V = Y_θ, and θ = V⁺ θ_split on the paper's structure (V has full column rank).
+    A split target's inertial columns regroup Pinocchio's inertial regressor and its gravity
+    columns the gravity regressor (its K rows turn any π into them), so the source's bodies map
+    separately: V_r = K_t,in B_s,in + K_t,g B_s,g; friction maps to itself. For ``paper`` into
+    ``split``: Y_split V = Y_θ, V of full column rank, so θ = V⁺ θ_split on that structure.
 
     Raises:
         ValueError: a target that is not split, or different joint counts.
@@ -385,12 +310,8 @@ def embedding(source: Parameterization, target: Parameterization) -> np.ndarray:
     if not target.split or target.n_joints != source.n_joints:
         raise ValueError("the target must be a gravity-split parameterization of the same robot")
     inertial = np.any(target.B_inertial != 0.0, axis=0)
-    V_r = target.K[inertial] @ source.B_inertial
-    V_g = target.K[~inertial] @ source.B_gravity
     V = np.zeros((target.n, source.n))
-    rows_in, rows_g = np.flatnonzero(inertial), np.flatnonzero(~inertial)
-    V[rows_in, : source.n_rigid] = V_r
-    V[rows_g, : source.n_rigid] = V_g
-    N = source.n_joints
-    V[target.n_rigid :, source.n_rigid :] = np.eye(2 * N)
+    V[np.flatnonzero(inertial), : source.n_rigid] = target.K[inertial] @ source.B_inertial
+    V[np.flatnonzero(~inertial), : source.n_rigid] = target.K[~inertial] @ source.B_gravity
+    V[target.n_rigid :, source.n_rigid :] = np.eye(2 * source.n_joints)
     return V

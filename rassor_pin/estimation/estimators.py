@@ -47,10 +47,14 @@ def project(model: PayloadModel, theta: np.ndarray, W: np.ndarray) -> tuple[np.n
     return z, H_inv
 
 
-def _projected(model: PayloadModel, theta: np.ndarray, cov: np.ndarray | None) -> dict[str, MassEstimate]:
+def _projected(
+    model: PayloadModel, theta: np.ndarray, cov: np.ndarray | None
+) -> dict[str, MassEstimate]:
     """``physical`` without a stack: θ̂ projected in the metric cov⁻¹ (identity if none)."""
     if not np.all(np.isfinite(theta)):
-        return {b.link: not_identifiable("physical", "θ̂ is not finite", b.link) for b in model.bases}
+        return {
+            b.link: not_identifiable("physical", "θ̂ is not finite", b.link) for b in model.bases
+        }
     W = np.linalg.pinv(cov) if cov is not None else np.eye(model.param.n)
     z, H_inv = project(model, theta, W)
     J = model.mass_rows()

@@ -26,7 +26,8 @@ batches of :data:`~rassor_pin.estimation.log_report.BATCH_WINDOWS` Δt, nearly u
 which also covers noise that is coloured or not uniform. None of this covers systematic errors
 (they do not average out). The payload masses (:mod:`rassor_pin.estimation.physical`, per
 payload link) get the stack S, b themselves — with a torque-offset column per joint, and on
-logs without rate columns the velocity-free windows of :func:`~rassor_pin.estimation.windows.log_stack`
+logs without rate columns the velocity-free windows of
+:func:`~rassor_pin.estimation.windows.log_stack`
 — and derive their own uncertainty.
 
 Memory is O(window + chunk) beyond the log's columns: the regressors are computed in chunks,
@@ -37,7 +38,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -45,14 +47,22 @@ import numpy as np
 
 from ..control.gains import Gains
 from ..control.gains_scaling import default_gains
-from ..control.icl import ICLEstimator, StackData, StackPolicy, excitation_time, is_excited, mask_reversals, window_batch
+from ..control.icl import (
+    ICLEstimator,
+    StackData,
+    StackPolicy,
+    excitation_time,
+    is_excited,
+    mask_reversals,
+    window_batch,
+)
 from ..dynamics.parameterization import Parameterization
 from ..dynamics.regressor import Regressor
 from ..model.robot import RobotModel
-from ..params import format_with_std, unit_text
 from . import log_report as lr
 from . import plausibility
-from .estimators import DEFAULT_ESTIMATOR, estimate_all, physical_series, project
+from .estimators import DEFAULT_ESTIMATOR, estimate_all, project
+from .log_estimate import LogEstimate
 from .payload_model import PayloadModel
 from .physical import MassEstimate, not_identifiable, physical_masses
 from .windows import offset_columns
@@ -97,6 +107,11 @@ class SampledLog(Protocol):
     def warnings(self) -> tuple[str, ...]: ...
 
 
+def _residual_record(t: float, Yi: np.ndarray, Ti: np.ndarray, ind: bool) -> tuple[Any, ...]:
+    """One window kept for the residual figure: (t, 𝒴, 𝒯, independent)."""
+    return t, Yi.copy(), Ti.copy(), bool(ind)
+
+
 class _Thinned:
     """Keeps every ``stride``-th offered record, halving when ``limit`` is reached."""
 
@@ -112,152 +127,6 @@ class _Thinned:
                 self.items = self.items[::2]
                 self.stride *= 2
         self.count += 1
-
-
-@dataclass(frozen=True, eq=False)
-class LogEstimate:
-    """What :func:`estimate_log` found (SI units).
-
-    Attributes:
-        theta_ls: Batch least-squares θ̂, shape (p,) (NaN if not identifiable).
-        theta_cov: Its covariance (overlap-corrected, module docstring).
-        theta_cov_naive: σ² S⁻¹ treating the overlapping windows as independent (too small).
-        theta_icl: θ̂ of the ICL replay at the end (``None`` if not run).
-        param: The parameterization of θ.
-        payloads: The default estimator's mass of every payload link (judged).
-        estimators: Every estimator that applies, for the first payload link (judged).
-        payloads_icl: The default estimator on θ̂_ICL per link (``{}`` if not run).
-        identifiable: Whether the log determines the masses.
-        advice: What motion would help (empty if well excited).
-        lambda_min: λ_min{Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ} over the windows used, w the policy's weight.
-        excitation_time: Log time at which λ_min reached the policy's ``lambda_stop`` [s].
-        condition_number, condition_number_raw: Of the stacked 𝒴 (columns scaled; raw).
-        residual_rms_Nm: RMS of (𝒯 − 𝒴θ_LS)/Δt per joint on the independent windows.
-        stack: The normal equations the masses come from (over [θ | nuisance columns]).
-        history: Columns ``t`` [s], ``m_ls``, ``m_icl`` (n_records, P) [kg], ``lambda_min``.
-        residuals: Columns ``t`` [s], ``r`` (m, N) [N·m·s] (𝒯 − 𝒴θ_LS) every Δt/10.
-    """
-
-    theta_ls: np.ndarray
-    theta_cov: np.ndarray
-    theta_cov_naive: np.ndarray
-    theta_icl: np.ndarray | None
-    param: Parameterization
-    payloads: dict[str, MassEstimate]
-    estimators: dict[str, MassEstimate]
-    payloads_icl: dict[str, MassEstimate]
-    identifiable: bool
-    advice: str
-    lambda_min: float
-    lambda_min_icl_stack: float | None
-    excitation_time: float | None
-    condition_number: float
-    condition_number_raw: float
-    samples_used: int
-    windows_used: int
-    windows_skipped: int
-    windows_independent: int
-    batches: int
-    covariance_method: str
-    residual_rms_Nm: tuple[float, ...]
-    window: float
-    dt: float
-    duration: float
-    gains: Gains
-    stack: StackData
-    history: dict[str, np.ndarray] = field(repr=False)
-    residuals: dict[str, np.ndarray] = field(repr=False)
-    notes: tuple[str, ...] = ()
-    warnings: tuple[str, ...] = ()
-    log_path: Path | None = None
-    urdf: Path | None = None
-    gravity: float = math.nan
-    joints: tuple[str, ...] = ()
-
-    @property
-    def default_estimator(self) -> str:
-        return DEFAULT_ESTIMATOR
-
-    @property
-    def mass(self) -> MassEstimate:
-        """The default estimator's mass of the first payload link."""
-        return next(iter(self.payloads.values()))
-
-    @property
-    def theta_std(self) -> np.ndarray:
-        """One-sigma uncertainty of θ_LS from ``theta_cov``, shape (p,)."""
-        return np.sqrt(np.clip(np.diag(self.theta_cov), 0.0, None))
-
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON object of ``rassor-pin estimate --json`` (NaN → null in print_json)."""
-        names = self.param.names
-        pay = {}
-        for link, m in self.payloads.items():
-            ok = bool(m.identifiable and self.identifiable)
-            icl = self.payloads_icl.get(link)
-            pay[link] = {
-                "mass_kg": m.kg if ok else None, "std_kg": m.std_kg if ok else None,
-                "identifiable": ok, "reason": m.reason, "estimator": m.name,
-                "mass_icl_kg": icl.kg if icl is not None and icl.identifiable else None,
-            }  # fmt: skip
-        out: dict[str, Any] = {
-            "log": None if self.log_path is None else str(self.log_path),
-            "urdf": None if self.urdf is None else str(self.urdf),
-            "gravity_m_s2": self.gravity,
-            "joints": list(self.joints),
-            "payloads": pay,
-            "identifiable": bool(self.identifiable and all(p["identifiable"] for p in pay.values())),
-            "parameterization": self.param.kind,
-            "theta_hat": dict(zip(names, map(float, self.theta_ls), strict=True)),
-            "theta_std": dict(zip(names, map(float, self.theta_std), strict=True)),
-            "theta_units": dict(zip(names, self.param.units, strict=True)),
-            "theta_hat_icl": None if self.theta_icl is None else dict(zip(names, map(float, self.theta_icl), strict=True)),
-            "estimators": {k: v.to_dict() for k, v in self.estimators.items()},
-            "lambda_min": self.lambda_min, "lambda_min_icl_stack": self.lambda_min_icl_stack,
-            "excitation_time_s": self.excitation_time, "condition_number": self.condition_number,
-            "condition_number_raw": self.condition_number_raw, "samples_used": self.samples_used,
-            "windows_used": self.windows_used, "windows_skipped_reversal": self.windows_skipped,
-            "windows_independent": self.windows_independent, "covariance_batches": self.batches,
-            "covariance_method": self.covariance_method, "residual_rms_Nm": list(self.residual_rms_Nm),
-            "window_s": self.window, "dt_s": self.dt, "duration_s": self.duration,
-            "policy": self.gains.policy.name, "advice": self.advice,
-            "notes": list(self.notes), "warnings": list(self.warnings),
-        }  # fmt: skip
-        if len(pay) == 1:
-            p = next(iter(pay.values()))
-            out.update(m_reg_hat_kg=p["mass_kg"], m_reg_std_kg=p["std_kg"], estimator=DEFAULT_ESTIMATOR,
-                       m_reg_hat_icl_kg=p["mass_icl_kg"])  # fmt: skip
-        return out
-
-    def text(self) -> str:
-        """A human summary."""
-        lines = [f"log: {self.log_path}  ({self.duration:.4g} s at {1 / self.dt:.6g} Hz)"]
-        for link, m in self.payloads.items():
-            if self.identifiable and m.identifiable:
-                lines.append(f"payload {link!r} ({m.name}): {format_with_std(m.kg, m.std_kg, 'kg')} (1σ)")
-            else:
-                lines.append(f"payload {link!r}: NOT IDENTIFIABLE ({m.reason or 'weak excitation'})")
-        if self.advice:
-            lines.append(f"advice: {self.advice}")
-        if len(self.estimators) > 1:
-            lines.append(f"estimators, payload {next(iter(self.payloads), '')!r}:")
-            for name, est in self.estimators.items():
-                val = format_with_std(est.kg, est.std_kg, "kg") if est.identifiable else f"not identifiable: {est.reason}"
-                lines.append(f"  {name:18s} {val}")
-        exc = "never" if self.excitation_time is None else f"t = {self.excitation_time:.4g} s"
-        rms = ", ".join(f"{r:.3g}" for r in self.residual_rms_Nm)
-        lines += [
-            f"λ_min = {self.lambda_min:.4g} (excitation reached: {exc}); condition number "
-            f"{self.condition_number:.3g} (column-scaled)",
-            f"windows: {self.windows_used} used, {self.windows_skipped} skipped (reversals), "
-            f"{self.windows_independent} independent; residual rms {rms} N·m",
-            "θ̂ (batch LS ± 1σ):",
-        ]  # fmt: skip
-        for name, v, s, u in zip(self.param.names, self.theta_ls, self.theta_std, self.param.units, strict=True):
-            lines.append(f"  {name:18s} = {v:.7g} ± {s:.2g} {unit_text(u)}")
-        lines += [f"note: {n}" for n in self.notes]
-        lines += [f"WARNING: {w}" for w in self.warnings]
-        return "\n".join(lines)
 
 
 @dataclass(frozen=True)
@@ -328,7 +197,9 @@ def _setup(
     """Window length, point weight, regressor; notes on rounding and limits; the torques'
     scale checked against the URDF (:func:`plausibility.check_torque_scale`)."""
     if np.asarray(log.q).shape[1] != robot.nv:
-        raise ValueError(f"the log has {np.asarray(log.q).shape[1]} joints, {robot.name} {robot.nv}")
+        raise ValueError(
+            f"the log has {np.asarray(log.q).shape[1]} joints, {robot.name} {robot.nv}"
+        )
     h = float(log.dt)
     want = float(window if window is not None else (gains.window if gains is not None else 0.2))
     if not (want > 0 and math.isfinite(want)):
@@ -339,10 +210,18 @@ def _setup(
     if abs(win - want) > 1e-9 * want:
         notes.append(f"window Δt = {want:g} s rounded to {n} samples = {win:.6g} s")
     _check_limits(log, robot, notes)
-    plausibility.check_torque_scale(log, robot.effort_limit, plausibility.gravity_torque(log.q, robot))
+    plausibility.check_torque_scale(
+        log.tau,
+        robot.effort_limit,
+        plausibility.gravity_torque(log.q, robot),
+        joint_units=[j.unit for j in robot.joints],
+        path=log.path,
+    )
     reg = Regressor(robot, parameterization)
     policy = gains.policy if gains is not None else StackPolicy()
-    return _Setup(n, win, h, policy.weight(h), policy, reg, PayloadModel(reg), notes, list(log.warnings))
+    return _Setup(
+        n, win, h, policy.weight(h), policy, reg, PayloadModel(reg), notes, list(log.warnings)
+    )
 
 
 def _check_limits(log: SampledLog, robot: RobotModel, notes: list[str]) -> None:
@@ -353,7 +232,8 @@ def _check_limits(log: SampledLog, robot: RobotModel, notes: list[str]) -> None:
         if lo_q < lower[j] - margin or hi_q > upper[j] + margin:
             notes.append(
                 f"q{j + 1} spans [{lo_q:.4g}, {hi_q:.4g}] {unit}, outside the URDF's joint limits "
-                f"[{lower[j]:.4g}, {upper[j]:.4g}] {unit}: the wrong URDF, a zero offset, or degrees?"
+                f"[{lower[j]:.4g}, {upper[j]:.4g}] {unit}: the wrong URDF, a zero offset, or "
+                "degrees?"
             )
         vmax, vlim = float(np.abs(log.dq[:, j]).max()), float(robot.velocity_limit[j])
         if vlim > 0 and vmax > 1.5 * vlim:
@@ -378,7 +258,9 @@ class _Windows:
 class _Accumulator:
     """Everything accumulated over the windows of a log (see :func:`estimate_log`)."""
 
-    def __init__(self, setup: _Setup, gains: Gains, log: SampledLog, run_icl: bool, tau_offsets: bool) -> None:
+    def __init__(
+        self, setup: _Setup, gains: Gains, log: SampledLog, run_icl: bool, tau_offsets: bool
+    ) -> None:
         self.setup, self.log = setup, log
         N, p = setup.reg.n, setup.reg.p
         self.N, self.p = N, p
@@ -391,9 +273,16 @@ class _Accumulator:
         self.est: ICLEstimator | None = None
         if run_icl:
             self.est = ICLEstimator(
-                gains.gamma_matrix(p), gains.k_icl, setup.win, setup.h, setup.policy, np.zeros(p),
-                True, N, setup.reg.param.coulomb_columns,
-            )  # fmt: skip
+                gains.gamma_matrix(p),
+                gains.k_icl,
+                setup.win,
+                setup.h,
+                setup.policy,
+                np.zeros(p),
+                True,
+                N,
+                setup.reg.param.coulomb_columns,
+            )
         n = setup.n
         self.block = max(1, int(round(max(BLOCK_S, log.duration / MAX_HISTORY) / setup.h)))
         stride = max(1, n // 10)  # residual figure: windows every Δt/10
@@ -420,13 +309,16 @@ class _Accumulator:
             m = (w.ks >= s0) & (w.ks < s1)
             self._fit_block(w, m & w.sel, seg, a)
             self.n_indep += int(np.count_nonzero(m & indep))
-            for k, Yi, Ti, ind in zip(w.ks[m & shown], w.calY[m & shown], w.calT[m & shown], indep[m & shown], strict=True):
-                self.resid.offer_lazy(lambda k=k, Yi=Yi, Ti=Ti, ind=ind: (float(self.log.t[k]), Yi.copy(), Ti.copy(), bool(ind)))
+            sel = m & shown
+            for k, Yi, Ti, ind in zip(w.ks[sel], w.calY[sel], w.calT[sel], indep[sel], strict=True):
+                self.resid.offer_lazy(partial(_residual_record, float(self.log.t[k]), Yi, Ti, ind))
             if self.est is not None:
                 self._replay(P, Y4, lo, a, s0, s1)
             self.hist.offer_lazy(self._record_maker(s1))
 
-    def _windows(self, P: np.ndarray, Y4: np.ndarray, lo: int, a: int, c0: int, c1: int) -> _Windows:
+    def _windows(
+        self, P: np.ndarray, Y4: np.ndarray, lo: int, a: int, c0: int, c1: int
+    ) -> _Windows:
         """The chunk's windows ending at t > Δt after the segment's start (eq. 19)."""
         n, h, N, p = self.setup.n, self.setup.h, self.N, self.p
         first = max(c0, a + n + 1)  # first sample whose window lies in the segment
@@ -434,7 +326,9 @@ class _Accumulator:
             e2 = np.zeros((0, N), dtype=bool)
             return _Windows(np.zeros(0, np.int64), np.zeros((0, N, p)), e2 * 0.0, e2, e2[:, 0])
         cols = self.setup.reg.param.coulomb_columns
-        calY, calT, rev = window_batch(P, Y4, self.log.dq[lo:c1], self.log.tau[lo : c1 - 1], n, h, first - lo, cols)
+        calY, calT, rev = window_batch(
+            P, Y4, self.log.dq[lo:c1], self.log.tau[lo : c1 - 1], n, h, first - lo, cols
+        )
         if self.setup.policy.skips_reversals:
             calY, calT, rows, sel = mask_reversals(calY, calT, rev)
         else:
@@ -495,14 +389,23 @@ class _Accumulator:
         return record
 
 
-def _payload_stack(log: SampledLog, robot: RobotModel, gains: Gains, setup: _Setup, acc: _Accumulator, tau_offsets: bool) -> tuple[StackData, list[str]]:
+def _payload_stack(
+    log: SampledLog,
+    robot: RobotModel,
+    gains: Gains,
+    setup: _Setup,
+    acc: _Accumulator,
+    tau_offsets: bool,
+) -> tuple[StackData, list[str]]:
     """The stack the payload estimators see: the windows of the least squares when the log
     has rate columns; without them, the velocity-free Hann-weighted windows of
     :func:`rassor_pin.estimation.windows.log_stack` (plain windows if no segment is long
     enough)."""
     extra = offset_columns(acc.N) if tau_offsets else ()
     ls = acc.ls
-    plain = StackData(ls.S.copy(), ls.b.copy(), ls.points, extra, ls.tss, 1.0, float(setup.n), ls.rows)
+    plain = StackData(
+        ls.S.copy(), ls.b.copy(), ls.points, extra, ls.tss, 1.0, float(setup.n), ls.rows
+    )
     if log.velocity_source == "log":
         return plain, []
     from .windows import log_stack
@@ -518,80 +421,39 @@ def _payload_stack(log: SampledLog, robot: RobotModel, gains: Gains, setup: _Set
     ]
 
 
-def _histories(acc: _Accumulator, model: PayloadModel) -> dict[str, np.ndarray]:
-    """m̂(t) per payload link of the batch LS (projected in its own stack's metric) and of the
-    ICL replay, λ_min(t)."""
-    items = acc.hist.items
-    P = len(model.links)
-    hist_t = np.array([x[0] for x in items]) if items else np.zeros(0)
-    m_ls = np.full((hist_t.size, P), np.nan)
-    m_icl = np.full((hist_t.size, P), np.nan)
-    for i, (_, th_i, th_icl, _, S_i) in enumerate(items):
-        if np.all(np.isfinite(th_i)) and np.any(S_i):
-            m_ls[i] = physical_series(model, th_i[None], S_i)[0]
-            if th_icl is not None:
-                m_icl[i] = physical_series(model, th_icl[None], S_i)[0]
-    lam = np.array([x[3] for x in items]) if items else np.zeros(0)
-    return {"t": hist_t, "m_ls": m_ls, "m_icl": m_icl, "lambda_min": lam}
-
-
-def _residuals(acc: _Accumulator, theta: np.ndarray, win: float) -> tuple[dict[str, np.ndarray], tuple[float, ...]]:
-    """(𝒯 − 𝒴θ_LS) on the kept windows, and its RMS / Δt per joint on the independent ones."""
-    items = acc.resid.items
-    if not (items and np.all(np.isfinite(theta))):
-        return {"t": np.zeros(0), "r": np.zeros((0, acc.N))}, (math.nan,) * acc.N
-    rt = np.array([x[0] for x in items])
-    r = np.array([x[2] - x[1] @ theta for x in items])
-    ind = np.array([x[3] for x in items])
-    ri = r[ind] if ind.any() else r
-    return {"t": rt, "r": r}, tuple(float(np.sqrt(np.mean(ri[:, j] ** 2)) / win) for j in range(acc.N))
-
-
-def _method_notes(setup: _Setup, acc: _Accumulator, cv: lr.Covariance, gains: Gains, tau_offsets: bool) -> list[str]:
-    """What the estimate did, for the notes."""
-    n, win, G_b = setup.n, setup.win, cv.batches
-    if cv.method == "batch":
-        how = f"batch means over {G_b} batches of {lr.BATCH_WINDOWS * win:g} s, larger than n σ² S⁻¹"
-    elif G_b >= lr.MIN_BATCHES:
-        how = f"n σ² S⁻¹ with n = {n}, not smaller than a batch-means estimate"
-    else:
-        how = f"n σ² S⁻¹ with n = {n}; too few batches ({G_b}) for a batch-means check"
-    skipped = f" ({acc.skipped} windows with a velocity reversal left out by the stack policy)" if acc.skipped else ""
-    notes = [
-        f"batch least squares in the {setup.reg.param.kind} parameters over {acc.ls.points} windows of "
-        f"Δt = {win:.6g} s{skipped}; θ's covariance corrected for the overlap of the windows ({how})"
-    ]
-    if acc.est is not None:
-        froze = " (the paper policy froze its stack at the excitation time)" if gains.policy.freezes else ""
-        notes.append(
-            "ICL replay: the update law (26) without its tracking term Γ Y2ᵀ r (a log has no desired "
-            f"trajectory): gradient = 0, θ̂(0) = 0, stack policy {gains.policy.name!r}{froze}"
-        )
-    if tau_offsets:
-        notes.append("the payload masses come with a constant torque offset per joint (see their details)")
-    return notes
-
-
-def _masses(acc: _Accumulator, setup: _Setup, cv: lr.Covariance, stack: StackData, v: lr.Verdict) -> tuple[dict[str, MassEstimate], dict[str, MassEstimate], dict[str, MassEstimate]]:
+def _masses(
+    acc: _Accumulator, setup: _Setup, cv: lr.Covariance, stack: StackData, v: lr.Verdict
+) -> tuple[dict[str, MassEstimate], dict[str, MassEstimate], dict[str, MassEstimate]]:
     """(payloads, estimators of the first link, payloads of the ICL replay), unjudged."""
     model = setup.model
     if not model.links:
         return {}, {}, {}
     if not v.fit_ok:
-        payloads = {link: not_identifiable(DEFAULT_ESTIMATOR, v.reason or "?", link) for link in model.links}
+        payloads = {
+            link: not_identifiable(DEFAULT_ESTIMATOR, v.reason or "?", link) for link in model.links
+        }
         return payloads, dict(payloads), {}
     payloads = physical_masses(model, stack)
     estimators = estimate_all(cv.theta, model, stack=stack, theta_cov=cv.cov)
     icl: dict[str, MassEstimate] = {}
     if acc.est is not None:
-        z, H_inv = project(model, acc.est.theta_hat.copy(), stack.theta_block().S)
+        z, _ = project(model, acc.est.theta_hat.copy(), stack.theta_block().S)
         for k, link in enumerate(model.links):
             kg = float(model.mass_rows()[k] @ z)
-            icl[link] = MassEstimate(DEFAULT_ESTIMATOR, kg, math.nan, bool(np.isfinite(kg)), link=link)
+            icl[link] = MassEstimate(
+                DEFAULT_ESTIMATOR, kg, math.nan, bool(np.isfinite(kg)), link=link
+            )
     return payloads, estimators, icl
 
 
-def _finish(log: SampledLog, robot: RobotModel, gains: Gains, setup: _Setup, acc: _Accumulator, tau_offsets: bool) -> LogEstimate:
+def _finish(
+    log: SampledLog,
+    robot: RobotModel,
+    gains: Gains,
+    setup: _Setup,
+    acc: _Accumulator,
+    tau_offsets: bool,
+) -> LogEstimate:
     """The estimate from everything accumulated."""
     names = setup.reg.param.names
     cv = lr.covariance(acc.ls, acc.batches, setup.n)
@@ -603,19 +465,42 @@ def _finish(log: SampledLog, robot: RobotModel, gains: Gains, setup: _Setup, acc
     payloads, warns = lr.judge_masses(payloads, v, robot)
     first = setup.model.links[0] if setup.model.links else None
     estimators, _ = lr.judge_masses(estimators, v, robot, first)
-    residuals, r_rms = _residuals(acc, theta, setup.win)
-    notes = setup.notes + _method_notes(setup, acc, cv, gains, tau_offsets) + stack_note
+    residuals, r_rms = lr.residuals(acc, theta, setup.win)
+    notes = setup.notes + lr.method_notes(setup, acc, cv, gains, tau_offsets) + stack_note
     return LogEstimate(
-        theta_ls=theta, theta_cov=cv.cov, theta_cov_naive=cv.cov_naive,
-        theta_icl=None if acc.est is None else acc.est.theta_hat.copy(), param=setup.reg.param,
-        payloads=payloads, estimators=estimators, payloads_icl=icl, identifiable=v.identifiable,
-        advice=v.advice, lambda_min=setup.weight * float(np.linalg.eigvalsh(acc.S_theta)[0]),
+        theta_ls=theta,
+        theta_cov=cv.cov,
+        theta_cov_naive=cv.cov_naive,
+        theta_icl=None if acc.est is None else acc.est.theta_hat.copy(),
+        param=setup.reg.param,
+        payloads=payloads,
+        estimators=estimators,
+        payloads_icl=icl,
+        identifiable=v.identifiable,
+        advice=v.advice,
+        lambda_min=setup.weight * float(np.linalg.eigvalsh(acc.S_theta)[0]),
         lambda_min_icl_stack=None if acc.est is None else float(acc.est.stack.lambda_min()),
-        excitation_time=acc.excitation, condition_number=cond, condition_number_raw=cond_raw,
-        samples_used=int(sum(b - a for a, b in log.segments)), windows_used=acc.ls.points,
-        windows_skipped=acc.skipped, windows_independent=acc.n_indep, batches=cv.batches,
-        covariance_method=cv.method, residual_rms_Nm=r_rms, window=setup.win, dt=setup.h,
-        duration=log.duration, gains=gains, stack=stack, history=_histories(acc, setup.model),
-        residuals=residuals, notes=tuple(notes), warnings=tuple(setup.warns) + v.warnings + warns,
-        log_path=log.path, urdf=robot.urdf_path, gravity=robot.gravity, joints=robot.joint_names,
-    )  # fmt: skip
+        excitation_time=acc.excitation,
+        condition_number=cond,
+        condition_number_raw=cond_raw,
+        samples_used=int(sum(b - a for a, b in log.segments)),
+        windows_used=acc.ls.points,
+        windows_skipped=acc.skipped,
+        windows_independent=acc.n_indep,
+        batches=cv.batches,
+        covariance_method=cv.method,
+        residual_rms_Nm=r_rms,
+        window=setup.win,
+        dt=setup.h,
+        duration=log.duration,
+        gains=gains,
+        stack=stack,
+        history=lr.histories(acc, setup.model),
+        residuals=residuals,
+        notes=tuple(notes),
+        warnings=tuple(setup.warns) + v.warnings + warns,
+        log_path=log.path,
+        urdf=robot.urdf_path,
+        gravity=robot.gravity,
+        joints=robot.joint_names,
+    )

@@ -13,6 +13,7 @@ import numpy as np
 from ..control.icl import StackData
 from ..params import format_with_std
 from . import plausibility
+from .estimators import physical_series
 from .physical import MassEstimate, not_identifiable
 
 __all__ = [
@@ -27,7 +28,10 @@ __all__ = [
     "advice",
     "conditioning",
     "covariance",
+    "histories",
     "judge_masses",
+    "method_notes",
+    "residuals",
     "theta_of_stack",
 ]
 
@@ -159,7 +163,9 @@ def _hint(name: str, joints: tuple[str, ...], body_links: tuple[str, ...]) -> st
         return PAPER_ADVICE[name]
     if name[:2] in ("fv", "fs") and name[2:].isdigit():
         j = joints[int(name[2:]) - 1]
-        return f"move joint {j!r} at several speeds" if name[:2] == "fv" else f"move {j!r} both ways"
+        return (
+            f"move joint {j!r} at several speeds" if name[:2] == "fv" else f"move {j!r} both ways"
+        )
     link, _, par = name.partition(".")
     j = joints[body_links.index(link)] if link in body_links else "the joints"
     if par.startswith("m") and "@" not in par and par != "m":
@@ -189,9 +195,13 @@ def advice(
         )
     if identifiable and cond <= COND_WEAK:
         return "", ""
-    what = "; ".join(dict.fromkeys(_hint(w, robot.joint_names, robot.body_links) for w in weakest[:4]))
+    what = "; ".join(
+        dict.fromkeys(_hint(w, robot.joint_names, robot.body_links) for w in weakest[:4])
+    )
     level = "not identifiable" if not identifiable else "weakly excited"
-    reason = f"the log does not excite {', '.join(weakest[:4]) or 'θ'} (condition number {cond:.3g})"
+    reason = (
+        f"the log does not excite {', '.join(weakest[:4]) or 'θ'} (condition number {cond:.3g})"
+    )
     return reason, f"{level}: {reason}: {what or 'move every joint'}; {motion}"
 
 
@@ -242,9 +252,16 @@ def _unphysical(what: str) -> Verdict:
 
 
 def verdict(
-    log: Any, robot: Any, reg: Any, win: float, ls: StreamLS, stack: StackData, cv: Covariance,
-    cond: float, weakest: list[str],
-) -> Verdict:  # fmt: skip
+    log: Any,
+    robot: Any,
+    reg: Any,
+    win: float,
+    ls: StreamLS,
+    stack: StackData,
+    cv: Covariance,
+    cond: float,
+    weakest: list[str],
+) -> Verdict:
     """Enough windows and conditioning (:func:`advice`), then a θ̂ of the payload estimators'
     stack that is a physical robot and agrees with the given g (:mod:`.plausibility`)."""
     ok = bool(cv.ok and ls.points >= MIN_WINDOWS and cond <= COND_MAX)
@@ -296,3 +313,73 @@ def judge_masses(
         bad = plausibility.mass_problem(m.kg, m.std_kg, limit) if m.identifiable else ""
         out[key] = not_identifiable(m.name, f"implausible: {bad}", m.link) if bad else m
     return out, ()
+
+
+def histories(acc: Any, model: Any) -> dict[str, np.ndarray]:
+    """m̂(t) per payload link of the batch LS (projected in its own stack's metric) and of the
+    ICL replay, λ_min(t)."""
+    items = acc.hist.items
+    P = len(model.links)
+    hist_t = np.array([x[0] for x in items]) if items else np.zeros(0)
+    m_ls = np.full((hist_t.size, P), np.nan)
+    m_icl = np.full((hist_t.size, P), np.nan)
+    for i, (_, th_i, th_icl, _, S_i) in enumerate(items):
+        if np.all(np.isfinite(th_i)) and np.any(S_i):
+            m_ls[i] = physical_series(model, th_i[None], S_i)[0]
+            if th_icl is not None:
+                m_icl[i] = physical_series(model, th_icl[None], S_i)[0]
+    lam = np.array([x[3] for x in items]) if items else np.zeros(0)
+    return {"t": hist_t, "m_ls": m_ls, "m_icl": m_icl, "lambda_min": lam}
+
+
+def residuals(
+    acc: Any, theta: np.ndarray, win: float
+) -> tuple[dict[str, np.ndarray], tuple[float, ...]]:
+    """(𝒯 − 𝒴θ_LS) on the kept windows, and its RMS / Δt per joint on the independent ones."""
+    items = acc.resid.items
+    if not (items and np.all(np.isfinite(theta))):
+        return {"t": np.zeros(0), "r": np.zeros((0, acc.N))}, (math.nan,) * acc.N
+    rt = np.array([x[0] for x in items])
+    r = np.array([x[2] - x[1] @ theta for x in items])
+    ind = np.array([x[3] for x in items])
+    ri = r[ind] if ind.any() else r
+    return {"t": rt, "r": r}, tuple(
+        float(np.sqrt(np.mean(ri[:, j] ** 2)) / win) for j in range(acc.N)
+    )
+
+
+def method_notes(setup: Any, acc: Any, cv: Covariance, gains: Any, tau_offsets: bool) -> list[str]:
+    """What the estimate did, for the notes."""
+    n, win, G_b = setup.n, setup.win, cv.batches
+    if cv.method == "batch":
+        how = f"batch means over {G_b} batches of {BATCH_WINDOWS * win:g} s, larger than n σ² S⁻¹"
+    elif G_b >= MIN_BATCHES:
+        how = f"n σ² S⁻¹ with n = {n}, not smaller than a batch-means estimate"
+    else:
+        how = f"n σ² S⁻¹ with n = {n}; too few batches ({G_b}) for a batch-means check"
+    skipped = (
+        f" ({acc.skipped} windows with a velocity reversal left out by the stack policy)"
+        if acc.skipped
+        else ""
+    )
+    notes = [
+        f"batch least squares in the {setup.reg.param.kind} parameters over {acc.ls.points} "
+        f"windows of Δt = {win:.6g} s{skipped}; θ's covariance corrected for the overlap of "
+        f"the windows ({how})"
+    ]
+    if acc.est is not None:
+        froze = (
+            " (the paper policy froze its stack at the excitation time)"
+            if gains.policy.freezes
+            else ""
+        )
+        notes.append(
+            "ICL replay: the update law (26) without its tracking term Γ Y2ᵀ r (a log has no "
+            "desired trajectory): gradient = 0, θ̂(0) = 0, stack policy "
+            f"{gains.policy.name!r}{froze}"
+        )
+    if tau_offsets:
+        notes.append(
+            "the payload masses come with a constant torque offset per joint (see their details)"
+        )
+    return notes

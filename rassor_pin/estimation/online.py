@@ -9,52 +9,61 @@ with one change: each payload link's data are split into **segments** of constan
 
 Forget what changed, keep what did not. A dig or a dump changes one link's payload
 coordinates z_l; the arm, the other links, the friction f and the torque-sensor offset and
-drift β do not. Each segment of each link is a variable of its own; f and β are shared, so
-after a change the link's payload is re-estimated from post-change data while everything else
-keeps its whole history. Each window's normal equations (over x = [θ; β], x = M z + c̄ with M
-placing each link's *current* segment) are added to one information form over all the live
-variables, H = Σ Mᵀ S M, g = Σ Mᵀ (b − S c̄), with RSS(z) = const − 2 gᵀz + zᵀHz. A closed
-segment older than :attr:`TrackerSettings.max_segments` of its link is marginalized out
-(Schur complement: exact for the quadratic), so the cost stays bounded over any number of trips.
+drift β do not. Each segment of each link is a variable of its own; f and β are shared (with
+the URDF's prior, :mod:`rassor_pin.estimation.prior`), so after a change the link's payload is
+re-estimated from post-change data while everything else keeps its whole history. Each
+window's normal equations (over x = [θ; β], x = M z + c̄ with M placing each link's segment)
+are added to one information form over all the live variables
+(:mod:`rassor_pin.estimation.tracker_state`). A closed segment older than
+:attr:`TrackerSettings.max_segments` of its link is marginalized out (exact for the
+quadratic), so the cost stays bounded over any number of trips.
 
 Where segments start. With ``excavating`` flags (per link; a scenario's excavation intervals,
 or a log's ``excavating`` columns), the rows of the joints that carry a flagged link are left
-out of every window overlapping its interval, and the link's new segment starts when its
-interval ends. Without flags, changes are **detected** from the windows' residuals
-r = 𝒯 − 𝒴 x̂ against the current fit, standardized by the residual scale σ_r:
+out of every window overlapping its interval, and the link's new segment starts where the
+interval ends. Without flags, the intervals are **detected** from the roughness of the rigid
+model's residuals (:mod:`rassor_pin.estimation.detection`): the detector raises an alarm a
+few tens of milliseconds into a dig and, once it has seen ``off_span_s`` of rigid-body motion,
+dates the end to the start of that span.
 
-* a mass change shifts the mean of r: an exponentially weighted mean of r/σ_r (time constant
-  :attr:`TrackerSettings.shift_time_s`) beyond :attr:`TrackerSettings.z_shift`;
-* digging or dumping adds large, erratic torques: the roughness d = r(t) − r(t − Δt) of
-  adjacent windows beyond :attr:`TrackerSettings.z_rough` σ_d marks excavation, and the new
-  segment starts once it has been quiet for :attr:`TrackerSettings.quiet_s`.
-
-An alarm goes to the payload links whose joints (the chain that carries them) hold the row of
-the largest statistic. Windows are committed only :attr:`TrackerSettings.pending_s` after they
-were taken, so an alarm discards the data of the transition itself. Detection is armed once
-the current fit is identifiable and :attr:`TrackerSettings.settle_s` old.
+Each row (joint) of each window is routed: left out (flagged, or a velocity reversal under the
+stack policy); *held* while a detected excavation of a link it carries is under way (when the
+end is found, the held rows of windows starting after the dated end become the new segment's
+first data); else *pending*, committed after :attr:`TrackerSettings.pending_s` (an alarm
+drops the pending rows of the link's joints: the start of its dig). Blocks of rows carry the
+segment variables current when their windows were taken. Readings use the committed data
+and the pending rows older than the alarm's latency.
 
 Uncertainty: Cov(z) = n σ_T² H⁺, σ_T² = RSS / rows the residual variance of 𝒯 and n the
-number of periods per window (windows overlap n-fold).
+number of periods per window (windows overlap n-fold). Trips: :mod:`rassor_pin.estimation.ledger`.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..control.icl import StackPolicy, mask_reversals, window_batch, window_samples
+from ..control.icl import StackPolicy, window_batch, window_samples
 from ..dynamics.parameterization import Parameterization
 from ..dynamics.regressor import Regressor
 from ..model.robot import RobotModel
-from .payload_model import PayloadModel
-from .tracker_state import Information
+from .detection import CHUNK_S, DetectorSettings, Event, RoughnessDetector
+from .ledger import Segment, Trip, drum_capacity, trips_from_segments
+from .payload_model import PayloadBasis, PayloadModel
+from .prior import urdf_prior
+from .tracker_state import Information, Solution
 
-__all__ = ["MassReading", "MassTracker", "TrackerSettings", "Trip", "trips_from_segments"]
+__all__ = ["MassReading", "MassTracker", "TrackerSettings"]
+
+HOLD_MARGIN_S = 0.3
+"""Held rows are kept this long beyond the quiet span and a window [s]."""
+DETECT_STD_KG = 0.1
+"""The detector's fit takes a payload's newest mass known to this σ [kg] (a first estimate
+from a few windows can be wild)."""
+
 
 
 @dataclass(frozen=True)
@@ -66,17 +75,17 @@ class TrackerSettings:
         block_s: Samples are processed in blocks of this duration [s] (vectorized).
         offsets: Estimate a constant torque offset per joint (shared by the segments).
         drift: Estimate a linear torque drift per joint (shared).
-        detect: Detect changes from the residuals when no ``excavating`` flag is given.
-        z_shift: Threshold on the weighted mean of standardized residuals (mass change).
-        shift_time_s: Time constant of that weighted mean [s].
-        z_rough: Threshold on the standardized roughness of the residuals (excavation).
-        quiet_s: Quiet time after excavation before a new segment starts [s].
-        settle_s: Age of a segment before its changes are detected [s].
-        pending_s: Delay before windows are committed [s].
+        detect: Detect excavation when no ``excavating`` flag is given.
+        detector: The detector's spans and thresholds.
+        chunk_s: The detector's chunk [s].
+        pending_s: Delay before windows are committed [s] (longer than the alarm's latency).
         max_segments: Segments kept explicit per link; older closed ones are marginalized.
         min_trip_kg: Smallest dumped mass counted as a trip [kg] (and 3σ).
-        min_residual_Nm: Floor of the residual scale σ_r, as a mean torque over a window
-            [N·m] (without it a noise-free run would alarm on rounding-level model errors).
+        min_residual_Nm: Floor of the detector's noise scale, as a mean torque [N·m]
+            (without it a noise-free run would alarm on rounding-level model errors).
+        capacity_kg: The drum's capacity [kg] for the ledger (``None``: from the URDF,
+            :func:`rassor_pin.estimation.ledger.drum_capacity`).
+        prior: Use the URDF's prior on the shared parameters.
     """
 
     window: float = 0.2
@@ -84,15 +93,14 @@ class TrackerSettings:
     offsets: bool = True
     drift: bool = True
     detect: bool = True
-    z_shift: float = 6.0
-    shift_time_s: float = 0.2
-    z_rough: float = 12.0
-    quiet_s: float = 0.4
-    settle_s: float = 1.0
+    detector: DetectorSettings = field(default_factory=DetectorSettings)
+    chunk_s: float = CHUNK_S
     pending_s: float = 0.4
     max_segments: int = 4
     min_trip_kg: float = 0.05
     min_residual_Nm: float = 1e-3
+    capacity_kg: float | None = None
+    prior: bool = True
 
 
 @dataclass(frozen=True)
@@ -108,6 +116,7 @@ class MassReading:
         segment: Index of the link's current segment (0 for the first).
         reason: Why not identifiable (empty otherwise).
         link: The payload link.
+        excavating: Whether the link is being dug or dumped (flagged or detected).
     """
 
     t: float
@@ -118,59 +127,30 @@ class MassReading:
     segment: int
     reason: str = ""
     link: str = ""
-
-
-@dataclass(frozen=True)
-class Trip:
-    """One dump of one link: the mass before it minus the mass left after it."""
-
-    trip: int
-    t_dump_s: float
-    dumped_kg: float
-    std_kg: float
-    link: str = ""
-
-    def to_dict(self) -> dict[str, float | int | str]:
-        return {
-            "trip": self.trip,
-            "link": self.link,
-            "t_dump_s": self.t_dump_s,
-            "dumped_kg": self.dumped_kg,
-            "std_kg": self.std_kg,
-        }
-
-
-@dataclass
-class Segment:
-    """One constant-payload segment of one link (its estimate is updated while it is live)."""
-
-    t_start: float
-    var: int  # the variable's id in the information form (-1 once marginalized)
-    t_end: float = math.nan
-    kg: float = math.nan
-    std_kg: float = math.nan
+    excavating: bool = False
 
 
 @dataclass
 class _Block:
-    """Normal-equation increments of one processed block (pending until committed)."""
+    """Per-row normal equations of some windows (rows: joints), with the segment variables
+    current when they were taken and the span [t0, t1] of the windows."""
 
-    t: float
-    S: np.ndarray
-    b: np.ndarray
-    tss: float
-    rows: int
+    t0: float
+    t1: float
+    S: np.ndarray  # (N, c, c)
+    b: np.ndarray  # (N, c)
+    tss: np.ndarray  # (N,)
+    rows: np.ndarray  # (N,) windows per row
+    vars: tuple[int, ...]
 
-
-@dataclass
-class _Detector:
-    """Residual-based change detection state (see the module docstring)."""
-
-    ewma: np.ndarray
-    prev_r: np.ndarray | None = None  # the last n standardized residuals, for roughness
-    changing: bool = False
-    quiet_since: float = math.nan
-    links: tuple[int, ...] = ()  # the links an excavation alarm went to
+    def split(self, mask: np.ndarray) -> _Block:
+        """The rows in ``mask`` as a block of their own, taken out of this one."""
+        out = _Block(self.t0, self.t1, self.S * mask[:, None, None], self.b * mask[:, None],
+                     self.tss * mask, self.rows * mask, self.vars)  # fmt: skip
+        keep = ~mask
+        self.S, self.b = self.S * keep[:, None, None], self.b * keep[:, None]
+        self.tss, self.rows = self.tss * keep, self.rows * keep
+        return out
 
 
 @dataclass
@@ -187,6 +167,7 @@ class _Buffer:
     used: int = 0
     carry: int = 0
     rows_given: bool = True
+    k0: int = 0  # absolute index of sample 0
 
 
 class MassTracker:
@@ -220,29 +201,40 @@ class MassTracker:
             )
         self.h = 1.0 / float(rate)
         self.n = window_samples(s.window, self.h)
+        self.m = window_samples(s.chunk_s, self.h)
         N, P = robot.nv, len(self.model.links)
         self.N, self.P = N, P
         self.n_extra = N * (int(s.offsets) + int(s.drift))
         self.p = self.regressor.p
-        self._ncol = self.p + self.n_extra
         cap = self.n + 1 + max(1, round(s.block_s * rate))
         p = self.p
-        self._buf = _Buffer(np.zeros(cap), np.zeros((cap, N)), np.zeros((cap, N)),
-                            np.zeros((cap, N)), np.zeros((cap, P), dtype=bool),
-                            np.zeros((cap, N, p)), np.zeros((cap, N, p)))  # fmt: skip
+        self._buf = _Buffer(
+            np.zeros(cap), np.zeros((cap, N)), np.zeros((cap, N)), np.zeros((cap, N)),
+            np.zeros((cap, P), dtype=bool), np.zeros((cap, N, p)), np.zeros((cap, N, p)),
+        )  # fmt: skip
         self._rows_of = _affected_rows(robot, self.model)
         self._info = Information(self.model, self.n_extra, self.n)
+        self._prior = urdf_prior(robot, s.offsets, s.drift) if s.prior else None
+        floor = s.min_residual_Nm * self.m * self.h
+        det = DetectorSettings(**{**s.detector.__dict__, "noise_floor": floor})
+        self._detector = RoughnessDetector(self._rows_of, self.m * self.h, det)
+        self.capacity = [
+            s.capacity_kg if s.capacity_kg is not None else drum_capacity(robot, link)
+            for link in self.model.links
+        ]
         self.segments: list[list[Segment]] = [[] for _ in range(P)]
         self.changes: list[list[float]] = [[] for _ in range(P)]
         self.history: list[list[tuple[float, float, float, bool]]] = [[] for _ in range(P)]
         self._pending: deque[_Block] = deque()
-        self._det = _Detector(np.zeros(N))
+        self._held: list[_Block] = []
         self._flags_given = False
-        self._was = np.zeros(P, dtype=bool)
-        self._x_cur: np.ndarray | None = None
-        self._sigma_r = math.nan
-        self._x_alarm: np.ndarray | None = None
-        self._sigma_alarm = math.nan
+        self._excavating = np.zeros(P, dtype=bool)
+        z0 = np.zeros(self.model.n_unknowns)
+        if self._prior is not None:
+            z0[self.model.n_payload :] = self._prior.mean[: 2 * N]
+        self._x0 = np.concatenate([self.model.theta(z0), np.zeros(self.n_extra)])
+        self._x_det: np.ndarray | None = None
+        self._cache: list[MassReading] | None = None
         for k in range(P):
             self._new_segment(k, 0.0, first=True)
 
@@ -254,7 +246,9 @@ class MassTracker:
         if link is None:
             return 0
         if link not in self.model.links:
-            raise ValueError(f"{link!r} is not a tracked payload link; links: {list(self.model.links)}")
+            raise ValueError(
+                f"{link!r} is not a tracked payload link; links: {list(self.model.links)}"
+            )
         return self.model.links.index(link)
 
     # --- input -------------------------------------------------------------------------------
@@ -291,15 +285,19 @@ class MassTracker:
         if self._buf.used > self._buf.carry:
             self._process()
         self._commit(math.inf)
+        self._cache = None
 
     def mark_change(self, t: float, link: str | None = None) -> None:
         """A change of payload known to have happened at t [s] (every link if ``link`` is
         ``None``, e.g. a gap in a log)."""
         links = range(self.P) if link is None else [self._link(link)]
         self._pending.clear()
+        self._held.clear()
+        self._detector.restart()
         for k in links:
             self._close(k, t)
             self._new_segment(k, t)
+            self._excavating[k] = False
 
     # --- output ------------------------------------------------------------------------------
 
@@ -308,14 +306,23 @@ class MassTracker:
         return self._solve()[self._link(link)]
 
     def trips(self, link: str | None = None) -> list[Trip]:
-        """The dumps so far, of one link or (``None``) of every link, by time."""
+        """The dumps so far, of one link or (``None``) of every link, by time (the ledger:
+        :mod:`rassor_pin.estimation.ledger`)."""
         self._solve()
         ks = range(self.P) if link is None else [self._link(link)]
         out = []
         for k in ks:
-            out += trips_from_segments(self.segments[k], self.settings.min_trip_kg, self.links[k])
+            out += trips_from_segments(
+                self.segments[k], self.settings.min_trip_kg, self.links[k], self._capacity(k)
+            )
         out.sort(key=lambda tr: tr.t_dump_s)
-        return [Trip(i + 1, tr.t_dump_s, tr.dumped_kg, tr.std_kg, tr.link) for i, tr in enumerate(out)]
+        return [
+            Trip(i + 1, tr.t_dump_s, tr.dumped_kg, tr.std_kg, tr.link, tr.status, tr.reason)
+            for i, tr in enumerate(out)
+        ]
+
+    def _capacity(self, k: int) -> float | None:
+        return self.capacity[k]
 
     # --- processing --------------------------------------------------------------------------
 
@@ -328,86 +335,193 @@ class MassTracker:
         keep = min(b.used, n + 1)
         for arr in (b.t, b.q, b.dq, b.tau, b.flag, b.mom, b.y4):
             arr[:keep] = arr[b.used - keep : b.used]
+        b.k0 += b.used - keep
         b.used = b.carry = keep
 
     def _windows(self, first: int, used: int) -> None:
+        """Every window ending in [first, used): events, routing, commits, a reading."""
         b = self._buf
         t = b.t[:used]
         if b.rows_given:
             P, Y4 = b.mom[:used], b.y4[:used]
         else:
             P, Y4 = self.regressor.momentum_y4_batch(b.q[:used], b.dq[:used])
-        cols = self.regressor.param.coulomb_columns
-        calY, calT, rev = window_batch(P, Y4, b.dq[:used], b.tau[1:used], self.n, self.h, first, cols)
+        cols = self.param.coulomb_columns
+        calY, calT, rev = window_batch(
+            P, Y4, b.dq[:used], b.tau[1:used], self.n, self.h, first, cols
+        )
         rows = rev == 0 if self.policy.skips_reversals else np.ones(calT.shape, dtype=bool)
         ks = np.arange(first, used)
-        rows &= ~self._excavating_rows(ks, used)
-        Ya = self._augment(calY, t, ks)
-        t_end = float(t[used - 1])
         if self._flags_given:
-            self._follow_flags(ks)
+            rows &= ~self._flagged_rows(ks, used)
+            events = self._flag_events(ks)
         elif self.settings.detect:
-            rows &= ~self._detect(Ya, calT, t[ks])[:, None]
-        self._accumulate(Ya, calT, rows, t_end)
+            events = self._detected_events(P, Y4, first, used, ks)
+        else:
+            events = []
+        self._route(self._augment(calY, t, ks, self.n), calT, rows, t, ks, events)
+        t_end = float(t[used - 1])
         self._commit(t_end - self.settings.pending_s)
-        readings = self._solve()
-        for k, r in enumerate(readings):
+        horizon = t_end - self.settings.detector.off_span_s - self.settings.window
+        self._held = [blk for blk in self._held if blk.t1 >= horizon - HOLD_MARGIN_S]
+        for k, r in enumerate(self._solve()):
             self.history[k].append((t_end, r.kg, r.std_kg, False))
 
-    def _augment(self, calY: np.ndarray, t: np.ndarray, ks: np.ndarray) -> np.ndarray:
-        """[𝒴 | offset columns (Δt on its row) | drift columns (∫σ dσ on its row)]."""
+    def _augment(self, calY: np.ndarray, t: np.ndarray, ks: np.ndarray, n: int) -> np.ndarray:
+        """[𝒴 | offset columns (Δt on its row) | drift columns (∫σ dσ on its row)] of windows
+        of n periods ending at samples ks."""
         cols = [calY]
         N, m = self.N, calY.shape[0]
         if self.settings.offsets:
-            cols.append(np.broadcast_to(np.eye(N) * (self.n * self.h), (m, N, N)))
+            cols.append(np.broadcast_to(np.eye(N) * (n * self.h), (m, N, N)))
         if self.settings.drift:
             ct = np.concatenate([[0.0], np.cumsum(t)])
-            tint = self.h * (ct[ks + 1] - ct[ks + 1 - self.n])
+            tint = self.h * (ct[ks + 1] - ct[ks + 1 - n])
             cols.append(np.eye(N)[None] * tint[:, None, None])
         return np.concatenate(cols, axis=2)
 
-    def _excavating_rows(self, ks: np.ndarray, used: int) -> np.ndarray:
+    # --- where segments start ------------------------------------------------------------------
+
+    def _flagged_rows(self, ks: np.ndarray, used: int) -> np.ndarray:
         """(m, N): rows of windows that overlap a flagged sample of a link that acts on them."""
         out = np.zeros((ks.size, self.N), dtype=bool)
-        if not self._flags_given:
-            return out
-        c = np.concatenate([np.zeros((1, self.P), np.int64), np.cumsum(self._buf.flag[:used], axis=0)])
+        c = np.concatenate(
+            [np.zeros((1, self.P), np.int64), np.cumsum(self._buf.flag[:used], axis=0)]
+        )
         hit = (c[ks + 1] - c[ks - self.n]) > 0  # (m, P)
         for k in range(self.P):
             out |= hit[:, k, None] & self._rows_of[k][None, :]
         return out
 
-    def _follow_flags(self, ks: np.ndarray) -> None:
-        """A new segment of a link at the end of each of its flagged intervals."""
-        flags = self._buf.flag
+    def _flag_events(self, ks: np.ndarray) -> list[tuple[int, Event]]:
+        """(window index, event): a link's interval starts with its first window that holds a
+        flagged sample and ends (dated to its first clean sample) with the first that holds
+        none."""
+        b, out = self._buf, []
+        c = np.concatenate([np.zeros((1, self.P), np.int64), np.cumsum(b.flag, axis=0)])
         for k in range(self.P):
-            was = bool(self._was[k])
-            for j in ks:
-                now = bool(flags[j - self.n : j + 1, k].any())
-                if was and not now:
-                    self._pending.clear()
-                    self._close(k, float(self._buf.t[j]))
-                    self._new_segment(k, float(self._buf.t[j]))
-                was = now
-            self._was[k] = was
+            now = (c[ks + 1, k] - c[ks - self.n, k]) > 0
+            was = np.concatenate([[self._excavating[k]], now[:-1]])
+            for j in np.flatnonzero(now != was):
+                start = bool(now[j])
+                t = b.t[ks[j]] if start else b.t[ks[j] - self.n]
+                out.append((int(j), Event(k, start, float(t), float(b.t[ks[j]]))))
+            self._excavating[k] = bool(now[-1]) if now.size else self._excavating[k]
+        return sorted(out, key=lambda e: e[0])
 
-    def _accumulate(self, Ya: np.ndarray, calT: np.ndarray, rows: np.ndarray, t_end: float) -> None:
-        flat = (Ya * rows[:, :, None]).reshape(-1, self._ncol)
-        T = (calT * rows).reshape(-1)
-        live = rows.reshape(-1)
-        flat, T = flat[live], T[live]
-        if T.size:
-            self._pending.append(_Block(t_end, flat.T @ flat, flat.T @ T, float(T @ T), T.size))
+    def _detected_events(
+        self, P: np.ndarray, Y4: np.ndarray, first: int, used: int, ks: np.ndarray
+    ) -> list[tuple[int, Event]]:
+        """(window index, event) of the detector over the chunks ending in [first, used)."""
+        b, m = self._buf, self.m
+        ends = np.arange(first, used)
+        ends = ends[(b.k0 + ends) % m == 0]
+        if ends.size == 0:
+            return []
+        dq, t = b.dq[:used], b.t[:used]
+        cols = self.param.coulomb_columns
+        cY, cT, rev = window_batch(P, Y4, dq, b.tau[1:used], m, self.h, first, cols)
+        sel = ends - first
+        Ya = self._augment(cY[sel], t, ends, m)
+        x = self._x_det if self._x_det is not None else self._x0
+        amb = np.concatenate([np.zeros((1, self.N)), np.cumsum(self._detector.ambiguous(dq), 0)])
+        clean = (rev[sel] == 0) & (amb[ends + 1] - amb[ends + 1 - m] == 0)
+        sign = np.sign(dq[ends]) * clean
+        events = self._detector.update(t[ends], Ya, cT[sel], sign, x)
+        return [(int(np.searchsorted(t[ks], ev.declared, side="right")), ev) for ev in events]
+
+    # --- routing -------------------------------------------------------------------------------
+
+    def _route(
+        self,
+        Ya: np.ndarray,
+        calT: np.ndarray,
+        rows: np.ndarray,
+        t: np.ndarray,
+        ks: np.ndarray,
+        events: list[tuple[int, Event]],
+    ) -> None:
+        """Windows between events into pending and held blocks; each event applied."""
+        j0 = 0
+        for j, ev in [*events, (ks.size, None)]:
+            if j > j0:
+                sl = slice(j0, j)
+                held = np.zeros(self.N, dtype=bool)
+                if not self._flags_given:
+                    for k in np.flatnonzero(self._excavating):
+                        held |= self._rows_of[k]
+                blk = self._block(Ya[sl], calT[sl], rows[sl], t, ks[sl])
+                if held.any():
+                    self._held.append(blk.split(held))
+                self._pending.append(blk)
+            j0 = max(j0, j)
+            if ev is not None:
+                self._apply(ev)
+
+    def _block(
+        self, Ya: np.ndarray, calT: np.ndarray, rows: np.ndarray, t: np.ndarray, ks: np.ndarray
+    ) -> _Block:
+        w = rows.astype(float)
+        Yw = Ya * w[:, :, None]
+        return _Block(
+            float(t[ks[0] - self.n]), float(t[ks[-1]]),
+            np.einsum("kja,kjb->jab", Yw, Ya), np.einsum("kja,kj->ja", Yw, calT),
+            np.einsum("kj,kj->j", w * calT, calT), rows.sum(axis=0), self._current_vars(),
+        )  # fmt: skip
+
+    def _apply(self, ev: Event) -> None:
+        """An interval of link ev.link starts (its segment closes; a detected start drops the
+        pending rows of its joints) or ends (a new segment, fed the held rows after it)."""
+        k, rows = ev.link, self._rows_of[ev.link]
+        if ev.start:
+            self._close(k, ev.t)
+            self._excavating[k] = True
+            if not self._flags_given:
+                for blk in self._pending:
+                    blk.split(rows)
+            return
+        self._new_segment(k, ev.t)
+        self._excavating[k] = False
+        if self._flags_given:
+            return
+        busy = np.zeros(self.N, dtype=bool)
+        for j in np.flatnonzero(self._excavating):
+            busy |= self._rows_of[j]
+        free = rows & ~busy
+        for blk in self._held:
+            part = blk.split(free)
+            if blk.t0 >= ev.t:
+                part.vars = self._current_vars()
+                self._pending.append(part)
+        self._pending = deque(sorted(self._pending, key=lambda blk: blk.t1))
 
     def _commit(self, t_limit: float) -> None:
-        while self._pending and self._pending[0].t <= t_limit:
+        while self._pending and self._pending[0].t1 <= t_limit:
             blk = self._pending.popleft()
-            self._info.add(blk.S, blk.b, blk.tss, blk.rows, self._current_vars())
+            if all(v in self._info.vars for v in blk.vars) and blk.rows.any():
+                self._info.add(blk.S.sum(0), blk.b.sum(0), float(blk.tss.sum()),
+                               int(blk.rows.sum()), blk.vars)  # fmt: skip
+            self._cache = None
 
     # --- segments ----------------------------------------------------------------------------
 
     def _current_vars(self) -> tuple[int, ...]:
         return tuple(segs[-1].var for segs in self.segments)
+
+    def _detector_fit(self, sol: Solution) -> np.ndarray | None:
+        """The fit the detector judges chunks by: the shared parameters estimated, each
+        payload the URDF's shape at its newest well-known mass (a young segment leaves some
+        payload coordinates wild, and their error follows the motion; a wrong mass of the
+        right shape errs smoothly, which the detector ignores)."""
+        if sol.reason:
+            return None
+        z = np.zeros(self.model.n_unknowns)
+        for k, (segs, basis) in enumerate(zip(self.segments, self.model.bases, strict=True)):
+            kg = next((s.kg for s in reversed(segs) if s.std_kg <= DETECT_STD_KG), 0.0)
+            z[self.model.payload_slice(k)] = basis.coordinates(_per_kg(basis) * kg)
+        shared = sol.z[self._info.shared_start :]
+        z[self.model.n_payload :] = shared[: 2 * self.N]
+        return np.concatenate([self.model.theta(z), shared[2 * self.N :]])
 
     def _new_segment(self, k: int, t: float, first: bool = False) -> None:
         var = self._info.new_variable(k)
@@ -415,115 +529,62 @@ class MassTracker:
         if not first:
             self.changes[k].append(t)
             self.history[k].append((t, math.nan, math.nan, True))
-        self._x_cur, self._sigma_r = None, math.nan
-        self._det = _Detector(np.zeros(self.N))
+        self._cache = None
         live = [s for s in self.segments[k] if s.var >= 0]
         if len(live) > self.settings.max_segments:
             self._info.marginalize(live[0].var)
             live[0].var = -1
 
     def _close(self, k: int, t: float) -> None:
-        self._solve()
         self.segments[k][-1].t_end = t
 
     def _solve(self) -> list[MassReading]:
-        """The joint fit; each link's current segment's payload if the data identify it."""
+        """The joint fit (committed and settled pending rows); each link's current segment's
+        payload if the data identify it."""
         b = self._buf
         t_now = float(b.t[b.used - 1]) if b.used else 0.0
-        sol = self._info.solve()
+        if self._cache is not None and self._cache[0].t == t_now:
+            return self._cache
+        guard = t_now - self.settings.detector.on_span_s - self.settings.chunk_s
+        settled = [blk for blk in self._pending if blk.t1 <= guard or self._flags_given]
+        extra = tuple(
+            (*self._info.increments(blk.S.sum(0), blk.b.sum(0), float(blk.tss.sum()),
+                                    blk.vars), int(blk.rows.sum()))  # fmt: skip
+            for blk in settled
+            if blk.rows.any() and all(v in self._info.vars for v in blk.vars)
+        )
+        sol = self._info.solve(extra, self._prior)
         out = []
         for k, segs in enumerate(self.segments):
-            cur = segs[-1]
+            prev = None
             for s in segs:
                 if s.var >= 0:
                     s.kg, s.std_kg = sol.mass(s.var)
-            since = t_now - cur.t_start
-            ident = math.isfinite(cur.kg)
-            reason = "" if ident else (sol.reason or "not yet excited (re-estimating)")
-            out.append(MassReading(t_now, cur.kg if ident else math.nan,
-                                   cur.std_kg if ident else math.nan, ident, since,
-                                   len(segs) - 1, reason, self.links[k]))  # fmt: skip
-        x = sol.x(self._current_vars())
-        self._x_cur = x if x is not None and all(r.identifiable for r in out) else None
-        floor = self.settings.min_residual_Nm * self.n * self.h
-        self._sigma_r = max(math.sqrt(max(sol.var_T, 0.0)), floor) if math.isfinite(sol.var_T) else math.nan
+                    if prev is not None and prev.var >= 0:
+                        c = sol.mass_cov(prev.var, s.var)
+                        v = prev.std_kg**2 + s.std_kg**2 - 2.0 * c
+                        s.diff_std = math.sqrt(max(v, 0.0)) if math.isfinite(v) else math.nan
+                prev = s
+            out.append(self._reading(k, t_now, sol.reason))
+        self._x_det = self._detector_fit(sol)
+        self._cache = out
         return out
 
-    # --- change detection ----------------------------------------------------------------------
+    def _reading(self, k: int, t_now: float, reason: str) -> MassReading:
+        segs = self.segments[k]
+        cur = segs[-1]
+        ident = math.isfinite(cur.kg)
+        why = "" if ident else (reason or "not yet excited (re-estimating)")
+        return MassReading(
+            t_now, cur.kg if ident else math.nan, cur.std_kg if ident else math.nan, ident,
+            t_now - cur.t_start, len(segs) - 1, why, self.links[k], bool(self._excavating[k]),
+        )  # fmt: skip
 
-    def _detect(self, Ya: np.ndarray, calT: np.ndarray, tk: np.ndarray) -> np.ndarray:
-        """Alarms from the residuals of this block's windows; returns the windows to leave
-        out (those from an alarm on)."""
-        s, det = self.settings, self._det
-        if det.changing:
-            return self._while_changing(Ya, calT, tk)
-        youngest = max(segs[-1].t_start for segs in self.segments)
-        armed = self._x_cur is not None and math.isfinite(self._sigma_r) and (tk[-1] - youngest) >= s.settle_s
-        if not armed:
-            det.prev_r = None
-            return np.zeros(tk.size, dtype=bool)
-        assert self._x_cur is not None
-        r = (calT - Ya @ self._x_cur) / self._sigma_r
-        det.ewma, mean = _ewma(det.ewma, r, self.h / s.shift_time_s)
-        rough, rough_rows = self._roughness(r)
-        shift = np.abs(mean)
-        bad = (rough > s.z_rough) | (shift.max(axis=1) > s.z_shift)
-        if not bad.any():
-            return np.zeros(tk.size, dtype=bool)
-        j = int(np.argmax(bad))
-        excavation = bool(rough[j] > s.z_rough)
-        row = int(rough_rows[j]) if excavation else int(np.argmax(shift[j]))
-        self._alarm(float(tk[j]), excavation, row)
-        out = np.zeros(r.shape[0], dtype=bool)
-        out[j:] = True
-        return out
 
-    def _roughness(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """max over rows of |r(t) − r(t − Δt)| / √2 per window (0 where t − Δt is not in the
-        recent residuals) and its row; keeps the last n residuals for the next block."""
-        det, n = self._det, self.n
-        prev = det.prev_r if det.prev_r is not None else np.full((n, r.shape[1]), np.nan)
-        allr = np.concatenate([prev, r])
-        d = np.nan_to_num(np.abs(allr[n:] - allr[:-n]) / math.sqrt(2.0), nan=0.0)
-        det.prev_r = allr[-n:].copy()
-        return d.max(axis=1), d.argmax(axis=1)
-
-    def _links_of_row(self, row: int) -> tuple[int, ...]:
-        return tuple(k for k in range(self.P) if self._rows_of[k][row]) or tuple(range(self.P))
-
-    def _alarm(self, t: float, excavation: bool, row: int) -> None:
-        """A change detected at t on ``row``: the pending windows (the transition) are
-        discarded; the links that act on that row restart (after the excavation is over)."""
-        links = self._links_of_row(row)
-        self._pending.clear()
-        for k in links:
-            self._close(k, t - self.settings.pending_s)
-        if excavation:
-            self._sigma_alarm, self._x_alarm = self._sigma_r, self._x_cur
-            self._det = _Detector(self._det.ewma, self._det.prev_r, True, math.nan, links)
-        else:
-            for k in links:
-                self._new_segment(k, t)
-
-    def _while_changing(self, Ya: np.ndarray, calT: np.ndarray, tk: np.ndarray) -> np.ndarray:
-        """During excavation: leave every window out until the residual roughness (against
-        the pre-change fit) has been quiet for ``quiet_s``; then start the new segments."""
-        s, det = self.settings, self._det
-        assert self._x_alarm is not None
-        r = (calT - Ya @ self._x_alarm) / self._sigma_alarm
-        loud = self._roughness(r)[0] > s.z_rough
-        out = np.ones(r.shape[0], dtype=bool)
-        for j in range(r.shape[0]):
-            if loud[j]:
-                det.quiet_since = math.nan
-            elif math.isnan(det.quiet_since):
-                det.quiet_since = float(tk[j])
-            elif tk[j] - det.quiet_since >= s.quiet_s:
-                for k in det.links:
-                    self._new_segment(k, float(tk[j]))
-                out[j + 1 :] = False
-                return out
-        return out
+def _per_kg(basis: PayloadBasis) -> np.ndarray:
+    """A payload link's 10 parameters per kg, its URDF shape kept (a massless link: a point
+    at its frame's origin)."""
+    return basis.nominal / basis.nominal[0] if basis.nominal[0] > 0 else np.eye(10)[0]
 
 
 def _affected_rows(robot: RobotModel, model: PayloadModel) -> list[np.ndarray]:
@@ -537,27 +598,4 @@ def _affected_rows(robot: RobotModel, model: PayloadModel) -> list[np.ndarray]:
             rows[j - 1] = True
             j = int(robot.model.parents[j])
         out.append(rows)
-    return out
-
-
-def _ewma(y0: np.ndarray, x: np.ndarray, a: float) -> tuple[np.ndarray, np.ndarray]:
-    """y_j = (1 − a) y_{j−1} + a x_j over the rows of x (vectorized): (last y, every y)."""
-    m = x.shape[0]
-    decay = (1.0 - a) ** np.arange(1, m + 1)
-    y = decay[:, None] * (y0[None, :] + a * np.cumsum(x / decay[:, None], axis=0))
-    return y[-1].copy(), y
-
-
-def trips_from_segments(segments: list[Segment], min_trip_kg: float, link: str = "") -> list[Trip]:
-    """A trip per drop of the mass between consecutive segments by more than
-    ``max(min_trip_kg, 3σ)``: dumped = mass before − mass left after (empty hauls, digs
-    and noise are not trips)."""
-    out: list[Trip] = []
-    for before, after in itertools.pairwise(segments):
-        if not (math.isfinite(before.kg) and math.isfinite(after.kg)):
-            continue
-        d = before.kg - after.kg
-        std = math.hypot(before.std_kg, after.std_kg)
-        if d > max(min_trip_kg, 3.0 * std if math.isfinite(std) else 0.0):
-            out.append(Trip(len(out) + 1, after.t_start, d, std, link))
     return out

@@ -72,17 +72,21 @@ def _fail(name: str, reason: str) -> MassEstimate:
 
 
 def theta_covariance(model: PayloadModel, stack: StackData | None) -> np.ndarray | None:
-    """Cov(θ̂) ≈ s² S⁻¹ (θ block, nuisance columns marginalized), s² the physical fit's scale
-    (:mod:`rassor_pin.estimation.physical`); ``None`` when the stack is missing or singular."""
+    """Cov(θ̂_LS) of the stack (θ block, nuisance columns marginalized): the sandwich
+    S⁻¹ (Σ Λ_i Ω_i) S⁻¹ with the physical fit's noise levels when the stack carries its noise
+    data (:mod:`rassor_pin.estimation.crb`), else s² S⁻¹ with the fit's scale; ``None`` when
+    the stack is missing or singular."""
     if stack is None:
         return None
     fit, st = fit_separable(model, stack)
-    if fit is None or not math.isfinite(fit.s2):
+    if fit is None:
         return None
     _, S_inv, rcond = spd_solve(st.S, np.zeros(st.S.shape[0]))
     if rcond <= 0:
         return None
-    return fit.s2 * S_inv[:N_THETA, :N_THETA]
+    if fit.meat is not None:
+        return (S_inv @ fit.meat @ S_inv)[:N_THETA, :N_THETA]
+    return fit.s2 * S_inv[:N_THETA, :N_THETA] if math.isfinite(fit.s2) else None
 
 
 def _std(J: np.ndarray, cov: np.ndarray | None) -> float:

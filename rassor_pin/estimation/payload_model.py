@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics.parameterization import Parameterization, random_states
+from ..dynamics.parameterization import ZERO_COLUMN_RTOL, Parameterization, random_states
 from ..dynamics.regressor import Regressor
 from ..model.inertia import transform_parameters
 from ..model.robot import RobotModel
@@ -157,7 +157,8 @@ def _basis(
         [regressor.Y1(q[k], dq[k], ddq[k])[:, : param.n_rigid] @ R for k in range(N_STATES)]
     )
     norms = np.linalg.norm(W, axis=0)
-    D = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+    acts = norms > ZERO_COLUMN_RTOL * norms.max(initial=0.0)  # else rounding: left unscaled
+    D = np.where(acts, 1.0 / np.where(acts, norms, 1.0), 1.0)
     _, s, Vt = np.linalg.svd(W * D, full_matrices=True)
     rank = int(np.count_nonzero(s > OBSERVABLE_RTOL * s[0])) if s.size and s[0] > 0 else 0
     V = Vt[:rank].T

@@ -12,15 +12,19 @@ paper's θ), so the least excited entries of θ no longer decide the mass. When 
 separate the nuisance columns (a run of a few seconds), the drift columns, then all of them,
 are dropped (``details["nuisance_columns"]``).
 
-Uncertainty: Cov(z*) = s² (Aᵀ S A)⁻¹ with s² the larger of two scales: the constraint
-violation of the unconstrained solution S⁻¹ b in the S metric, (θ_LS − θ*)ᵀ S (θ_LS − θ*) / dof
-(a χ² of dof = p − unknowns degrees of freedom under the model, widened when a systematic error
-breaks the physical structure), and, when the stack knows Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ and its rows, the
-residual variance overlap · RSS / (rows − unknowns) (overlapping windows are correlated).
+Uncertainty. When the stack carries its :class:`~rassor_pin.estimation.crb.StackNoise` (the
+windows' overlap structure, residual batches, per-period Fisher information and rate-noise
+moment), Cov(z*) is the sandwich H⁻¹ Aᵀ (Σ_i Λ_i Ω_i) A H⁻¹ with the joints' noise levels Λ_i
+from the fit's own residuals, the rate noise's errors-in-variables moment is removed from S
+first, and the Cramér–Rao bound of each mass is reported beside its σ (``crb_std_kg``; the
+derivations are in :mod:`~rassor_pin.estimation.crb`). A bare stack gets s² (Aᵀ S A)⁻¹ with
+s² the larger of the constraint violation of the unconstrained solution in the S metric,
+(θ_LS − θ*)ᵀ S (θ_LS − θ*) / (p − unknowns), and overlap · RSS / (rows − unknowns).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,13 +32,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..control.icl import StackData
+from .crb import RCOND, NoisyStack, StackNoise, mass_bounds, noise_levels, spd_solve
 from .payload_model import PayloadModel
 
 __all__ = ["RCOND", "MassEstimate", "PhysicalFit", "fit_physical", "physical_masses", "spd_solve"]
-
-RCOND = 1e-12
-"""Reciprocal condition number (of the Jacobi-scaled normal matrix) below which a stack is
-treated as not exciting the estimate's parameters."""
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class MassEstimate:
         name: Estimator name.
         kg: Estimated payload mass [kg] (NaN if not identifiable).
         std_kg: One-sigma uncertainty [kg] (NaN if unknown).
+        crb_std_kg: The Cramér–Rao bound on that σ given the data [kg] (NaN if unknown).
         identifiable: Whether the data determine the mass.
         reason: Why not identifiable (empty otherwise).
         link: The payload link.
@@ -58,17 +60,23 @@ class MassEstimate:
     reason: str = ""
     link: str = ""
     details: dict[str, float] = field(default_factory=dict)
+    crb_std_kg: float = math.nan
 
     def to_dict(self) -> dict[str, object]:
         return {
             "name": self.name,
             "link": self.link,
             "mass_kg": self.kg if self.identifiable else None,
-            "std_kg": self.std_kg if self.identifiable and math.isfinite(self.std_kg) else None,
+            "std_kg": _finite(self.std_kg) if self.identifiable else None,
+            "crb_std_kg": _finite(self.crb_std_kg) if self.identifiable else None,
             "identifiable": self.identifiable,
             "reason": self.reason,
             "details": self.details,
         }
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
 
 
 def not_identifiable(name: str, reason: str, link: str = "") -> MassEstimate:
@@ -84,11 +92,15 @@ class PhysicalFit:
         z: z* (payload coordinates, friction), shape (n_unknowns,).
         nuisance: Estimates of the stack's extra columns, shape (k,).
         theta: A z* + c, the physically consistent θ, shape (p,).
-        cov: Covariance of [z*, nuisance] (s² H⁻¹).
-        s2: Residual variance scale s².
+        cov: Covariance of [z*, nuisance] (the sandwich, or s² H⁻¹).
+        s2: Residual variance scale s² (NaN with the sandwich).
         excess: (x_LS − x*)ᵀ S (x_LS − x*), the constraint violation.
         rcond: Reciprocal condition number of the Jacobi-scaled normal matrix.
         extra: Names of the nuisance columns used.
+        info: The Fisher information of [z*, nuisance] in the periods the stack uses and in
+            all the data's periods, or ``None``.
+        noise: The joints' noise levels Λ_i [(N·m)²], or ``None``.
+        meat: Σ_i Λ_i Ω_i (+ the rate noise's) over the stack's columns, or ``None``.
     """
 
     z: np.ndarray
@@ -99,25 +111,9 @@ class PhysicalFit:
     excess: float
     rcond: float
     extra: tuple[str, ...]
-
-
-def spd_solve(H: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """Solve H x = r for a symmetric PSD H by Jacobi scaling + eigendecomposition.
-
-    Returns (x, H⁻¹, rcond); rcond is the scaled matrix's λ_min / λ_max (x and H⁻¹ NaN when
-    it is below :data:`RCOND`).
-    """
-    n = H.shape[0]
-    d = np.sqrt(np.clip(np.diag(H), 0.0, None))
-    if n == 0 or np.any(d == 0) or not np.all(np.isfinite(H)):
-        return np.full(n, np.nan), np.full((n, n), np.nan), 0.0
-    Hs = H / np.outer(d, d)
-    w, V = np.linalg.eigh(0.5 * (Hs + Hs.T))
-    rcond = float(w[0] / w[-1]) if w[-1] > 0 else 0.0
-    if rcond < RCOND:
-        return np.full(n, np.nan), np.full((n, n), np.nan), max(rcond, 0.0)
-    H_inv = ((V / w) @ V.T) / np.outer(d, d)
-    return H_inv @ r, H_inv, rcond
+    info: tuple[np.ndarray, ...] | None = None
+    noise: np.ndarray | None = None
+    meat: np.ndarray | None = None
 
 
 def _residual_scale(stack: StackData, x: np.ndarray, n_unknowns: int) -> float:
@@ -133,17 +129,18 @@ def fit_physical(model: PayloadModel, stack: StackData) -> PhysicalFit | None:
     when the stack does not excite z (empty or singular)."""
     p, k = model.param.n, len(stack.extra)
     if stack.S.shape[0] != p + k:
-        raise ValueError(
-            f"the stack has {stack.S.shape[0] - k} parameter columns, the model {p}"
-        )
+        raise ValueError(f"the stack has {stack.S.shape[0] - k} parameter columns, the model {p}")
     nz = model.n_unknowns
     Aa = np.zeros((p + k, nz + k))
     Aa[:p, :nz] = model.A
     Aa[p:, nz:] = np.eye(k)
     ca = np.concatenate([model.c, np.zeros(k)])
+    noise = getattr(stack, "noise", None)
     S, b = stack.S, stack.b
     if stack.points <= 0 and not np.any(S):
         return None
+    if noise is not None and noise.eiv is not None:
+        S = S - noise.eiv
     H = Aa.T @ S @ Aa
     x, H_inv, rcond = spd_solve(H, Aa.T @ (b - S @ ca))
     if not np.all(np.isfinite(x)):
@@ -151,18 +148,41 @@ def fit_physical(model: PayloadModel, stack: StackData) -> PhysicalFit | None:
     xa = Aa @ x + ca
     x_ls, _, rc_full = spd_solve(S, b)
     excess = max(float((x_ls - xa) @ S @ (x_ls - xa)), 0.0) if rc_full > 0 else math.nan
+    fit = PhysicalFit(x[:nz], x[nz:], xa[:p], H_inv, math.nan, excess, rcond, stack.extra)
+    if noise is not None:
+        return _sandwich(fit, noise, Aa, xa, H_inv)
     dof = p - nz
     s2 = excess / dof if dof > 0 and math.isfinite(excess) else math.nan
     s2 = max(s2, _residual_scale(stack, xa, nz + k)) if math.isfinite(s2) else s2
     cov = s2 * H_inv if math.isfinite(s2) else np.full_like(H_inv, np.nan)
-    return PhysicalFit(x[:nz], x[nz:], xa[:p], cov, s2, excess, rcond, stack.extra)
+    return dataclasses.replace(fit, cov=cov, s2=s2)
+
+
+def _sandwich(
+    fit: PhysicalFit, noise: StackNoise, Aa: np.ndarray, xa: np.ndarray, H_inv: np.ndarray
+) -> PhysicalFit:
+    """The fit's covariance H⁻¹ Aaᵀ (Σ Λ_i Ω_i) Aa H⁻¹ and Fisher information Σ Aaᵀ F_i Aa / Λ_i
+    from its residuals' noise levels (:mod:`~rassor_pin.estimation.crb`)."""
+    lam = noise_levels(noise, xa, Aa.shape[1])
+    meat = np.einsum("r,rij->ij", lam, noise.meat)
+    if noise.vel_meat is not None:
+        th = xa[: noise.vel_meat.shape[1]]
+        meat = meat + np.einsum("aibj,i,j->ab", noise.vel_meat, th, th)
+    cov = H_inv @ Aa.T @ meat @ Aa @ H_inv
+    info = None
+    if noise.fisher is not None and noise.fisher_all is not None and np.all(lam > 0):
+        info = tuple(
+            Aa.T @ np.einsum("r,rij->ij", 1 / lam, F) @ Aa for F in (noise.fisher, noise.fisher_all)
+        )
+    return dataclasses.replace(fit, cov=0.5 * (cov + cov.T), info=info, noise=lam, meat=meat)
 
 
 def sub_stack(stack: StackData, extra_cols: Sequence[int]) -> StackData:
     """The stack with only the given nuisance columns (indices into ``stack.extra``)."""
     p = stack.n_theta
     idx = list(range(p)) + [p + i for i in extra_cols]
-    return StackData(
+    noise = getattr(stack, "noise", None)
+    return NoisyStack(
         stack.S[np.ix_(idx, idx)].copy(),
         stack.b[idx].copy(),
         stack.points,
@@ -171,6 +191,7 @@ def sub_stack(stack: StackData, extra_cols: Sequence[int]) -> StackData:
         stack.weight,
         stack.overlap,
         stack.rows,
+        None if noise is None else noise.columns(np.array(idx)),
     )
 
 
@@ -225,4 +246,9 @@ def _link_estimate(model: PayloadModel, fit: PhysicalFit, k: int, name: str) -> 
     for i, n in enumerate(fit.extra):
         details[n] = float(fit.nuisance[i])
     std = math.sqrt(max(var, 0.0)) if math.isfinite(var) else math.nan
-    return MassEstimate(name, kg, std, True, link=basis.link, details=details)
+    crb = math.nan
+    if fit.info is not None:
+        Jx = np.zeros(fit.info[0].shape[0])
+        Jx[sl] = J
+        crb, details["crb_all_data_kg"] = (float(mass_bounds(Jx[None], F)[0]) for F in fit.info)
+    return MassEstimate(name, kg, std, True, link=basis.link, details=details, crb_std_kg=crb)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -39,7 +39,7 @@ from ..dynamics.regressor import Regressor
 from ..exceptions import LogError
 from ..model.robot import RobotModel
 from ..model.validation import MAX_LINK_MASS_KG
-from ..params import I_G2, I_P1, I_P2, I_P3
+from ..params import EFFORT_UNITS, I_G2, I_P1, I_P2, I_P3, effort_column
 
 __all__ = [
     "EFFORT_FACTOR",
@@ -101,66 +101,93 @@ def gravity_torque(q: np.ndarray, robot: RobotModel) -> np.ndarray:
 
 
 def check_torque_scale(
-    log: Any,
+    tau: np.ndarray,
     effort_limit: Sequence[float] | np.ndarray,
     gravity_torque: np.ndarray | None = None,
+    *,
+    joint_units: Sequence[str] | None = None,
+    path: str | Path | None = None,
 ) -> None:
-    """Refuse a log whose torques are not in N·m for this robot.
+    """Refuse a log whose torques are not in N·m (forces not in N) for a robot.
 
     Args:
-        log: The log (``tau`` (n, N), ``path``).
-        effort_limit: The URDF's joint effort limits, shape (N,) (a limit that is not finite
-            and > 0 is not checked).
-        gravity_torque: Optional: the model's gravity torque at the logged coordinates,
-            shape (m, N); the log's typical |τ| is compared with its typical |G(q)| on the
-            joint whose gravity torque is largest.
+        tau: The log's torques [N·m or N], shape (n, N).
+        effort_limit: The URDF's effort limits [N·m or N], shape (N,) (a limit that is not
+            finite and > 0 is not checked).
+        gravity_torque: Optional: the model's gravity torque at (some of) the logged
+            coordinates, shape (m, N); the log's typical |τ| is compared with its typical
+            |G(q)| on the joint where that is largest.
+        joint_units: ``"rad"`` or ``"m"`` per joint (for the column names; default rad).
+        path: The log, for the error.
 
     Raises:
         LogError: a joint's 99th-percentile |τ| above EFFORT_FACTOR × its effort limit, or
             the typical |τ| more than TORQUE_SCALE_FACTOR times off the typical |G(q)|, with
             the factor and the unit it suggests.
     """
-    tau = np.asarray(log.tau)
     limits = np.asarray(effort_limit, dtype=float).reshape(-1)
-    for j in range(tau.shape[1]):
+    n = limits.size
+    units = ("rad",) * n if joint_units is None else tuple(joint_units)
+    tau = np.asarray(tau, dtype=float).reshape(-1, n)
+    for j in range(n):
         typical = float(np.percentile(np.abs(tau[:, j]), 99.0))
-        lim = float(limits[j])
+        lim, unit, col = float(limits[j]), EFFORT_UNITS[units[j]], effort_column(j, units[j])
         if math.isfinite(lim) and lim > 0 and typical > EFFORT_FACTOR * lim:
             raise LogError(
-                f"column 'tau{j + 1}_Nm': 99 % of |τ{j + 1}| reach {typical:.4g} N·m, "
-                f"{typical / lim:.3g} × the URDF's effort limit {lim:g} N·m"
-                f"{_milli_hint(typical, lim)}; the torques must be in N·m (or is it the wrong "
-                "URDF?)",
-                log.path, f"tau{j + 1}_Nm", None, typical,
-            )  # fmt: skip
-    if gravity_torque is None:
+                f"column {col!r}: 99 % of |τ{j + 1}| reach {typical:.4g} {unit}, "
+                f"{typical / lim:.3g} × the URDF's effort limit {lim:g} {unit}"
+                f"{_milli_hint(typical, lim, unit)}; the {_what(unit)} must be in {unit} (or "
+                "is it the wrong URDF?)",
+                path,
+                col,
+                None,
+                typical,
+            )
+    if gravity_torque is not None:
+        G = np.asarray(gravity_torque, dtype=float).reshape(-1, n)
+        _check_gravity_scale(tau, G, units, path)
+
+
+def _check_gravity_scale(
+    tau: np.ndarray, G: np.ndarray, units: Sequence[str], path: str | Path | None
+) -> None:
+    """The typical |τ| against the typical |G(q)| on the joint where |G| is largest."""
+    g_typ_all = np.median(np.abs(G), axis=0)
+    j = int(np.argmax(g_typ_all))
+    tau_typ, g_typ = float(np.median(np.abs(tau[:, j]))), float(g_typ_all[j])
+    if not (g_typ > 0 and tau_typ > 0):
         return
-    G = np.asarray(gravity_torque, dtype=float).reshape(-1, tau.shape[1])
-    j = int(np.argmax(np.median(np.abs(G), axis=0)))
-    tau_typ = float(np.median(np.abs(tau[:, j])))
-    g_typ = float(np.median(np.abs(G[:, j])))
-    if g_typ > 0 and tau_typ > 0:
-        ratio = tau_typ / g_typ
-        if not 1 / TORQUE_SCALE_FACTOR <= ratio <= TORQUE_SCALE_FACTOR:
-            raise LogError(
-                f"column 'tau{j + 1}_Nm': the typical |τ{j + 1}| {tau_typ:.4g} N·m is "
-                f"{ratio:.3g} × the URDF's gravity torque at the logged angles ({g_typ:.4g} "
-                f"N·m){_scale_hint(ratio)}; the torques must be in N·m (or is it the wrong URDF, "
-                "gravity or q_offset?)",
-                log.path, f"tau{j + 1}_Nm", None, tau_typ,
-            )  # fmt: skip
+    ratio = tau_typ / g_typ
+    if 1 / TORQUE_SCALE_FACTOR <= ratio <= TORQUE_SCALE_FACTOR:
+        return
+    unit, col = EFFORT_UNITS[units[j]], effort_column(j, units[j])
+    what = "torque" if unit == "N·m" else "force"
+    raise LogError(
+        f"column {col!r}: the typical |τ{j + 1}| {tau_typ:.4g} {unit} is {ratio:.3g} × "
+        f"the URDF's gravity {what} at the logged coordinates ({g_typ:.4g} {unit})"
+        f"{_scale_hint(ratio, unit)}; the {_what(unit)} must be in {unit} (or is it the wrong "
+        "URDF, gravity or q_offset?)",
+        path,
+        col,
+        None,
+        tau_typ,
+    )
 
 
-def _milli_hint(typical: float, limit: float) -> str:
+def _what(unit: str) -> str:
+    return "torques" if unit == "N·m" else "forces"
+
+
+def _milli_hint(typical: float, limit: float, unit: str) -> str:
     if typical / 1000.0 <= limit:
-        return f" (in mN·m? ÷ 1000 gives {typical / 1000:.4g} N·m, within the limit)"
+        return f" (in m{unit}? ÷ 1000 gives {typical / 1000:.4g} {unit}, within the limit)"
     return " (scaled, or corrupt?)"
 
 
-def _scale_hint(ratio: float) -> str:
-    for factor, unit in ((1000.0, "mN·m"), (1e-3, "kN·m"), (1e6, "µN·m")):
+def _scale_hint(ratio: float, unit: str) -> str:
+    for factor, prefix in ((1000.0, "m"), (1e-3, "k"), (1e6, "µ")):
         if 0.3 * factor <= ratio <= 3 * factor:
-            return f" (in {unit}? × {1 / factor:g} gives N·m)"
+            return f" (in {prefix}{unit}? × {1 / factor:g} gives {unit})"
     return ""
 
 
@@ -302,9 +329,7 @@ def mass_problem(kg: float, std_kg: float, limit: float) -> str:
     if kg < -MASS_SIGMAS * std:
         return f"{shown} is negative beyond its uncertainty"
     if kg > limit + MASS_SIGMAS * std:
-        return (
-            f"{shown} is more than the {limit:.4g} kg the URDF's effort limits can hold at rest"
-        )
+        return f"{shown} is more than the {limit:.4g} kg the URDF's effort limits can hold at rest"
     if std > MASS_STD_FRACTION * limit:
         return (
             f"{shown}: σ is more than {MASS_STD_FRACTION:g} of the plausible range 0–{limit:.4g} kg"

@@ -67,7 +67,9 @@ class MassTrack:
             }
         if len(self.links) == 1:
             one = out["links"][self.links[0]]  # type: ignore[index]
-            out.update(m_reg_hat_kg=one["mass_kg"], m_reg_std_kg=one["std_kg"], changes_s=one["changes_s"])
+            out.update(
+                m_reg_hat_kg=one["mass_kg"], m_reg_std_kg=one["std_kg"], changes_s=one["changes_s"]
+            )
         return out
 
 
@@ -94,7 +96,9 @@ def track_log(
     """
     tr = MassTracker(robot, 1.0 / float(log.dt), settings, policy, parameterization)
     P = len(tr.links)
-    flags = None if excavating is None else np.asarray(excavating, dtype=bool).reshape(len(log.t), -1)
+    flags = (
+        None if excavating is None else np.asarray(excavating, dtype=bool).reshape(len(log.t), -1)
+    )
     if flags is not None and flags.shape[1] not in (1, P):
         raise ValueError(f"excavating flags for {flags.shape[1]} links; the robot tracks {P}")
     every = max(1, round(READING_PERIOD_S / float(log.dt)))

@@ -10,6 +10,10 @@ taken while the variables ``current`` are each link's segment, maps through x = 
 so that RSS(z) = const − 2 gᵀ z + zᵀ H z. Marginalizing a variable block c (its minimum taken)
 is the Schur complement H ← H_rr − H_rc H_cc⁺ H_cr, g ← g_r − H_rc H_cc⁺ g_c,
 const ← const − g_cᵀ H_cc⁺ g_c: exact for the quadratic.
+
+A Gaussian prior on the shared parameters (:mod:`rassor_pin.estimation.prior`, precision Λ,
+mean μ) enters the solve as n σ_T² Λ added to their block of H and n σ_T² Λ μ to g (the data's
+information is H / (n σ_T²)), σ_T² the data's residual variance of the previous solve.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import numpy as np
 
 from .payload_model import PayloadModel
 from .physical import RCOND
+from .prior import SharedPrior
 
 __all__ = ["IDENTIFIABLE_TOL", "Information", "Solution"]
 
@@ -47,19 +52,29 @@ class Solution:
     reason: str
     owner: Information
 
-    def mass(self, var: int) -> tuple[float, float]:
-        """(kg, σ) of a variable's payload mass (NaN, NaN when not identified)."""
+    def _row(self, var: int) -> np.ndarray | None:
+        """J with the variable's mass = J z, if the data determine it."""
         info = self.owner
         if self.reason or var not in info.vars:
-            return math.nan, math.nan
+            return None
         v = info.vars[var]
         J = np.zeros(info.size)
         row = info.model.bases[v.link].mass_row
         J[v.start : v.start + row.size] = row
-        if not _in_range(J, self.identified, self.scale):
+        return J if _in_range(J, self.identified, self.scale) else None
+
+    def mass(self, var: int) -> tuple[float, float]:
+        """(kg, σ) of a variable's payload mass (NaN, NaN when not identified)."""
+        J = self._row(var)
+        if J is None:
             return math.nan, math.nan
         var_m = float(J @ self.cov @ J)
         return float(J @ self.z), math.sqrt(max(var_m, 0.0)) if math.isfinite(var_m) else math.nan
+
+    def mass_cov(self, a: int, b: int) -> float:
+        """Covariance of two variables' masses [kg²] (NaN unless both are identified)."""
+        Ja, Jb = self._row(a), self._row(b)
+        return math.nan if Ja is None or Jb is None else float(Ja @ self.cov @ Jb)
 
     def x(self, current: tuple[int, ...]) -> np.ndarray | None:
         """x = M z + c̄ of the given current variables (``None`` without a solution)."""
@@ -94,6 +109,7 @@ class Information:
         self.const = 0.0
         self.rows = 0
         self.overlap = overlap
+        self.var_T = math.nan  # the data's residual variance at the last solve
 
     @property
     def size(self) -> int:
@@ -128,12 +144,21 @@ class Information:
         M[p:, s + nf :] = np.eye(self.n_extra)
         return M, np.concatenate([model.c, np.zeros(self.n_extra)])
 
-    def add(self, S: np.ndarray, b: np.ndarray, tss: float, rows: int, current: tuple[int, ...]) -> None:
-        """Fold one block of windows' normal equations in (module doc)."""
+    def increments(
+        self, S: np.ndarray, b: np.ndarray, tss: float, current: tuple[int, ...]
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """One block of windows' normal equations over x in z's coordinates (module doc)."""
         M, cbar = self.map(current)
-        self.H += M.T @ S @ M
-        self.g += M.T @ (b - S @ cbar)
-        self.const += tss - 2.0 * cbar @ b + cbar @ S @ cbar
+        return M.T @ S @ M, M.T @ (b - S @ cbar), tss - 2.0 * cbar @ b + cbar @ S @ cbar
+
+    def add(
+        self, S: np.ndarray, b: np.ndarray, tss: float, rows: int, current: tuple[int, ...]
+    ) -> None:
+        """Fold one block of windows' normal equations in (module doc)."""
+        dH, dg, dc = self.increments(S, b, tss, current)
+        self.H += dH
+        self.g += dg
+        self.const += dc
         self.rows += rows
 
     def marginalize(self, var: int) -> None:
@@ -151,27 +176,60 @@ class Information:
             if other.start > v.start:
                 other.start -= r
 
-    def solve(self) -> Solution:
-        """z = H⁺ g (Jacobi-scaled, eigenvalues below RCOND of the largest dropped)."""
+    def solve(
+        self,
+        extra: tuple[tuple[np.ndarray, np.ndarray, float, int], ...] = (),
+        prior: SharedPrior | None = None,
+    ) -> Solution:
+        """z = H⁺ g with ``extra`` (dH, dg, dconst, rows) increments added for this solve only
+        and the prior (module doc); Jacobi-scaled, eigenvalues below RCOND of the largest
+        dropped."""
+        H, g, const, rows = self.H.copy(), self.g.copy(), self.const, self.rows
+        for dH, dg, dc, r in extra:
+            H += dH
+            g += dg
+            const += dc
+            rows += r
         n = self.size
-        if self.rows == 0:
+        if rows == 0:
             return Solution(
                 np.zeros(n), np.zeros((n, n)), np.zeros((n, 0)), np.zeros(n), math.nan,
                 "no data yet", self,
             )  # fmt: skip
-        d = np.sqrt(np.clip(np.diag(self.H), 0.0, None))
+        Hd, gd = H, g
+        if prior is not None:
+            if not math.isfinite(self.var_T):
+                self._solve(H, g, const, rows, (H, g, const))
+            w = self.overlap * max(self.var_T, 1e-300)
+            s = self.shared_start
+            H, g = H.copy(), g.copy()
+            H[s:, s:] += np.diag(w * prior.precision)
+            g[s:] += w * prior.precision * prior.mean
+        return self._solve(H, g, const, rows, (Hd, gd, const))
+
+    def _solve(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        const: float,
+        rows: int,
+        data: tuple[np.ndarray, np.ndarray, float],
+    ) -> Solution:
+        n = self.size
+        d = np.sqrt(np.clip(np.diag(H), 0.0, None))
         live = d > 0
-        Hs = self.H[np.ix_(live, live)] / np.outer(d[live], d[live])
+        Hs = H[np.ix_(live, live)] / np.outer(d[live], d[live])
         w, V = np.linalg.eigh(0.5 * (Hs + Hs.T))
         keep = w > RCOND * max(float(w[-1]), 1e-300)
         Vk, wk = V[:, keep], w[keep]
         pinv_s = (Vk / wk) @ Vk.T
         H_pinv = np.zeros((n, n))
         H_pinv[np.ix_(live, live)] = pinv_s / np.outer(d[live], d[live])
-        z = H_pinv @ self.g
+        z = H_pinv @ g
         basis = np.zeros((n, Vk.shape[1]))
         basis[live] = Vk
-        rss = max(self.const - 2.0 * float(self.g @ z) + float(z @ self.H @ z), 0.0)
-        var_T = rss / max(self.rows, 1)
-        cov = self.overlap * var_T * H_pinv
-        return Solution(z, cov, basis, d, var_T, "", self)
+        Hd, gd, cd = data
+        rss = max(cd - 2.0 * float(gd @ z) + float(z @ Hd @ z), 0.0)
+        self.var_T = rss / max(rows, 1)
+        cov = self.overlap * self.var_T * H_pinv
+        return Solution(z, cov, basis, d, self.var_T, "", self)

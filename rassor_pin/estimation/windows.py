@@ -45,7 +45,7 @@ import numpy as np
 from ..control.icl import StackData, StackPolicy, is_excited, window_batch
 from ..dynamics.regressor import Regressor
 from ..model.robot import RobotModel
-from . import smoothing
+from . import crb, smoothing
 
 __all__ = [
     "VELOCITY_MODES",
@@ -140,7 +140,9 @@ def window_data(
     P, Y4 = reg.momentum_y4_batch(q, v)
     ks = np.arange(nw + 1, q.shape[0])
     # τ_meas[j] is the torque measured over [t_{j−1}, t_j]: the interval torques are τ_meas[1:]
-    calY, calT, rev = window_batch(P, Y4, v, tau[1:], nw, h, coulomb_columns=reg.param.coulomb_columns)
+    calY, calT, rev = window_batch(
+        P, Y4, v, tau[1:], nw, h, coulomb_columns=reg.param.coulomb_columns
+    )
     return ks, calY, calT, rev
 
 
@@ -185,7 +187,9 @@ def rebuild_stack(
     h = 1.0 / float(result.rate)
     reg = regressor or _regressor(result)
     if integrated:
-        ks, calY, calT, rows, wsum, tint = weighted_window_data(result, online=online, regressor=reg)
+        ks, calY, calT, rows, wsum, tint = weighted_window_data(
+            result, online=online, regressor=reg
+        )
     else:
         nw = round(result.gains.window / h)
         ks, calY, calT, rev = window_data(result, reg)
@@ -209,8 +213,22 @@ def rebuild_stack(
                 x[: last + 1] for x in (ks, calY, calT, rows, wsum, tint)
             )
     n_window = round((HANN_WINDOW_S if integrated else result.gains.window) / h)
-    st = _stack(calY, calT, rows, wsum, tint, weight, offsets, drift)
-    return dataclasses.replace(st, overlap=float(n_window), rows=int(rows.sum()))
+    kernel = hann_kernels(max(4, n_window), h)[0] if integrated else np.full(n_window, h)
+    st, Ya = _stack(calY, calT, rows, wsum, tint, weight, offsets, drift)
+    if not ks.size:
+        return dataclasses.replace(st, overlap=float(n_window), rows=0)
+    noise = crb.run_noise(
+        reg,
+        (np.asarray(result.t, dtype=float), np.asarray(result.q_meas, dtype=float), dq),
+        (Ya, calT, ks),
+        kernel,
+        weight,
+        (offsets, drift),
+        not integrated,
+    )
+    return crb.NoisyStack(
+        st.S, st.b, st.points, st.extra, st.tss, weight, float(n_window), int(rows.sum()), noise
+    )
 
 
 def _stack(
@@ -222,8 +240,9 @@ def _stack(
     weight: float,
     offsets: bool,
     drift: bool,
-) -> StackData:
-    """S, b of the kept windows with the offset (∫ w dσ) and drift (∫ w σ dσ) columns."""
+) -> tuple[StackData, np.ndarray]:
+    """S, b of the kept windows with the offset (∫ w dσ) and drift (∫ w σ dσ) columns, and
+    the augmented windows 𝒴a."""
     extra: tuple[str, ...] = ()
     cols = [calY]
     n = calY.shape[1]
@@ -237,7 +256,7 @@ def _stack(
     S = weight * np.einsum("pri,prj->ij", Ya, Ya)
     b = weight * np.einsum("pri,pr->i", Ya, calT)
     tss = weight * float(np.einsum("pr,pr->", calT, calT))
-    return StackData(S, b, int(calY.shape[0]), extra, tss, weight)
+    return StackData(S, b, int(calY.shape[0]), extra, tss, weight), Ya
 
 
 def is_quantized(q: np.ndarray) -> bool:
@@ -255,18 +274,31 @@ def is_quantized(q: np.ndarray) -> bool:
     return bool(np.any(d > 0))
 
 
+#: The jitter's M(q) is evaluated every this many samples and interpolated linearly between:
+#: a convex combination of SPD matrices stays SPD, and over 8 samples (8 ms at 1 kHz) the arm
+#: moves a few mrad, far below the accuracy the dead band needs (M without the payloads).
+JITTER_MASS_STRIDE = 8
+
+
 def _empty_mass_matrices(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     """M(q) of the robot without its payloads, for many q, (n, N, N)."""
     empty = robot.with_payload_masses({name: 0.0 for name in robot.payload_links})
     import pinocchio as pin
 
+    n = q.shape[0]
+    knots = np.unique(np.append(np.arange(0, n, JITTER_MASS_STRIDE), n - 1))
     data = empty.model.createData()
-    configs = empty.configs(q)
-    M = np.empty((q.shape[0], robot.nv, robot.nv))
-    for k in range(q.shape[0]):
-        Mk = pin.crba(empty.model, data, configs[k])
-        M[k] = np.triu(Mk) + np.triu(Mk, 1).T
-    return M
+    configs = empty.configs(q[knots])
+    Mk = np.empty((knots.size, robot.nv, robot.nv))
+    for i, c in enumerate(configs):
+        Mi = pin.crba(empty.model, data, c)
+        Mk[i] = np.triu(Mi) + np.triu(Mi, 1).T
+    if knots.size == n:
+        return Mk
+    flat = Mk.reshape(knots.size, -1)
+    grid = np.arange(n)
+    M = np.stack([np.interp(grid, knots, flat[:, j]) for j in range(flat.shape[1])], axis=1)
+    return M.reshape(n, robot.nv, robot.nv)
 
 
 def torque_jitter(
@@ -426,7 +458,7 @@ def log_stack(
         if total is None:
             total = st
         else:
-            total = StackData(
+            total = crb.NoisyStack(
                 total.S + st.S,
                 total.b + st.b,
                 total.points + st.points,
@@ -435,6 +467,7 @@ def log_stack(
                 st.weight,
                 st.overlap,
                 (total.rows or 0) + (st.rows or 0),
+                crb.merge(getattr(total, "noise", None), getattr(st, "noise", None)),
             )
     if total is None:
         raise ValueError(f"no segment of the log is longer than {n_min} samples")

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..params import column_unit
+from ..params import EFFORT_COLUMN_SUFFIX, column_unit
 from ..sim.simulation import SimulationResult
 from ..sim.summary import mass_history
 from .jsonio import atomic_open, jsonable, write_json
@@ -43,21 +43,13 @@ def write_csv(path: str | Path, header: Sequence[str], data: np.ndarray) -> None
             writer.writerow(["" if not math.isfinite(x) else f"{x:.10g}" for x in row])
 
 
-def _rate(unit: str) -> str:
-    return f"{unit}_s"
-
-
-def _torque(unit: str) -> str:
-    return "N" if unit == "m" else "Nm"
-
-
 def signal_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     """The joint signals of a run as (column name, values): per joint i (units by joint type:
     rad or m) q{i}, dq{i}, qd{i}, dqd{i}, e{i}, the measured q and q̇, and the commanded,
     applied and measured torques (N·m or N)."""
     cols: list[tuple[str, np.ndarray]] = [("t_s", result.t)]
     for j, unit in enumerate(result.robot.joint_units):
-        i, ru, tu = j + 1, _rate(unit), _torque(unit)
+        i, ru, tu = j + 1, f"{unit}_s", EFFORT_COLUMN_SUFFIX[unit]
         cols += [
             (f"q{i}_{unit}", result.q[:, j]),
             (f"dq{i}_{ru}", result.dq[:, j]),
@@ -151,6 +143,14 @@ def write_track(track: Any, out_dir: str | Path) -> list[Path]:
         writer.writerow(["trip", "link", "t_dump_s", "dumped_kg", "std_kg", "status"])
         for tr in track.trips:
             d = tr.to_dict()
-            writer.writerow([d["trip"], d["link"], f"{d['t_dump_s']:.10g}", f"{d['dumped_kg']:.10g}",
-                             f"{d['std_kg']:.10g}", d.get("status", "ok")])  # fmt: skip
+            writer.writerow(
+                [
+                    d["trip"],
+                    d["link"],
+                    f"{d['t_dump_s']:.10g}",
+                    f"{d['dumped_kg']:.10g}",
+                    f"{d['std_kg']:.10g}",
+                    d.get("status", "ok"),
+                ]
+            )
     return [track_path, trips_path]

@@ -1,9 +1,5 @@
-"""Where URDF files are: the shipped ones, example-robot-data's, a user's; reading one safely.
-
-A bare file name that is not in the working folder names a shipped URDF
-(``rassor_full.urdf`` works from any folder); example-robot-data's robots are found through
-the installed distribution's file list (its wheel ships the files but no Python loader).
-"""
+"""Where URDF files are: the shipped ones, example-robot-data's (found through the installed
+distribution's file list: its wheel has no Python loader), a user's; reading one safely."""
 
 from __future__ import annotations
 
@@ -13,17 +9,6 @@ from pathlib import Path
 
 from ..exceptions import UrdfParseError, input_file_problem
 
-__all__ = [
-    "DEFAULT_URDF",
-    "example_robot_data_dir",
-    "example_robot_urdf",
-    "read_urdf_file",
-    "resolve_urdf",
-    "shipped_urdfs",
-    "urdf_dir",
-    "urdf_path",
-]
-
 DEFAULT_URDF = "rassor.urdf"
 """The paper's robot, loaded when no URDF is given."""
 
@@ -31,28 +16,21 @@ DEFAULT_URDF = "rassor.urdf"
 def urdf_dir() -> Path:
     """The folder of the URDFs shipped with rassor-pin: the top-level ``urdf/`` folder of a
     source checkout, or ``<prefix>/share/rassor-pin/urdf`` of an installed package."""
-    candidates = [
-        Path(__file__).resolve().parents[2] / "urdf",
-        Path(sys.prefix) / "share" / "rassor-pin" / "urdf",
-    ]
+    here = Path(__file__).resolve().parents[2] / "urdf"
+    candidates = [here, Path(sys.prefix) / "share" / "rassor-pin" / "urdf"]
     for candidate in candidates:
         if (candidate / DEFAULT_URDF).is_file():
             return candidate
+    looked = ", ".join(str(c) for c in candidates)
     raise UrdfParseError(
-        "the shipped URDFs were not found (looked in "
-        + ", ".join(str(c) for c in candidates)
-        + "); reinstall rassor-pin with `pip install .`"
+        f"the shipped URDFs were not found (looked in {looked}); reinstall rassor-pin with "
+        "`pip install .`"
     )
 
 
 def urdf_path(name: str = DEFAULT_URDF) -> Path:
     """Path of a shipped URDF, e.g. ``urdf_path("rassor_drum.urdf")``."""
     return urdf_dir() / name
-
-
-def shipped_urdfs() -> tuple[str, ...]:
-    """Names of the shipped URDFs."""
-    return tuple(sorted(p.name for p in urdf_dir().glob("*.urdf")))
 
 
 def resolve_urdf(value: str | Path | None) -> Path:
@@ -73,9 +51,8 @@ def example_robot_data_dir() -> Path:
     try:
         files = importlib.metadata.files("example-robot-data") or []
     except importlib.metadata.PackageNotFoundError as exc:
-        raise UrdfParseError(
-            "example-robot-data is not installed; `pip install example-robot-data`"
-        ) from exc
+        msg = "example-robot-data is not installed; `pip install example-robot-data`"
+        raise UrdfParseError(msg) from exc
     for f in files:
         parts = Path(str(f)).parts
         if "example-robot-data" in parts and "robots" in parts:
@@ -86,8 +63,7 @@ def example_robot_data_dir() -> Path:
 
 
 def example_robot_urdf(relative: str) -> Path:
-    """Path of a URDF of example-robot-data, e.g.
-    ``"ur_description/urdf/ur5_robot.urdf"``."""
+    """Path of a URDF of example-robot-data, e.g. ``"ur_description/urdf/ur5_robot.urdf"``."""
     path = example_robot_data_dir() / "example-robot-data" / "robots" / relative
     if not path.is_file():
         raise UrdfParseError(f"no such example-robot-data file: {path}")

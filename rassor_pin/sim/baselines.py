@@ -90,7 +90,9 @@ def _read_q(sensors: SensorModel, q: np.ndarray, rng: np.random.Generator, n: in
     return reads.mean(axis=0)
 
 
-def _read_tau(live: Sensors, tau: np.ndarray, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _read_tau(
+    live: Sensors, tau: np.ndarray, t: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Mean of torque readings at times t [s] of a constant torque τ [N·m] (the sensor model
     of :mod:`rassor_pin.sim.sensors`: τ + bias + drift·t + white noise)."""
     reads = tau[None, :] + live.bias[None, :] + live.drift[None, :] * t[:, None]

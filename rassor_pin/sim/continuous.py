@@ -73,7 +73,11 @@ class _ContinuousLoop:
         self.plant = Plant(reg.robot)
         self.traj = trajectory
         self.G = gains.gamma_matrix(reg.p)
-        self.k, self.alpha, self.k_icl = gains.k_vector(reg.n), float(gains.alpha), float(gains.k_icl)
+        self.k, self.alpha, self.k_icl = (
+            gains.k_vector(reg.n),
+            float(gains.alpha),
+            float(gains.k_icl),
+        )
         self.stack = stack
         self.S = np.zeros((reg.p, reg.p))
         self.b = np.zeros(reg.p)
@@ -234,15 +238,33 @@ class _Recorder:
         a = self.arr
         lam = np.array(self.lam) if self.lam else np.zeros((0, 2))
         return SimulationResult(
-            t=self.t, q=a["q"], dq=a["dq"], q_meas=a["q"].copy(), dq_meas=a["dq"].copy(),
-            qd=a["qd"], dqd=a["dqd"], e=a["qd"] - a["q"], tau_cmd=a["tau"], tau=a["tau"].copy(),
-            tau_meas=a["tau_meas"], theta_hat=self.theta, theta=reg.param.theta_of(reg.robot),
-            t_lambda=lam[:, 0], lambda_min=lam[:, 1], t_stack=np.array(self.tS),
+            t=self.t,
+            q=a["q"],
+            dq=a["dq"],
+            q_meas=a["q"].copy(),
+            dq_meas=a["dq"].copy(),
+            qd=a["qd"],
+            dqd=a["dqd"],
+            e=a["qd"] - a["q"],
+            tau_cmd=a["tau"],
+            tau=a["tau"].copy(),
+            tau_meas=a["tau_meas"],
+            theta_hat=self.theta,
+            theta=reg.param.theta_of(reg.robot),
+            t_lambda=lam[:, 0],
+            lambda_min=lam[:, 1],
+            t_stack=np.array(self.tS),
             S_hist=np.array(self.SS).reshape(-1, self.L.p, self.L.p),
             excitation_time=stack.excitation_time,
-            stack_points=stack.points, S=stack.S, b=stack.b, robot=reg.robot, param=reg.param,
-            gains=gains, rate=rate, wall_s=wall,
-        )  # fmt: skip
+            stack_points=stack.points,
+            S=stack.S,
+            b=stack.b,
+            robot=reg.robot,
+            param=reg.param,
+            gains=gains,
+            rate=rate,
+            wall_s=wall,
+        )
 
 
 def _offer(

@@ -58,9 +58,11 @@ class Plant:
         w = self._w
         self._cfg = w[rows["cfg"], :nq]
         self._v, self._t1 = w[rows["v"], :n], w[rows["tau1"], :n]
-        self._qn, self._vn, self._tn = w[rows["q_next"], :n], w[rows["v_next"], :n], w[
-            rows["tau_next"], :n
-        ]
+        self._qn, self._vn, self._tn = (
+            w[rows["q_next"], :n],
+            w[rows["v_next"], :n],
+            w[rows["tau_next"], :n],
+        )
         self._sgn = np.zeros(n)
         self._bodies = self._payload_bodies()
         self._masses = np.array([p.mass for p in robot.payloads])

@@ -23,12 +23,12 @@ from ..control.icl import POLICIES, StackPolicy, window_samples
 from ..control.trajectory import CosineTrajectory, JointCosines, paper_trajectory
 from ..dynamics.parameterization import KINDS, parameterization
 from ..dynamics.regressor import Regressor
-from ..exceptions import NonPhysicalParameterError, RassorError, ScenarioError
+from ..exceptions import NonPhysicalParameterError, PayloadLinkError, RassorError, ScenarioError
 from ..model.files import resolve_urdf
 from ..model.loading import LUNAR_GRAVITY, MAX_GRAVITY, MIN_GRAVITY, load_model
 from ..model.robot import RobotModel
 from .excavation import Excavation, PayloadSchedule
-from .scenario import (
+from .scenario_types import (
     SAMPLINGS,
     InitialSettings,
     RobotSettings,
@@ -40,10 +40,29 @@ from .sensors import ActuatorModel, SensorModel
 
 __all__ = ["merge_overrides", "parse_scenario"]
 
-_SECTIONS = ("robot", "gains", "initial", "trajectory", "run", "sensors", "actuators",
-             "payload", "excavation", "tracker")  # fmt: skip
-_GAIN_KEYS = {"k", "alpha", "gamma", "k_icl", "window", "lambda_stop", "policy", "data_gain",
-              "skip_reversals"}  # fmt: skip
+_SECTIONS = (
+    "robot",
+    "gains",
+    "initial",
+    "trajectory",
+    "run",
+    "sensors",
+    "actuators",
+    "payload",
+    "excavation",
+    "tracker",
+)
+_GAIN_KEYS = {
+    "k",
+    "alpha",
+    "gamma",
+    "k_icl",
+    "window",
+    "lambda_stop",
+    "policy",
+    "data_gain",
+    "skip_reversals",
+}
 _EXCAVATION_KEYS = {"intervals", "arm_torque", "drum_torque", "correlation_time_s", "seed"}
 
 
@@ -97,7 +116,9 @@ def _pairs(key: str, value: Any, path: Path | None) -> tuple[tuple[float, float]
     )
 
 
-def _check_keys(section: str, data: Mapping[str, Any], allowed: set[str], path: Path | None) -> None:
+def _check_keys(
+    section: str, data: Mapping[str, Any], allowed: set[str], path: Path | None
+) -> None:
     if not isinstance(data, Mapping):
         raise ScenarioError("must be a table [section]", section, data, path)
     for key in data:
@@ -126,30 +147,44 @@ def _urdf(value: Any, path: Path | None) -> str | None:
 
 
 def _robot_settings(r: Mapping[str, Any], path: Path | None) -> RobotSettings:
-    keys = {"urdf", "gravity", "payload_links", "q_offset", "regolith_mass", "payload_masses",
-            "parameterization"}  # fmt: skip
+    keys = {
+        "urdf",
+        "gravity",
+        "payload_links",
+        "q_offset",
+        "regolith_mass",
+        "payload_masses",
+        "parameterization",
+    }
     _check_keys("robot", r, keys, path)
     g = _number("robot.gravity", r.get("gravity", LUNAR_GRAVITY), path, positive=True)
     if not MIN_GRAVITY <= g <= MAX_GRAVITY:
         raise ScenarioError(
             f"must be a plausible gravity, {MIN_GRAVITY:g} to {MAX_GRAVITY:g} m/s², got {g!r}",
-            "robot.gravity", g, path,
-        )  # fmt: skip
+            "robot.gravity",
+            g,
+            path,
+        )
     links = r.get("payload_links")
-    if links is not None and not (isinstance(links, list) and all(isinstance(x, str) for x in links)):
+    if links is not None and not (
+        isinstance(links, list) and all(isinstance(x, str) for x in links)
+    ):
         raise ScenarioError("must be a list of link names", "robot.payload_links", links, path)
     kind = r.get("parameterization")
     if kind is not None and kind not in KINDS:
         raise ScenarioError(f"must be one of {list(KINDS)}", "robot.parameterization", kind, path)
     q_off = r.get("q_offset")
     if q_off is not None and not isinstance(q_off, list):
-        raise ScenarioError("must be a list of numbers (one per joint)", "robot.q_offset", q_off, path)
+        raise ScenarioError(
+            "must be a list of numbers (one per joint)", "robot.q_offset", q_off, path
+        )
     return RobotSettings(
         urdf=_urdf(r.get("urdf"), path),
         gravity=g,
         payload_links=None if links is None else tuple(links),
-        q_offset=None if q_off is None else tuple(_number(f"robot.q_offset[{i}]", v, path)
-                                                  for i, v in enumerate(q_off)),  # fmt: skip
+        q_offset=None
+        if q_off is None
+        else tuple(_number(f"robot.q_offset[{i}]", v, path) for i, v in enumerate(q_off)),
         payload_masses=_payload_masses(r, path),
         parameterization=kind,
     )
@@ -159,25 +194,48 @@ def _payload_masses(r: Mapping[str, Any], path: Path | None) -> tuple[tuple[str,
     masses = r.get("payload_masses", {})
     if not isinstance(masses, Mapping):
         raise ScenarioError("must be a table {link = kg}", "robot.payload_masses", masses, path)
-    out = [(str(k), _number(f"robot.payload_masses.{k}", v, path, nonneg=True)) for k, v in masses.items()]
+    out = [
+        (str(k), _number(f"robot.payload_masses.{k}", v, path, nonneg=True))
+        for k, v in masses.items()
+    ]
     if "regolith_mass" in r:
         out.append(("", _number("robot.regolith_mass", r["regolith_mass"], path, nonneg=True)))
     return tuple(out)
 
 
 def _load_robot(s: RobotSettings, path: Path | None) -> RobotModel:
-    robot = load_model(s.urdf, s.gravity, payload_links=s.payload_links, q_offset=s.q_offset,
-                       with_geometry=False)  # fmt: skip
+    try:
+        robot = load_model(
+            s.urdf,
+            s.gravity,
+            payload_links=s.payload_links,
+            q_offset=s.q_offset,
+            with_geometry=False,
+        )
+    except PayloadLinkError as exc:
+        raise ScenarioError(str(exc), "robot.payload_links", exc.link, path) from exc
+    except NonPhysicalParameterError as exc:
+        if exc.name != "q_offset":
+            raise
+        raise ScenarioError(str(exc), "robot.q_offset", list(exc.value), path) from exc
     masses = {}
     for link, kg in s.payload_masses:
-        if link == "":
-            if len(robot.payload_links) != 1:
-                raise ScenarioError(
-                    f"robot.regolith_mass needs exactly one payload link; {robot.name} has "
-                    f"{list(robot.payload_links)}: use payload_masses = {{link = kg}}",
-                    "robot.regolith_mass", kg, path,
-                )  # fmt: skip
+        key = f"robot.payload_masses.{link}" if link else "robot.regolith_mass"
+        if link == "" and len(robot.payload_links) == 1:
             link = robot.payload_links[0]
+        if link not in robot.payload_links:
+            raise ScenarioError(
+                f"{robot.name} has payload links {list(robot.payload_links) or 'none'}"
+                + (
+                    ""
+                    if link
+                    else ": regolith_mass needs exactly one payload link; use "
+                    "payload_masses = {link = kg}"
+                ),
+                key,
+                kg,
+                path,
+            )
         masses[link] = kg
     return robot.with_payload_masses(masses) if masses else robot
 
@@ -194,10 +252,14 @@ def _policy(g: Mapping[str, Any], base: StackPolicy, path: Path | None) -> Stack
         raise ScenarioError("must be true or false", "gains.skip_reversals", skip, path)
     return StackPolicy(
         name=name,
-        lambda_stop=_number("gains.lambda_stop", g.get("lambda_stop", base.lambda_stop), path, positive=True),
-        data_gain=_number("gains.data_gain", g.get("data_gain", base.data_gain), path, positive=True),
+        lambda_stop=_number(
+            "gains.lambda_stop", g.get("lambda_stop", base.lambda_stop), path, positive=True
+        ),
+        data_gain=_number(
+            "gains.data_gain", g.get("data_gain", base.data_gain), path, positive=True
+        ),
         skip_reversals=skip,
-    )  # fmt: skip
+    )
 
 
 def _gamma(raw: Any, p: int, path: Path | None) -> Any:
@@ -222,13 +284,15 @@ def _gains(g: Mapping[str, Any], reg: Regressor, rate: float, path: Path | None)
         base = default_gains(reg, rate, window=window, policy=policy)
         k = g.get("k", base.k)
         return Gains(
-            k=_vector("gains.k", k, reg.n, path, one=True) if isinstance(k, list | tuple) else _number("gains.k", k, path, positive=True),
+            k=_vector("gains.k", k, reg.n, path, one=True)
+            if isinstance(k, list | tuple)
+            else _number("gains.k", k, path, positive=True),
             alpha=_number("gains.alpha", g.get("alpha", base.alpha), path, positive=True),
             gamma=_gamma(g.get("gamma", base.gamma), reg.p, path),
             k_icl=_number("gains.k_icl", g.get("k_icl", base.k_icl), path, positive=True),
             window=window,
             policy=policy,
-        )  # fmt: skip
+        )
     except ValueError as exc:
         if isinstance(exc, RassorError):
             raise
@@ -237,12 +301,16 @@ def _gains(g: Mapping[str, Any], reg: Regressor, rate: float, path: Path | None)
 
 def _joint(key: str, value: Any, path: Path | None) -> JointCosines:
     if not isinstance(value, Mapping):
-        raise ScenarioError("must be a table {offset = ..., cos = [[A, ω, φ], ...]}", key, value, path)
+        raise ScenarioError(
+            "must be a table {offset = ..., cos = [[A, ω, φ], ...]}", key, value, path
+        )
     _check_keys(key, value, {"offset", "cos"}, path)
     offset = _number(f"{key}.offset", value.get("offset", 0.0), path)
     terms = value.get("cos", [])
     if not isinstance(terms, list):
-        raise ScenarioError("must be a list of [amplitude, angular_frequency, phase]", f"{key}.cos", terms, path)
+        raise ScenarioError(
+            "must be a list of [amplitude, angular_frequency, phase]", f"{key}.cos", terms, path
+        )
     parsed = tuple(_vector(f"{key}.cos[{i}]", t, 3, path) for i, t in enumerate(terms))
     return JointCosines(offset, parsed)  # type: ignore[arg-type]
 
@@ -262,8 +330,10 @@ def _trajectory(tr: Mapping[str, Any], robot: RobotModel, path: Path | None) -> 
             raise ScenarioError(
                 f"{robot.name} has {n} joints {list(robot.joint_names)}: give q1 … q{n} (e.g. "
                 "`rassor-pin excite --urdf FILE --out S.toml` writes an exciting one)",
-                f"trajectory.{name}", None, path,
-            )  # fmt: skip
+                f"trajectory.{name}",
+                None,
+                path,
+            )
     return CosineTrajectory(*joints)
 
 
@@ -273,8 +343,10 @@ def _initial(i: Mapping[str, Any], robot: RobotModel, p: int, path: Path | None)
     return InitialSettings(
         q=None if "q" not in i else _vector("initial.q", i["q"], n, path),
         dq=None if "dq" not in i else _vector("initial.dq", i["dq"], n, path),
-        theta_hat=None if "theta_hat" not in i else _vector("initial.theta_hat", i["theta_hat"], p, path),
-    )  # fmt: skip
+        theta_hat=None
+        if "theta_hat" not in i
+        else _vector("initial.theta_hat", i["theta_hat"], p, path),
+    )
 
 
 def _run(rn: Mapping[str, Any], path: Path | None) -> RunSettings:
@@ -295,16 +367,20 @@ def _check_timing(run: RunSettings, gains: Gains, path: Path | None) -> None:
     if run.duration <= gains.window:
         raise ScenarioError(
             f"must exceed the ICL window Δt = {gains.window} s (no data before t = Δt)",
-            "run.duration", run.duration, path,
-        )  # fmt: skip
+            "run.duration",
+            run.duration,
+            path,
+        )
     try:
         window_samples(gains.window, 1.0 / run.rate)
     except ValueError:
         raise ScenarioError(
             f"the window Δt = {gains.window} s must be a whole number of control periods "
             f"1/rate = {1 / run.rate:g} s; choose a rate such as {1000:g} Hz",
-            "run.rate", run.rate, path,
-        ) from None  # fmt: skip
+            "run.rate",
+            run.rate,
+            path,
+        ) from None
 
 
 def _sensors(s: Mapping[str, Any], n: int, path: Path | None) -> SensorModel:
@@ -319,29 +395,46 @@ def _sensors(s: Mapping[str, Any], n: int, path: Path | None) -> SensorModel:
         q_noise_std=nonneg("q_noise_std"),
         dq_noise_std=nonneg("dq_noise_std"),
         tau_noise_std=nonneg("tau_noise_std"),
-        tau_bias=_vector("sensors.tau_bias", s["tau_bias"], n, path, one=True) if "tau_bias" in s else (),
-        tau_drift=_vector("sensors.tau_drift", s["tau_drift"], n, path, one=True) if "tau_drift" in s else (),
-        encoder_counts_per_rev=None if counts is None else _integer("sensors.encoder_counts_per_rev", counts, 2, path),
+        tau_bias=_vector("sensors.tau_bias", s["tau_bias"], n, path, one=True)
+        if "tau_bias" in s
+        else (),
+        tau_drift=_vector("sensors.tau_drift", s["tau_drift"], n, path, one=True)
+        if "tau_drift" in s
+        else (),
+        encoder_counts_per_rev=None
+        if counts is None
+        else _integer("sensors.encoder_counts_per_rev", counts, 2, path),
         rate_sensor=_flag("sensors.rate_sensor", s.get("rate_sensor", True), path),
-        velocity_filter_hz=_number("sensors.velocity_filter_hz", s.get("velocity_filter_hz", 50.0), path, positive=True),
+        velocity_filter_hz=_number(
+            "sensors.velocity_filter_hz", s.get("velocity_filter_hz", 50.0), path, positive=True
+        ),
         seed=_integer("sensors.seed", s.get("seed", 0), 0, path),
-    )  # fmt: skip
+    )
 
 
 def _actuators(a: Mapping[str, Any], n: int, path: Path | None) -> ActuatorModel:
     _check_keys("actuators", a, {"saturate", "effort_scale", "tau_limit"}, path)
-    lim = None if "tau_limit" not in a else _vector("actuators.tau_limit", a["tau_limit"], n, path, one=True)
+    lim = (
+        None
+        if "tau_limit" not in a
+        else _vector("actuators.tau_limit", a["tau_limit"], n, path, one=True)
+    )
     if lim is not None and min(lim) <= 0:
         raise ScenarioError("limits must be > 0", "actuators.tau_limit", a["tau_limit"], path)
     return ActuatorModel(
         saturate=_flag("actuators.saturate", a.get("saturate", False), path),
-        effort_scale=_number("actuators.effort_scale", a.get("effort_scale", 1.0), path, positive=True),
+        effort_scale=_number(
+            "actuators.effort_scale", a.get("effort_scale", 1.0), path, positive=True
+        ),
         tau_limit=lim,
-    )  # fmt: skip
+    )
 
 
-def _per_link(section: str, raw: Any, robot: RobotModel, keys: set[str], path: Path | None) -> dict[str, Any]:
-    """``[section]`` (the one payload link's) or ``[section.<link>]`` tables, by link."""
+def _per_link(
+    section: str, raw: Any, robot: RobotModel, keys: set[str], path: Path | None
+) -> dict[str, tuple[str, Any]]:
+    """``[section]`` (the one payload link's) or ``[section.<link>]`` tables: link → (the key
+    that names the table in messages, the table)."""
     if raw is None:
         return {}
     if not isinstance(raw, Mapping):
@@ -350,24 +443,28 @@ def _per_link(section: str, raw: Any, robot: RobotModel, keys: set[str], path: P
     if set(raw) <= keys:  # the flat form: the robot's one payload link
         if len(links) != 1:
             raise ScenarioError(
-                f"{robot.name} has payload links {list(links)}: give one [{section}.<link>] per link",
-                section, None, path,
-            )  # fmt: skip
-        return {links[0]: raw}
+                f"{robot.name} has payload links {list(links)}: give one [{section}.<link>] per "
+                "link",
+                section,
+                None,
+                path,
+            )
+        return {links[0]: (section, raw)}
     for link in raw:
         if link not in links:
             raise ScenarioError(
-                f"is not a payload link of {robot.name} (payload links: {list(links) or 'none'}; "
-                "name more with robot.payload_links)",
-                f"{section}.{link}", None, path,
-            )  # fmt: skip
-    return dict(raw)
+                f"is not a payload link of {robot.name} ({list(links) or 'none'}; name more with "
+                f"robot.payload_links), nor a key of [{section}] ({sorted(keys)})",
+                f"{section}.{link}",
+                None,
+                path,
+            )
+    return {link: (f"{section}.{link}", table) for link, table in raw.items()}
 
 
 def _payloads(raw: Any, robot: RobotModel, path: Path | None) -> dict[str, PayloadSchedule]:
     out = {}
-    for link, p in _per_link("payload", raw, robot, {"schedule"}, path).items():
-        key = f"payload.{link}" if len(robot.payload_links) > 1 else "payload"
+    for link, (key, p) in _per_link("payload", raw, robot, {"schedule"}, path).items():
         _check_keys(key, p, {"schedule"}, path)
         if "schedule" not in p:
             raise ScenarioError("needs schedule = [[t_s, kg], …]", f"{key}.schedule", None, path)
@@ -380,16 +477,18 @@ def _payloads(raw: Any, robot: RobotModel, path: Path | None) -> dict[str, Paylo
 
 def _excavations(raw: Any, robot: RobotModel, path: Path | None) -> dict[str, Excavation]:
     out = {}
-    for link, e in _per_link("excavation", raw, robot, _EXCAVATION_KEYS, path).items():
-        key = f"excavation.{link}" if len(robot.payload_links) > 1 else "excavation"
+    for link, (key, e) in _per_link("excavation", raw, robot, _EXCAVATION_KEYS, path).items():
         _check_keys(key, e, _EXCAVATION_KEYS, path)
         d = Excavation()
         kw: dict[str, Any] = {"intervals": _pairs(f"{key}.intervals", e.get("intervals", []), path)}
         for name in ("arm_torque", "drum_torque"):
             kw[name] = _vector(f"{key}.{name}", e.get(name, list(getattr(d, name))), 2, path)
-        kw["correlation_time_s"] = _number(f"{key}.correlation_time_s",
-                                           e.get("correlation_time_s", d.correlation_time_s), path,
-                                           positive=True)  # fmt: skip
+        kw["correlation_time_s"] = _number(
+            f"{key}.correlation_time_s",
+            e.get("correlation_time_s", d.correlation_time_s),
+            path,
+            positive=True,
+        )
         kw["seed"] = _integer(f"{key}.seed", e.get("seed", d.seed), 0, path)
         try:
             out[link] = Excavation(**kw)

@@ -71,7 +71,9 @@ class SensorModel:
     def __post_init__(self) -> None:
         for name in ("q_noise_std", "dq_noise_std", "tau_noise_std", "velocity_filter_hz"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+            if isinstance(v, bool) or not (
+                isinstance(v, int | float) and math.isfinite(v) and v >= 0
+            ):
                 raise NonPhysicalParameterError(f"{name} = {v!r} must be a number >= 0", name, v)
         c = self.encoder_counts_per_rev
         if c is not None and (isinstance(c, bool) or not isinstance(c, int) or c < 2):

@@ -15,7 +15,6 @@ Divergence (a non-finite or runaway state) raises :class:`SimulationDivergedErro
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -203,8 +202,9 @@ def simulate(
         ValueError: duration <= Δt, bad rate, substeps < 1, a q0 of another size.
         UrdfError: a schedule or excavation for a link that is not a payload link.
     """
-    controller = _controller(robot, trajectory, gains, parameterization, rate, theta_hat0,
-                             implicit, actuators, tracker)  # fmt: skip
+    controller = _controller(
+        robot, trajectory, gains, parameterization, rate, theta_hat0, implicit, actuators, tracker
+    )
     _check_run(controller, duration, substeps)
     state = _initial_state(robot, trajectory, q0, dq0)
     rec = _Record(round(duration * rate) + 1, controller.dt, robot.nv, controller.p)
@@ -263,9 +263,16 @@ def _controller(  # type: ignore[no-untyped-def]
 
         observer = MassTracker(robot, rate, tracker, parameterization=reg.param)
     return ICLController(
-        robot, trajectory, gains, rate, regressor=reg, theta_hat0=theta_hat0,
-        implicit=implicit, tau_limit=limits, observer=observer,
-    )  # fmt: skip
+        robot,
+        trajectory,
+        gains,
+        rate,
+        regressor=reg,
+        theta_hat0=theta_hat0,
+        implicit=implicit,
+        tau_limit=limits,
+        observer=observer,
+    )
 
 
 class _Record:
@@ -290,15 +297,33 @@ class _Record:
     ) -> SimulationResult:
         a, stack = self.a, controller.stack
         return SimulationResult(
-            t=self.t, q=a["q"], dq=a["dq"], q_meas=a["q_meas"], dq_meas=a["dq_meas"],
-            qd=a["qd"], dqd=a["dqd"], tau_cmd=a["tau_cmd"], tau=a["tau"],
-            tau_meas=a["tau_meas"], e=a["qd"] - a["q"], theta_hat=self.theta,
-            theta=controller.param.theta_of(robot), t_lambda=np.asarray(self.lam_t),
-            lambda_min=np.asarray(self.lam_v), t_stack=self.t_S, S_hist=self.S,
+            t=self.t,
+            q=a["q"],
+            dq=a["dq"],
+            q_meas=a["q_meas"],
+            dq_meas=a["dq_meas"],
+            qd=a["qd"],
+            dqd=a["dqd"],
+            tau_cmd=a["tau_cmd"],
+            tau=a["tau"],
+            tau_meas=a["tau_meas"],
+            e=a["qd"] - a["q"],
+            theta_hat=self.theta,
+            theta=controller.param.theta_of(robot),
+            t_lambda=np.asarray(self.lam_t),
+            lambda_min=np.asarray(self.lam_v),
+            t_stack=self.t_S,
+            S_hist=self.S,
             excitation_time=stack.excitation_time,
-            stack_points=stack.points, S=stack.S.copy(), b=stack.b.copy(), robot=robot,
-            param=controller.param, gains=controller.gains, rate=rate, wall_s=wall,
-        )  # fmt: skip
+            stack_points=stack.points,
+            S=stack.S.copy(),
+            b=stack.b.copy(),
+            robot=robot,
+            param=controller.param,
+            gains=controller.gains,
+            rate=rate,
+            wall_s=wall,
+        )
 
 
 class _Dig:

@@ -19,7 +19,7 @@ from ..dynamics.regressor import Regressor
 from ..estimation.estimators import DEFAULT_ESTIMATOR, estimate_all, physical_series
 from ..estimation.payload_model import PayloadModel
 from ..estimation.physical import physical_masses
-from ..params import I_G2, I_P2
+from ..params import I_G2, I_P2, format_with_std
 from .simulation import SimulationResult
 
 __all__ = [
@@ -103,7 +103,9 @@ def _g(x: float | None) -> float | None:
     return None if x is None or not math.isfinite(x) else x
 
 
-def _link_figures(result: SimulationResult, k: int, m_hat: np.ndarray, final: Any) -> dict[str, Any]:
+def _link_figures(
+    result: SimulationResult, k: int, m_hat: np.ndarray, final: Any
+) -> dict[str, Any]:
     """One payload link's figures (masses in kg, errors in g)."""
     t = result.t
     m_true_t = result.masses_true()[:, k]
@@ -186,17 +188,20 @@ class RunSummary:
         h = self.headline
         if h is not None:
             out.update(
-                m_reg_true_kg=h["mass_true_kg"], m_reg_hat_final_kg=h["mass_hat_kg"],
-                m_reg_std_kg=h["mass_std_kg"], default_estimator=h["estimator"],
-                mass_rms_after_7s_g=h["rms_after_7s_g"], mass_abs_error_final_g=h["error_final_g"],
-                time_to_1pct_s=h["time_to_1pct_s"], time_to_0p1pct_s=h["time_to_0p1pct_s"],
-            )  # fmt: skip
+                m_reg_true_kg=h["mass_true_kg"],
+                m_reg_hat_final_kg=h["mass_hat_kg"],
+                m_reg_std_kg=h["mass_std_kg"],
+                default_estimator=h["estimator"],
+                mass_rms_after_7s_g=h["rms_after_7s_g"],
+                mass_abs_error_final_g=h["error_final_g"],
+                time_to_1pct_s=h["time_to_1pct_s"],
+                time_to_0p1pct_s=h["time_to_0p1pct_s"],
+            )
         return out
 
     def text(self) -> str:
-        """A human summary (see :mod:`rassor_pin.sim.summary_text`)."""
-        from .summary_text import summary_text
-
+        """A human summary: one headline per payload link, the trips, then the details (the
+        headline's mass is the default estimator's)."""
         return summary_text(self)
 
 
@@ -207,35 +212,50 @@ def summarize(result: SimulationResult) -> RunSummary:
     stack = final_stack(result)
     m_hat = mass_history(result, model)
     finals, online, trips = _finals(result, model, stack)
-    first = estimate_all(result.theta_hat[-1], model, stack=stack) if model.links else {}
-    if _changed(result):
-        first = {n: {"name": n, "identifiable": False, "reason": CHANGED} for n in first}
-    else:
-        first = {n: e.to_dict() for n, e in first.items()}
+    found = estimate_all(result.theta_hat[-1], model, stack=stack) if model.links else {}
+    first: dict[str, dict[str, Any]] = (
+        {n: {"name": n, "identifiable": False, "reason": CHANGED} for n in found}
+        if _changed(result)
+        else {n: e.to_dict() for n, e in found.items()}
+    )
     e_norm = np.linalg.norm(result.e, axis=1)
     after = result.t >= RMS_FROM_S
     names = result.param.names
     return RunSummary(
-        payloads={link: _link_figures(result, k, m_hat, finals[link]) for k, link in enumerate(model.links)},
-        estimators=first, eq17_rms_after_7s_g=eq17_rms_after(result),
+        payloads={
+            link: _link_figures(result, k, m_hat, finals[link])
+            for k, link in enumerate(model.links)
+        },
+        estimators=first,
+        eq17_rms_after_7s_g=eq17_rms_after(result),
         lambda_min_final=float(result.lambda_min[-1]) if result.lambda_min.size else 0.0,
-        excitation_time_s=result.excitation_time, tracking_error_final=float(e_norm[-1]),
+        excitation_time_s=result.excitation_time,
+        tracking_error_final=float(e_norm[-1]),
         tracking_error_max_after_7s=float(e_norm[after].max()) if after.any() else None,
         tau_max=[float(x) for x in np.abs(result.tau).max(axis=0)],
         theta_true=dict(zip(names, map(float, result.theta_true[-1]), strict=True)),
         theta_hat_final=dict(zip(names, map(float, result.theta_hat[-1]), strict=True)),
-        parameterization=result.param.kind, duration_s=result.duration, rate_Hz=result.rate,
-        policy=result.gains.policy.name, stack_points=result.stack_points, wall_s=result.wall_s,
+        parameterization=result.param.kind,
+        duration_s=result.duration,
+        rate_Hz=result.rate,
+        policy=result.gains.policy.name,
+        stack_points=result.stack_points,
+        wall_s=result.wall_s,
         compile_s=result.compile_s,
         real_time_factor=result.duration / result.wall_s if result.wall_s > 0 else math.inf,
-        urdf=str(robot.urdf_path) if robot.urdf_path else None, joints=list(robot.joint_names),
+        urdf=str(robot.urdf_path) if robot.urdf_path else None,
+        joints=list(robot.joint_names),
         payload_links=list(robot.payload_links),
-        gravity_m_s2=robot.gravity, q_offset=[float(x) for x in robot.q_offset],
-        online=online, trips=trips,
-    )  # fmt: skip
+        gravity_m_s2=robot.gravity,
+        q_offset=[float(x) for x in robot.q_offset],
+        online=online,
+        trips=trips,
+    )
 
 
-def _finals(result: SimulationResult, model: PayloadModel, stack: StackData) -> tuple[dict[str, Any], Any, Any]:
+def _finals(
+    result: SimulationResult, model: PayloadModel, stack: StackData
+) -> tuple[dict[str, Any], Any, Any]:
     """Each link's final estimate (the tracker's when the run has one, else ``physical`` on
     the rebuilt stack), the tracker's readings and its trips."""
     if result.tracker is None:
@@ -243,8 +263,95 @@ def _finals(result: SimulationResult, model: PayloadModel, stack: StackData) -> 
     tr = result.tracker
     readings = {link: tr.mass_estimate(link) for link in model.links}
     online = {
-        link: {"kg": r.kg, "std_kg": r.std_kg, "identifiable": r.identifiable,
-               "since_change_s": r.since_change_s, "changes_s": list(tr.changes[k])}  # fmt: skip
+        link: {
+            "kg": r.kg,
+            "std_kg": r.std_kg,
+            "identifiable": r.identifiable,
+            "since_change_s": r.since_change_s,
+            "changes_s": list(tr.changes[k]),
+        }
         for k, (link, r) in enumerate(readings.items())
     }
     return readings, online, [trip.to_dict() for trip in tr.trips()]
+
+
+# --- the text -----------------------------------------------------------------------------
+
+
+def _fmt(x: float | None, unit: str = "", fmt: str = ".4g") -> str:
+    return "n/a" if x is None else f"{x:{fmt}}{unit}"
+
+
+def _link_line(link: str, f: dict[str, Any]) -> list[str]:
+    kg, std = f["mass_hat_kg"], f["mass_std_kg"]
+    est = (
+        format_with_std(kg, std if std is not None else float("nan"), "kg")
+        if kg is not None
+        else f"not identifiable ({f['reason']})"
+    )
+    return [
+        f"payload {link!r}: true {f['mass_true_kg']:.4g} kg, estimated {est} ({f['estimator']})",
+        f"  RMS error after 7 s: {_fmt(f['rms_after_7s_g'], ' g')}; final error "
+        f"{_fmt(f['error_final_g'], ' g')}; "
+        f"error below 1 % from {_fmt(f['time_to_1pct_s'], ' s')}, "
+        f"below 0.1 % from {_fmt(f['time_to_0p1pct_s'], ' s')}",
+    ]
+
+
+def _trip_lines(trips: list[dict[str, Any]] | None) -> list[str]:
+    if trips is None:
+        return []
+    if not trips:
+        return ["trips: none"]
+    out = ["trips (dumped mass):"]
+    for tr in trips:
+        status = (
+            f"  [{tr['status']}: {tr.get('reason', '')}]" if tr.get("status", "ok") != "ok" else ""
+        )
+        out.append(
+            f"  {tr['trip']:3d}  {tr['link']:>16s}  at {tr['t_dump_s']:8.2f} s  "
+            f"{format_with_std(tr['dumped_kg'], tr['std_kg'], 'kg')}{status}"
+        )
+    return out
+
+
+def summary_text(s: RunSummary) -> str:
+    """A human summary of a run."""
+    rt = f"real-time factor {s.real_time_factor:.1f}×"
+    if s.compile_s > 0.05:
+        rt += f"; compiling kernels took {s.compile_s:.1f} s more, once"
+    lines = [
+        f"simulated {s.duration_s:g} s at {s.rate_Hz:g} Hz in {s.wall_s:.2f} s wall ({rt}), "
+        f"policy {s.policy!r}, parameters {s.parameterization!r}",
+    ]
+    for link, f in s.payloads.items():
+        lines += _link_line(link, f)
+    if s.eq17_rms_after_7s_g is not None or "eq17" in s.estimators:
+        lines.append(
+            f"  eq. (17), the paper's estimate: RMS after 7 s {_fmt(s.eq17_rms_after_7s_g, ' g')}"
+        )
+    lines += _trip_lines(s.trips)
+    lines += [
+        f"excitation: λ_min = {s.lambda_min_final:.4g}, threshold reached at "
+        f"{_fmt(s.excitation_time_s, ' s')}; {s.stack_points} stack points",
+        f"tracking error at the end: {s.tracking_error_final:.3g}; peak |τ| = "
+        + ", ".join(f"{x:.3g}" for x in s.tau_max),
+    ]
+    if s.estimators:
+        first = next(iter(s.payloads), "")
+        lines.append(f"estimators on the whole run, payload {first!r} (final):")
+        for name, est in s.estimators.items():
+            kg, std = est.get("mass_kg"), est.get("std_kg")
+            val = (
+                format_with_std(kg, std if std is not None else float("nan"), "kg")
+                if kg is not None
+                else "n/a"
+            )
+            note = (
+                "" if est.get("identifiable") else f"  (not identifiable: {est.get('reason', '')})"
+            )
+            lines.append(f"  {name:18s} {val:>24s}{note}")
+    lines.append("θ̂ vs θ:")
+    for name, hat in s.theta_hat_final.items():
+        lines.append(f"  {name:18s} {hat:+.8g}  (true {s.theta_true[name]:+.8g})")
+    return "\n".join(lines)

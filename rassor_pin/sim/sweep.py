@@ -4,20 +4,21 @@ One run is a pure function of (scenario, seed) → one row (:func:`run_one`), pi
 sweep runs the same on the machine's cores (:class:`concurrent.futures.ProcessPoolExecutor`)
 or on a Dask cluster (optional extra ``dask``: ``pip install 'rassor-pin[dask]'``).
 
-A row holds the swept fields (units in the column names), the seed, the true regolith mass
-and, for every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` and every baseline,
-``<name>_kg``, ``<name>_std_kg``, ``<name>_identifiable`` and ``<name>_error_g``. The
+A row holds the swept fields (units in the column names), the seed, the true mass of the first
+payload link (``m_reg_true_kg``) and, for every estimator that applies to it
+(:func:`rassor_pin.estimation.estimators.estimate_all`) and every baseline, ``<name>_kg``,
+``<name>_std_kg``, ``<name>_identifiable`` and ``<name>_error_g``; a robot with more payload
+links has ``physical`` also per link (``physical@<link>_kg``, …, ``m_<link>_true_kg``). The
 estimators see the run's history stack rebuilt with torque-offset and drift columns
-(:func:`rassor_pin.estimation.restack.rebuild_stack`); ``physical_nooffset`` is the constrained
-least squares on the controller's own stack. Baselines: ``static`` (torque weighing at rest,
-:func:`rassor_pin.sim.baselines.static_weighing`) always, ``gradient`` (no ICL term, the default
-estimator on its θ̂) with ``gradient=True`` (a second simulation per run).
+(:func:`rassor_pin.estimation.windows.rebuild_stack`). Baselines: ``static`` (torque weighing at
+rest, :func:`rassor_pin.sim.baselines.static_weighing`, the paper's structure) always,
+``gradient`` (no ICL term, the default estimator on its θ̂) with ``gradient=True`` (a second
+simulation per run).
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import itertools
 import json
 import math
@@ -32,18 +33,20 @@ from typing import Any
 
 import numpy as np
 
-from ..estimation import payload
-from ..estimation.restack import rebuild_stack
+from ..dynamics.regressor import Regressor
+from ..estimation.estimators import DEFAULT_ESTIMATOR, estimate_all
+from ..estimation.payload_model import PayloadModel
+from ..estimation.physical import MassEstimate, physical_masses
+from ..estimation.windows import rebuild_stack
 from ..exceptions import RassorError, ScenarioError
-from ..model.loading import urdf_path
 from .baselines import gradient_only, static_weighing
-from .scenario import Scenario, default_scenario, parse_scenario, run_scenario
+from .scenario import Scenario, apply_overrides, default_scenario, run_scenario
+from .scenario_parse import parse_scenario
 
 __all__ = [
     "BASELINES",
     "FIELD_UNITS",
     "SweepTask",
-    "apply_overrides",
     "column_name",
     "columns",
     "error_names",
@@ -82,15 +85,9 @@ FIELD_UNITS: dict[str, str] = {
 BASELINES = ("static", "gradient")
 """Names of the baseline columns."""
 
-_PAIRS = {
-    "robot.q_offset",
-    "initial.q",
-    "initial.dq",
-    "sensors.tau_bias",
-    "sensors.tau_drift",
-    "actuators.tau_limit",
-}
-"""Fields that hold one number per joint: a single value is given to both joints."""
+_PAIRS = {"robot.q_offset", "initial.q", "initial.dq"}
+"""Fields that hold one number per joint: a single value is given to every joint (the sensor
+and actuator lists take one number for all themselves)."""
 
 
 def column_name(key: str) -> str:
@@ -162,38 +159,17 @@ def expand_grid(sets: Sequence[tuple[str, Sequence[Any]]]) -> list[dict[str, Any
     ]
 
 
-def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
-    """The scenario with dotted-key overrides, validated like a scenario file.
-
-    A single number for a per-joint field (``sensors.tau_bias``) goes to both joints; a
-    ``robot.urdf`` that is not a file is looked up among the shipped URDFs
-    (``rassor_drum.urdf``).
-
-    Raises:
-        ScenarioError: unknown key or bad value.
-    """
-    data: dict[str, dict[str, Any]] = {}
-    for key, value in overrides.items():
-        section, _, name = key.partition(".")
-        v = value
-        if key in _PAIRS and isinstance(v, int | float) and not isinstance(v, bool):
-            v = [v, v]
-        if key == "robot.urdf" and isinstance(v, str) and not Path(v).is_file():
-            shipped = urdf_path(v)
-            if shipped.is_file():
-                v = str(shipped)
-        if key == "robot.urdf" and isinstance(v, str):
-            v = str(Path(v).resolve())
-        data.setdefault(section, {})[name] = v
-    if not data:
-        return scenario
-    return parse_scenario(data, None, base=scenario)
+def _per_joint(key: str, value: Any, scenario: Scenario) -> Any:
+    """A single number for a per-joint field goes to every joint."""
+    if key in _PAIRS and isinstance(value, int | float) and not isinstance(value, bool):
+        return [value] * scenario.robot.nv
+    return value
 
 
 # --- one run ---------------------------------------------------------------------------------
 
 
-def _est_columns(row: dict[str, Any], name: str, est: payload.MassEstimate, m_true: float) -> None:
+def _est_columns(row: dict[str, Any], name: str, est: MassEstimate, m_true: float) -> None:
     ok = est.identifiable and math.isfinite(est.kg)
     row[f"{name}_kg"] = est.kg if ok else math.nan
     row[f"{name}_std_kg"] = est.std_kg
@@ -214,9 +190,10 @@ def run_one(
     Args:
         scenario: The base scenario.
         seed: Sensor-noise seed (replaces ``sensors.seed``).
-        overrides: Dotted-key overrides (see :func:`apply_overrides`), recorded in the row.
+        overrides: Dotted-key overrides (see :func:`rassor_pin.sim.scenario.apply_overrides`),
+            recorded in the row.
         gradient: Also run the gradient-only baseline (a second simulation).
-        static: Also compute the static-weighing baseline (cheap).
+        static: Also compute the static-weighing baseline (cheap; the paper's structure).
 
     A run that fails (diverges, bad value) gives a row with ``status`` = the error message
     and NaN estimates instead of raising, so one bad grid point does not stop a sweep.
@@ -226,28 +203,9 @@ def run_one(
     row["seed"] = int(seed)
     start = time.perf_counter()
     try:
-        sc = apply_overrides(scenario, overrides)
-        sc = dataclasses.replace(sc, sensors=dataclasses.replace(sc.sensors, seed=int(seed)))
-        robot = sc.load_robot()
-        m_true = float(robot.m_reg)
-        row["m_reg_true_kg"] = m_true
-        res = run_scenario(sc, robot=robot)
-        stack = rebuild_stack(res, offsets=True, drift=True)
-        theta_hat = res.theta_hat[-1]
-        for name, est in payload.estimate_all(theta_hat, robot.constants, stack=stack).items():
-            _est_columns(row, name, est, m_true)
-            if name == payload.DEFAULT_ESTIMATOR:
-                for k in ("tau_offset1_Nm", "tau_offset2_Nm"):
-                    if k in est.details:
-                        row[f"{name}_{k}"] = float(est.details[k])
-        if static:
-            w = static_weighing(robot, sc.sensors, gap_s=sc.run.duration)
-            _est_columns(row, "static", w.estimate, m_true)
-        if gradient:
-            _gradient_columns(row, sc, robot, m_true)
-        row["stack_points"] = int(res.stack_points)
-        peak = np.abs(res.tau_cmd).max(axis=0)
-        row["tau_peak1_Nm"], row["tau_peak2_Nm"] = float(peak[0]), float(peak[1])
+        fixed = {k: _per_joint(k, v, scenario) for k, v in overrides.items()}
+        sc = apply_overrides(scenario, {**fixed, "sensors.seed": int(seed)})
+        _run_columns(row, sc, gradient, static)
         row["status"] = "ok"
     except (RassorError, ValueError, np.linalg.LinAlgError) as exc:
         row["status"] = f"{type(exc).__name__}: {exc}".replace("\n", " ")
@@ -255,17 +213,44 @@ def run_one(
     return row
 
 
-def _gradient_columns(row: dict[str, Any], sc: Scenario, robot: Any, m_true: float) -> None:
+def _run_columns(row: dict[str, Any], sc: Scenario, gradient: bool, static: bool) -> None:
+    """The run's estimates into the row."""
+    truth = sc.masses_true_final()
+    links = list(truth)
+    m_true = truth[links[0]] if links else math.nan
+    row["m_reg_true_kg"] = m_true
+    res = run_scenario(sc)
+    stack = rebuild_stack(res, offsets=True, drift=True)
+    model = PayloadModel(Regressor(res.robot, res.param))
+    for name, est in estimate_all(res.theta_hat[-1], model, stack=stack).items():
+        _est_columns(row, name, est, m_true)
+        if name == DEFAULT_ESTIMATOR:
+            for k, v in est.details.items():
+                if k.startswith("tau_offset"):
+                    row[f"{name}_{k}"] = float(v)
+    if len(links) > 1:
+        for link, est in physical_masses(model, stack).items():
+            row[f"m_{link}_true_kg"] = truth[link]
+            _est_columns(row, f"{DEFAULT_ESTIMATOR}@{link}", est, truth[link])
+    if static and sc.robot.paper is not None:
+        w = static_weighing(sc.robot, sc.sensors, gap_s=sc.run.duration)
+        _est_columns(row, "static", w.estimate, m_true)
+    if gradient:
+        _gradient_columns(row, sc, m_true)
+    row["stack_points"] = int(res.stack_points)
+    for j, peak in enumerate(np.abs(res.tau_cmd).max(axis=0)):
+        row[f"tau_peak{j + 1}_Nm"] = float(peak)
+
+
+def _gradient_columns(row: dict[str, Any], sc: Scenario, m_true: float) -> None:
     """The gradient-only baseline's columns; its own failure (it may diverge where the ICL
     loop does not) goes to ``gradient_status`` and leaves the run's ``status`` alone."""
     try:
-        gr = gradient_only(robot, sc.trajectory, sc.gains, **sc.simulate_kwargs())
+        gr = gradient_only(sc.robot, sc.trajectory, sc.gains, **sc.simulate_kwargs())
         _est_columns(row, "gradient", gr.estimate, m_true)
         row["gradient_status"] = "ok"
     except (RassorError, ValueError, np.linalg.LinAlgError) as exc:
-        _est_columns(
-            row, "gradient", payload.MassEstimate("gradient", math.nan, math.nan, False), m_true
-        )
+        _est_columns(row, "gradient", MassEstimate("gradient", math.nan, math.nan, False), m_true)
         row["gradient_status"] = f"{type(exc).__name__}: {exc}".replace("\n", " ")
 
 
@@ -277,9 +262,11 @@ def _cell(v: Any) -> Any:
 
 @dataclass(frozen=True)
 class SweepTask:
-    """One grid point × seed, picklable (for process pools and Dask)."""
+    """One grid point × seed, picklable (for process pools and Dask): the base scenario as its
+    TOML mapping and file, parsed again in the worker."""
 
-    scenario: Scenario
+    data: dict[str, Any]
+    source: Path | None
     seed: int
     overrides: dict[str, Any] = field(default_factory=dict)
     gradient: bool = False
@@ -288,7 +275,8 @@ class SweepTask:
 def run_task(task: SweepTask) -> dict[str, Any]:
     """:func:`run_one` on a :class:`SweepTask` (the function the workers call)."""
     try:
-        return run_one(task.scenario, task.seed, task.overrides, gradient=task.gradient)
+        scenario = parse_scenario(task.data, task.source)
+        return run_one(scenario, task.seed, task.overrides, gradient=task.gradient)
     except Exception as exc:  # a worker must always hand back a row
         row = {column_name(k): _cell(v) for k, v in task.overrides.items()}
         row["seed"] = task.seed
@@ -306,9 +294,10 @@ def make_tasks(
     """Every (grid point, seed) of a sweep, the grid checked up front."""
     base = scenario or default_scenario()
     grid = expand_grid(sets)
-    for point in grid:
-        apply_overrides(base, point)  # raises ScenarioError now rather than in a worker
-    return [SweepTask(base, int(s), dict(p), gradient) for p in grid for s in seeds]
+    for point in grid:  # raises ScenarioError now rather than in a worker
+        apply_overrides(base, {k: _per_joint(k, v, base) for k, v in point.items()})
+    data = base.to_dict()
+    return [SweepTask(data, base.source, int(s), dict(p), gradient) for p in grid for s in seeds]
 
 
 def run_sweep(

@@ -1,5 +1,6 @@
-// The overlay of an exported run (rassor_pin.viz.html): t, m_reg^ and a2^ of the frame shown,
-// and #t=SECONDS seeking. __DATA__ is replaced by the run's JSON (fps, speed, t, m, a2, ...).
+// The overlay of an exported run (rassor_pin.viz.html): t, each payload link's m^ and true
+// mass, the paper's a2^ of the frame shown, and #t=SECONDS seeking. __DATA__ is replaced by
+// the run's JSON (fps, speed, t, links [{name, m, m_true}], a2, estimator, commands, ...).
 (function () {
   var D = __DATA__;
   var box = document.getElementById("rassor-overlay");
@@ -8,18 +9,25 @@
     var a = viewer.animator;
     return a ? a.time * D.speed : 0;
   }
+  var width = 0;
+  D.links.forEach(function (l) { width = Math.max(width, l.name.length); });
+  function pad(s) { while (s.length < width) { s += " "; } return s; }
   function draw() {
     var t = simTime();
     var k = Math.max(0, Math.min(D.t.length - 1, Math.round((t - D.t[0]) * D.fps)));
-    box.textContent =
-      "RASSOR ICL run  (" + D.speed + "x real time)\n" +
-      "t        = " + fmt(D.t[k], 2) + " s\n" +
-      "m_reg^   = " + fmt(D.m[k], 3) + " kg   (" + D.estimator + "; true " +
-        fmt(D.m_true, 3) + " kg)\n" +
-      "a2^      = " + fmt(D.a2[k], 4) + " m    (true " + fmt(D.a2_true, 4) + " m)\n" +
-      "\u25cf yellow: true CoM, ring: true m_reg\n" +
-      "\u25cf magenta: estimated CoM, sphere: m_reg^\n" +
-      "\u25a0 green ghost: desired pose q_d";
+    var lines = [D.robot + "  (" + D.speed + "x real time)", "t = " + fmt(D.t[k], 2) + " s"];
+    D.links.forEach(function (l) {
+      lines.push("m^ " + pad(l.name) + " = " + fmt(l.m[k], 3) + " kg  (true " +
+        fmt(l.m_true[k], 3) + " kg)");
+    });
+    if (D.a2 !== null) { lines.push("a2^ = " + fmt(D.a2[k], 4) + " m"); }
+    lines.push("estimate: " + D.estimator);
+    if (D.links.length > 0) {
+      lines.push("\u25cf magenta sphere: m^ (volume), yellow ring: true mass");
+    }
+    if (D.paper) { lines.push("\u25cf yellow / magenta dot: true / estimated CoM"); }
+    lines.push("\u25a0 green ghost: desired pose q_d");
+    box.textContent = lines.join("\n");
     requestAnimationFrame(draw);
   }
   function requested() {

@@ -18,11 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from ..model.loading import RobotModel
-from .html import inject_overlay
-from .replay import Playable, mass_series, run_mass
-from .scene import DEFAULT_FPS, Scene, check_speed, frame_indices
+from ..model.robot import RobotModel
+from .playback import Playback, frame_indices, playback_of
+from .scene import Scene
 from .server import MeshcatServer
+from .timing import DEFAULT_FPS, check_speed
 
 with warnings.catch_warnings():
     # meshcat 0.3.2 imports zmq.eventloop.ioloop, which pyzmq deprecates.
@@ -38,7 +38,7 @@ REPLY_TIMEOUT_MS = 60_000
 
 
 class Viewer:
-    """A live meshcat viewer of the robot (headless: it opens no browser itself).
+    """A live meshcat viewer of a robot (headless: it opens no browser itself).
 
     Use it as a context manager, or call :meth:`close`::
 
@@ -47,12 +47,12 @@ class Viewer:
             viewer.play(result, speed=2.0)
 
     Args:
-        robot: The robot, loaded with visual geometry (``load_model(with_geometry=True)``).
+        robot: The robot (its URDF's visual geometry, or a stick model when it has none).
         server: A running :class:`MeshcatServer` to use (it is not stopped by :meth:`close`);
             by default the viewer starts its own and stops it in :meth:`close`.
         zmq_url: Or the zmq URL of a server started elsewhere (``meshcat-server``).
         ghost: Show the desired pose q_d as a translucent ghost.
-        markers: Show the true and estimated centres of mass and the mass spheres.
+        markers: Show the payload markers (mass spheres, true-mass rings, centres of mass).
 
     Attributes:
         vis: The ``meshcat.Visualizer``; ``vis.window.server_proc`` is the server process
@@ -82,7 +82,7 @@ class Viewer:
             window.server_proc = self._own_server.process if self._own_server else None
             self.vis = meshcat.Visualizer(window=window)
             self._scene = Scene(self.vis, robot, ghost=ghost, markers=markers)
-            self.show(np.zeros(2))
+            self.show(robot.neutral())
         except BaseException:
             self.close()
             raise
@@ -100,53 +100,59 @@ class Viewer:
         """The meshcat server process this viewer owns, or ``None``."""
         return self._own_server.process if self._own_server is not None else None
 
+    @property
+    def scene(self) -> Scene:
+        """The scene (its frames and layout)."""
+        return self._scene
+
     # -- showing
 
     def show(
         self,
         q: Sequence[float] | np.ndarray,
         qd: Sequence[float] | np.ndarray | None = None,
+        m_hat: Sequence[float] | None = None,
+        m_true: Sequence[float] | None = None,
         theta_hat: Sequence[float] | np.ndarray | None = None,
-        m_reg_hat: float | None = None,
     ) -> None:
         """Show one instant.
 
         Args:
-            q: Joint angles (paper convention) [rad].
-            qd: Desired joint angles [rad] (the ghost; hidden behind the robot if ``None``).
-            theta_hat: θ̂, shape (9,), for the estimated centre of mass; ``None`` hides it.
-            m_reg_hat: m̂_reg [kg]; by default the default estimator on ``theta_hat``.
+            q: Joint coordinates [rad or m], one per joint.
+            qd: Desired coordinates (the ghost; hidden inside the robot if ``None``).
+            m_hat: Each payload link's estimated mass [kg] (``None``: spheres hidden).
+            m_true: Each payload link's true mass [kg] (``None``: the URDF's).
+            theta_hat: The paper's θ̂ (9,) for the estimated centre of mass (its arm only).
         """
         q = np.asarray(q, dtype=float)
         qd_arr = q if qd is None else np.asarray(qd, dtype=float)
         th = None if theta_hat is None else np.asarray(theta_hat, dtype=float)
-        if m_reg_hat is None:
-            m = (
-                math.nan
-                if th is None
-                else float(mass_series(th[None, :], self.robot.constants)[0][0])
-            )
-        else:
-            m = float(m_reg_hat)
-        frame = self._scene.frame(q, qd_arr, th, m)
-        self._scene.send(frame)
+        self._scene.send(self._scene.frame(q, qd_arr, m_hat, m_true, th))
+        self._shown: tuple[np.ndarray, np.ndarray | None, np.ndarray | None] = (
+            q,
+            qd_arr,
+            None if m_hat is None else np.asarray(m_hat, dtype=float),
+        )
 
-    def show_at(self, run: Playable, t: float) -> None:
-        """Show a run at time t [s] (the last sample at or before t)."""
-        ts = np.asarray(run.t, dtype=float)
-        i = int(np.clip(np.searchsorted(ts, t + 1e-12, side="right") - 1, 0, ts.size - 1))
-        m, _ = run_mass(run)
-        self.show(run.q[i], run.qd[i], run.theta_hat[i], float(m[i]))
+    def show_at(self, run: Any, t: float) -> None:
+        """Show a run (result, replay or playback) at time t [s] (the last sample at or
+        before t)."""
+        play = playback_of(run)
+        self._scene.use_run(play)
+        i = play.index_at(t)
+        th = None if play.theta_hat is None else play.theta_hat[i]
+        qd = None if play.qd is None else play.qd[i]
+        self.show(play.q[i], qd, play.m_hat[i], play.m_true[i], th)
 
     def play(
         self,
-        run: Playable,
+        run: Any,
         speed: float = 1.0,
         *,
         fps: float = DEFAULT_FPS,
         t_start: float | None = None,
         t_end: float | None = None,
-        progress: Callable[[float, float], None] | None = None,
+        progress: Callable[[float, np.ndarray], None] | None = None,
         clock: Callable[[], float] = time.perf_counter,
         sleep: Callable[[float], None] = time.sleep,
     ) -> int:
@@ -155,12 +161,12 @@ class Viewer:
         Frames that would be late are skipped, so the playback keeps to the clock.
 
         Args:
-            run: A simulation result or replay.
+            run: A simulation result, replay or playback.
             speed: Playback speed: 1 = real time, 2 = twice as fast, 0.5 = half speed.
             fps: Frames per second of simulated time [1/s].
             t_start: First instant [s] (default: the run's start).
             t_end: Last instant [s] (default: the run's end).
-            progress: Called with (t [s], m̂_reg [kg]) after each frame sent.
+            progress: Called with (t [s], m̂ per payload link [kg]) after each frame sent.
             clock: Wall-clock time [s] (monotonic).
             sleep: Waits this many seconds of ``clock``.
 
@@ -168,18 +174,16 @@ class Viewer:
             The number of frames sent.
         """
         speed = check_speed(speed)
-        idx, times = frame_indices(run.t, fps)
+        play = playback_of(run)
+        idx, times = frame_indices(play.t, fps)
         lo = -math.inf if t_start is None else t_start
         hi = math.inf if t_end is None else t_end
         keep = (times >= lo - 1e-12) & (times <= hi + 1e-12)
         idx, times = idx[keep], times[keep]
         if idx.size == 0:
             return 0
-        m, _ = run_mass(run)
-        q, qd, th = (np.asarray(a, dtype=float) for a in (run.q, run.qd, run.theta_hat))
-        start = clock()
-        t0 = float(times[0])
-        sent = 0
+        self._scene.use_run(play)
+        start, t0, sent = clock(), float(times[0]), 0
         for k, (i, ti) in enumerate(zip(idx, times, strict=True)):
             due = start + (ti - t0) / speed
             now = clock()
@@ -187,15 +191,29 @@ class Viewer:
                 continue  # late: skip to keep real time
             if due > now:
                 sleep(due - now)
-            frame = self._scene.frame(q[i], qd[i], th[i], float(m[i]), float(ti))
-            self._scene.send(frame)
+            self._send_sample(play, int(i), float(ti))
             sent += 1
             if progress is not None:
-                progress(float(ti), float(m[i]))
+                progress(float(ti), play.m_hat[i])
         return sent
 
+    def _send_sample(self, play: Playback, i: int, t: float) -> None:
+        th = None if play.theta_hat is None else play.theta_hat[i]
+        qd = None if play.qd is None else play.qd[i]
+        self._scene.send(self._scene.frame(play.q[i], qd, play.m_hat[i], play.m_true[i], th, t))
+        self._shown = (play.q[i], qd, play.m_hat[i])
+
+    def snapshot(self, *, title: str = "", size: float = 5.0) -> Any:
+        """A still picture (matplotlib figure) of what the viewer last showed with
+        :meth:`show`, :meth:`show_at` or :meth:`play`: a picture that a notebook keeps where
+        the live viewer is blank without its server."""
+        from .snapshot import snapshot_pose
+
+        q, qd, m_hat = self._shown
+        return snapshot_pose(self.robot, q, qd, m_hat, self._scene.m_ref, title=title, size=size)
+
     def load_animation(
-        self, run: Playable, speed: float = 1.0, *, fps: float = DEFAULT_FPS, play: bool = True
+        self, run: Any, speed: float = 1.0, *, fps: float = DEFAULT_FPS, play: bool = True
     ) -> None:
         """Hand the whole run to the browser as a meshcat animation.
 
@@ -203,45 +221,31 @@ class Viewer:
         scrubber, time scale); a browser that connects later gets it too.
 
         Args:
-            run: A simulation result or replay.
+            run: A simulation result, replay or playback.
             speed: Playback speed (1 = real time).
             fps: Frames per second of simulated time [1/s].
             play: Start playing at once.
         """
         speed = check_speed(speed)
-        frames, _ = self._scene.run_frames(run, fps)
+        frames = self._scene.run_frames(playback_of(run), fps)
         self._scene.send(frames[0])
         self.vis.set_animation(self._scene.animation(frames, fps, speed), play=play)
 
     def set_camera(
         self, direction: Sequence[float] | None = None, distance: float | None = None
     ) -> None:
-        """Place the camera looking at the arm's pivot.
+        """Place the camera looking at the robot's centre.
 
         Args:
-            direction: From the pivot towards the camera, world frame (z up).
-            distance: From the pivot [m] (default 2.2 × the robot's reach).
+            direction: From the centre towards the camera, world frame (z up).
+            distance: From the centre [m] (default 2.2 × the robot's reach).
         """
         self._scene.set_camera(direction, distance)
 
-    def static_html(self, run: Playable | None = None, speed: float = 1.0,
-                    fps: float = DEFAULT_FPS) -> str:  # fmt: skip
-        """The scene as one self-contained HTML page (with the run's animation, if given).
-
-        Args:
-            run: Also animate this run (see :meth:`load_animation`), with the overlay of
-                t and m̂_reg and ``#t=SECONDS`` seeking.
-            speed: Playback speed (1 = real time).
-            fps: Frames per second of simulated time [1/s].
-        """
-        if run is None:
-            return str(self.vis.static_html())
-        speed = check_speed(speed)
-        frames, estimator = self._scene.run_frames(run, fps)
-        self._scene.send(frames[0])
-        self.vis.set_animation(self._scene.animation(frames, fps, speed), play=True)
-        html = str(self.vis.static_html())
-        return inject_overlay(html, frames, fps, speed, self.robot, estimator)
+    def static_html(self) -> str:
+        """The scene as it is now, as one self-contained HTML page (with the animation last
+        loaded, if any; :func:`rassor_pin.viz.html.export_html` writes a run's page)."""
+        return str(self.vis.static_html())
 
     def jupyter_cell(self, height: int = 400) -> Any:
         """An IPython ``HTML`` object with the live viewer in an iframe (last line of a cell)."""
