@@ -15,7 +15,8 @@ Conditions (the paper's arm and §V trajectory, 3 kg, lunar gravity, 1 kHz, unle
 * general URDF: rassor_full.urdf (two drums, base parameters), noise, an exciting trajectory;
 * tracked haul: noise, 3 kg dug in [3, 5] s (flagged), the online tracker's final reading.
 
-``--baseline`` measures the stacks without their noise data (the σ before the noise model of
+The summary's route is :func:`rassor_pin.estimation.windows.efficient_stack` (offsets and
+drift). ``--baseline`` measures the stacks without their noise data (the σ before the noise model of
 :mod:`rassor_pin.estimation.crb`).
 
 A run is within its σ when |z| < 1 (68 % expected), 2σ when |z| < 2 (95 %). Runs go in
@@ -91,8 +92,9 @@ def _general(overrides: dict[str, Any], duration: float, seed: int) -> Any:
 def run_one(name: str, seed: int) -> tuple[float, float, float]:
     """(m̂ − m, σ, CRB) [kg] of one run of a condition (NaN where there is none)."""
     from rassor_pin.estimation.physical import physical_masses
+    from rassor_pin.estimation.windows import efficient_stack
     from rassor_pin.sim.scenario import apply_overrides, default_scenario, run_scenario
-    from rassor_pin.sim.summary import final_stack, payload_model
+    from rassor_pin.sim.summary import payload_model
 
     overrides, duration, route = CONDITIONS[name]
     ov: dict[str, Any] = {"run.duration": duration, "sensors.seed": seed, **overrides}
@@ -113,7 +115,9 @@ def run_one(name: str, seed: int) -> tuple[float, float, float]:
         est = _log_estimate(res)
     else:
         model = payload_model(res)
-        est = physical_masses(model, final_stack(res))[model.links[0]]
+        velocity = "auto" if res.rate_sensed else "integrated"
+        st = efficient_stack(res, model, velocity, offsets=True, drift=True)
+        est = physical_masses(model, st)[model.links[0]]
     return est.kg - truth, est.std_kg, est.crb_std_kg
 
 

@@ -5,12 +5,13 @@ The default scenario (paper trajectory and gains, 3 kg of regolith, lunar gravit
 (the controller's q̇ is the sensor model's differentiated, filtered angle). For each seed the
 default estimator ``physical`` on:
 
-* **online**: the velocity-free stack of :func:`rassor_pin.estimation.restack.rebuild_stack`
+* **online**: the velocity-free stack of :func:`rassor_pin.estimation.windows.rebuild_stack`
   with ``online=True`` (the windows an online estimator has at t = 30 s with the fixed lag of
   :class:`rassor_pin.estimation.smoothing.FixedLagSmoother`, 0.1 s);
 * **offline log**: the run written as a CSV log without rate columns
-  (:func:`rassor_pin.io.datalog.write_log` with ``velocity=False``), read back and replayed by
-  :func:`rassor_pin.estimation.restack.log_stack`;
+  (:func:`rassor_pin.io.log_writing.write_log` with ``velocity=False``), read back
+  (:func:`rassor_pin.io.log_reading.read_log`) and replayed by
+  :func:`rassor_pin.estimation.windows.log_stack`;
 * **rassor-pin estimate**: the same log through :func:`rassor_pin.estimation.log.estimate_log`
   (what the CLI does: its payload estimators use the velocity-free stack when the log has no
   rate columns; with the plausibility checks).
@@ -33,11 +34,13 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from rassor_pin.estimation.restack import log_stack, rebuild_stack
 
-from rassor_pin.estimation import payload
+from rassor_pin.dynamics.regressor import Regressor
+from rassor_pin.estimation.payload_model import PayloadModel
+from rassor_pin.estimation.physical import MassEstimate, physical_masses
+from rassor_pin.estimation.windows import log_stack, rebuild_stack
 from rassor_pin.sim.scenario import default_scenario, run_scenario
-from rassor_pin.sim.simulation import SensorModel
+from rassor_pin.sim.sensors import SensorModel
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "robustness.md"
@@ -48,33 +51,34 @@ ROUTES = ("online", "offline log", "rassor-pin estimate")
 
 def run_seed(args: tuple[int, int, float]) -> dict[str, tuple[float, float]]:
     """(error [g], σ [g]) of every route for one encoder resolution and seed."""
-    from rassor_pin.io.datalog import read_log, write_log
-
     from rassor_pin.estimation.log import estimate_log
+    from rassor_pin.io.log_reading import read_log
+    from rassor_pin.io.log_writing import write_log
 
     counts, seed, duration = args
     sc = default_scenario()
     sens = SensorModel(tau_noise_std=0.01, encoder_counts_per_rev=counts, seed=seed)
     sc = dataclasses.replace(sc, sensors=sens, run=dataclasses.replace(sc.run, duration=duration))
     res = run_scenario(sc)
-    robot, m_true = res.robot, res.robot.m_reg
+    robot = res.robot
+    link = robot.payload_links[0]
+    m_true = robot.payload_masses()[link]
+    reg = Regressor(robot, res.param)
+    model = PayloadModel(reg)
 
-    def err(e: payload.MassEstimate) -> tuple[float, float]:
+    def err(e: MassEstimate) -> tuple[float, float]:
         return 1e3 * (e.kg - m_true), 1e3 * e.std_kg
 
-    out = {"online": err(payload.physical(None, robot.constants, stack=_online(res)))}
+    online = rebuild_stack(res, offsets=True, drift=True, online=True, regressor=reg)
+    out = {"online": err(physical_masses(model, online)[link])}
     with tempfile.TemporaryDirectory() as d:
         path = write_log(res, Path(d) / "run.csv", velocity=False)
         log = read_log(path)  # default checks: the chatter of τ is not taken for outliers
-    st = log_stack(log, robot, res.gains, offsets=True, drift=True)
-    out["offline log"] = err(payload.physical(None, robot.constants, stack=st))
+    st = log_stack(log, robot, res.gains, offsets=True, drift=True, regressor=reg)
+    out["offline log"] = err(physical_masses(model, st)[link])
     est = estimate_log(log, robot, run_icl=False)
-    out["rassor-pin estimate"] = err(est.masses[payload.DEFAULT_ESTIMATOR])
+    out["rassor-pin estimate"] = err(est.payloads[link])
     return out
-
-
-def _online(res: object) -> object:
-    return rebuild_stack(res, offsets=True, drift=True, online=True)  # type: ignore[arg-type]
 
 
 def summarize(runs: list[dict[str, tuple[float, float]]], route: str) -> str:

@@ -4,10 +4,11 @@ The log is synthesized from a known trajectory through Pinocchio's inverse dynam
 faster than a closed-loop simulation: q, q̇, q̈ of the paper's desired trajectory, and the
 torque of row k the exact average over [t_k, t_k + h) of τ(t) = RNEA(q, q̇, q̈) + F_v q̇ +
 F_s sgn q̇ (Simpson's rule on the smooth part, so the zero-order-hold convention of the log
-holds to O(h⁴)). It is written with :func:`rassor_pin.io.datalog.write_log_arrays`, then read and
-estimated, each phase timed with time.perf_counter. Memory: the peak of Python/numpy
-allocations (tracemalloc, in separate passes: it slows numpy down) of reading and of the batch
-least squares, and the process's peak resident set size (ru_maxrss) at the end. Not a test.
+holds to O(h⁴)). It is written with :func:`rassor_pin.io.log_writing.write_log_arrays`, then
+read (:func:`rassor_pin.io.log_reading.read_log`) and estimated, each phase timed with
+time.perf_counter. Memory: the peak of Python/numpy allocations (tracemalloc, in separate
+passes: it slows numpy down) of reading and of the batch least squares, and the process's peak
+resident set size (ru_maxrss) at the end. Not a test.
 
     python benchmarks/bench_estimate.py [--duration 600] [--rate 1000] [--no-icl] [--json]
     python benchmarks/bench_estimate.py --roundtrip 10    # mass errors of simulated round trips
@@ -28,12 +29,14 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from rassor_pin.io.datalog import read_log, write_log, write_log_arrays
 
 from rassor_pin.control.trajectory import paper_trajectory
 from rassor_pin.estimation.log import estimate_log
+from rassor_pin.io.log_reading import read_log
+from rassor_pin.io.log_writing import write_log, write_log_arrays
 from rassor_pin.model.loading import load_model
-from rassor_pin.sim.simulation import SensorModel, simulate
+from rassor_pin.sim.sensors import SensorModel
+from rassor_pin.sim.simulation import simulate
 
 
 def synthesize(robot, duration: float, rate: float) -> tuple[np.ndarray, ...]:  # type: ignore[no-untyped-def]
@@ -45,11 +48,11 @@ def synthesize(robot, duration: float, rate: float) -> tuple[np.ndarray, ...]:  
     tt = 0.5 * h * np.arange(2 * n + 1)  # the grid and the midpoints
     q, dq, ddq = traj.evaluate(tt)
     model, data = robot.model, robot.model.createData()
-    qu = q - robot.q_offset
+    configs = robot.configs(q)
     tau_rb = np.empty_like(q)
     rnea = pin.rnea
     for i in range(tt.size):
-        tau_rb[i] = rnea(model, data, qu[i], dq[i], ddq[i])
+        tau_rb[i] = rnea(model, data, configs[i], dq[i], ddq[i])
     fv = np.asarray(model.damping, dtype=float)
     fs = np.asarray(model.friction, dtype=float)
     smooth = tau_rb + fv * dq
@@ -78,6 +81,7 @@ def round_trips(duration: float) -> list[dict[str, object]]:
     """simulate (paper trajectory) → write_log (with and without rates) → estimate: the mass
     error [g] and the reported 1σ [g] of the default estimator and of the ICL replay."""
     robot = load_model(with_geometry=False)
+    m_true = robot.payload_masses()[robot.payload_links[0]]
     rows: list[dict[str, object]] = []
     with tempfile.TemporaryDirectory() as d:
         for name, sensors in ROUND_TRIPS.items():
@@ -85,16 +89,16 @@ def round_trips(duration: float) -> list[dict[str, object]]:
             for rates in (True, False):
                 path = write_log(run, Path(d) / "log.csv", velocity=rates)
                 e = estimate_log(read_log(path), robot)
-                icl = e.masses_icl.get(e.default_estimator)
+                icl = next(iter(e.payloads_icl.values()), None)
                 rows.append(
                     {
                         "sensors": name,
                         "q_dot": "logged" if rates else "Savitzky-Golay",
                         "estimator": e.default_estimator,
-                        "error_g": (e.mass.kg - robot.m_reg) * 1e3,
+                        "error_g": (e.mass.kg - m_true) * 1e3,
                         "std_g": e.mass.std_kg * 1e3,
-                        "icl_error_g": None if icl is None else (icl.kg - robot.m_reg) * 1e3,
-                        "eq17_error_g": (e.masses["eq17"].kg - robot.m_reg) * 1e3,
+                        "icl_error_g": None if icl is None else (icl.kg - m_true) * 1e3,
+                        "eq17_error_g": (e.estimators["eq17"].kg - m_true) * 1e3,
                     }
                 )
     return rows
@@ -129,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
         return 0
     robot = load_model(with_geometry=False)
+    m_true = robot.payload_masses()[robot.payload_links[0]]
     figures: dict[str, object] = {
         "rows": int(round(args.duration * args.rate)),
         "duration_s": args.duration,
@@ -174,15 +179,15 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         result = estimate_log(log, robot, run_icl=True)
         figures["estimate_with_icl_s"] = time.perf_counter() - t0
-        icl_mass = result.masses_icl.get(result.default_estimator)
+        icl_mass = next(iter(result.payloads_icl.values()), None)
         figures["m_reg_icl_error_g"] = (
-            (icl_mass.kg - robot.m_reg) * 1e3 if icl_mass is not None else None
+            (icl_mass.kg - m_true) * 1e3 if icl_mass is not None else None
         )
         figures["icl_us_per_sample"] = (
             (figures["estimate_with_icl_s"] - figures["estimate_ls_s"]) / log.n_samples * 1e6  # type: ignore[operator]
         )
     figures["peak_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
-    figures["m_reg_error_g"] = (result.mass.kg - robot.m_reg) * 1e3
+    figures["m_reg_error_g"] = (result.mass.kg - m_true) * 1e3
     figures["m_reg_std_g"] = result.mass.std_kg * 1e3
     figures["estimator"] = result.default_estimator
     figures["windows"] = result.windows_used

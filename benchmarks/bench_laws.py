@@ -14,7 +14,7 @@ Cramér–Rao bound of the data after the dig (noisy run only), eq. (17)'s RMS a
 run) and the median ``ICLController.step`` time [µs] over ``--steps`` steps of one
 controller fed the paper's trajectory (all laws timed interleaved in one process)::
 
-    python benchmarks/bench_laws.py [--steps 5000]
+    python benchmarks/bench_laws.py [--steps 5000] [--quick]
 """
 
 from __future__ import annotations
@@ -106,10 +106,13 @@ def _fmt(x: float | None, f: str = ".3g") -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--quick", action="store_true", help="14 s runs, 1000 timed steps")
     args = ap.parse_args(argv)
-    paper = default_scenario()
-    cycle = apply_overrides(paper, CYCLE)
-    us = step_times(args.steps)
+    end = 14.0 if args.quick else 20.0  # the cycle's RMS from 7 s after the dig: >= 12 s
+    paper = apply_overrides(default_scenario(), {"run.duration": end})
+    schedule = [[0.0, 0.0], [DIG[0], 0.0], [DIG[1], 3.0], [end, 3.0]]
+    cycle = apply_overrides(paper, {**CYCLE, "run.duration": end, "payload.schedule": schedule})
+    us = step_times(1000 if args.quick else args.steps)
     print(f"{'law':7s} {'run':10s} {'t 1% [s]':>8s} {'RMS [g]':>8s} {'final [g]':>9s} "
           f"{'eff':>6s} {'eq17 [g]':>9s} {'step [µs]':>9s}")  # fmt: skip
     for law in LAW_NAMES:

@@ -84,9 +84,9 @@ def read_child(path: str, joints: int, use_tracemalloc: bool) -> None:
         import tracemalloc
 
         tracemalloc.start()
-    start = time.perf_counter()
+    start, cpu0 = time.perf_counter(), time.process_time()
     log = read_log(path, n_joints=joints)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu0
     traced = 0
     if use_tracemalloc:
         import tracemalloc
@@ -100,6 +100,7 @@ def read_child(path: str, joints: int, use_tracemalloc: bool) -> None:
         "segments": len(log.segments),
         "velocity_source": log.velocity_source,
         "wall_s": wall,
+        "cpu_s": cpu,
         "rss_after_imports_mb": base_kb / 1024,
         "peak_rss_mb": peak_kb / 1024,
         "arrays_mb": arrays / 2**20,
@@ -144,7 +145,8 @@ def main() -> int:
     )
     print(
         f"read_log: {f['wall_s']:.1f} s = {f['rows'] / f['wall_s']:,.0f} rows/s = "
-        f"{size / 1e6 / f['wall_s']:.1f} MB/s (q̇ {f['velocity_source']}, "
+        f"{size / 1e6 / f['wall_s']:.1f} MB/s; CPU {f['cpu_s']:.1f} s = "
+        f"{f['rows'] / f['cpu_s']:,.0f} rows/CPU-s (q̇ {f['velocity_source']}, "
         f"{f['segments']} segment(s), {f['samples']} samples)"
     )
     extra = f["peak_rss_mb"] - f["rss_after_imports_mb"]

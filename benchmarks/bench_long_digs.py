@@ -168,7 +168,7 @@ def _closed_loop(th0, per_kg, th_nom, mass, active, mu, sd, desired, q0, gains, 
                  seed, substeps, corr_s, h, Q, DQ, TAU):  # type: ignore[no-untyped-def]  # fmt: skip
     """Every run and arm over every period: PD + feed-forward (θ_nom at q_d) held over the
     period, RK4 substeps under the Gauss–Markov excavation torques (module doc)."""
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 (numba's np.random: the in-kernel RNG, seeded per run)
     n_t, B, A = mass.shape
     a = math.exp(-h / substeps / corr_s)
     x = np.zeros((B, A, 4))
@@ -185,20 +185,20 @@ def _closed_loop(th0, per_kg, th_nom, mass, active, mu, sd, desired, q0, gains, 
                 ff1 = m11 * ddqd[0] + m12 * ddqd[1] + h1 + th_nom[7] * math.tanh(dqd[0] / 1e-3)
                 ff2 = m12 * ddqd[0] + m22 * ddqd[1] + h2 + th_nom[8] * math.tanh(dqd[1] / 1e-3)
                 for i in range(2):
-                    qm = x[b, j, i] + noise[0] * np.random.standard_normal()
-                    dqm = x[b, j, 2 + i] + noise[1] * np.random.standard_normal()
+                    qm = x[b, j, i] + noise[0] * np.random.standard_normal()  # noqa: NPY002
+                    dqm = x[b, j, 2 + i] + noise[1] * np.random.standard_normal()  # noqa: NPY002
                     pd = gains[0, i] * (qd[i] - qm) + gains[1, i] * (dqd[i] - dqm)
                     tau[i] = min(max((ff1 if i == 0 else ff2) + pd, -limit[j, i]), limit[j, i])
                     Q[k, b, 2 * j + i], DQ[k, b, 2 * j + i] = qm, dqm
-                    TAU[k, b, 2 * j + i] = tau[i] + noise[2] * np.random.standard_normal()
+                    TAU[k, b, 2 * j + i] = tau[i] + noise[2] * np.random.standard_normal()  # noqa: NPY002
                 th = th0 + mass[k, b, j] * per_kg
                 on = active[k, b, j]
                 if on and (k == 0 or not active[k - 1, b, j]):
                     for i in range(2):
-                        gm[b, j, i] = mu[b, j, i] + sd[b, j, i] * np.random.standard_normal()
+                        gm[b, j, i] = mu[b, j, i] + sd[b, j, i] * np.random.standard_normal()  # noqa: NPY002
                 for _ in range(substeps):
                     for i in range(2):
-                        w = sd[b, j, i] * math.sqrt(1 - a * a) * np.random.standard_normal()
+                        w = sd[b, j, i] * math.sqrt(1 - a * a) * np.random.standard_normal()  # noqa: NPY002
                         gm[b, j, i] = mu[b, j, i] + a * (gm[b, j, i] - mu[b, j, i]) + w
                     u1 = tau[0] + (gm[b, j, 0] if on else 0.0)
                     u2 = tau[1] + (gm[b, j, 1] if on else 0.0)
@@ -424,46 +424,80 @@ def constant_logs(name: str, seeds: range, kg: float, duration: float) -> list[L
 
 
 def replay(log: Log, robot: RobotModel, flagged: bool, settings: TrackerSettings | None = None):  # type: ignore[no-untyped-def]
-    return track_log(
-        log, robot, excavating=log.excavating if flagged else None, settings=settings
+    return track_log(log, robot, excavating=log.excavating if flagged else None, settings=settings)
+
+
+def _route_line(route: str, rr: list) -> str:  # type: ignore[type-arg]
+    rec = np.concatenate([r[0] for r in rr])
+    false, missed = sum(r[1][0] for r in rr), sum(r[1][1] for r in rr)
+    led = [r[2] for r in rr]
+    z = np.concatenate([x.z for x in led]) if any(x.z for x in led) else np.zeros(0)
+    matched = sum(x.matched for x in led)
+    return (
+        f"{route}: recovery worst {rec.max():.2f} s, median {np.median(rec):.2f} s, "
+        f"> 4 s: {(rec > 4).sum()}/{rec.size}; false changes {false}, missed {missed}; "
+        f"trips {matched}/{sum(x.true_trips for x in led)} matched, "
+        f"{sum(x.spurious for x in led)} spurious, {sum(x.uncertain for x in led)} uncertain, "
+        f"worst {max(x.worst_pct for x in led):.3f} %, within 3σ "
+        f"{sum(x.within_3sigma for x in led)}/{matched} (worst z {z.max() if z.size else 0:.2f}); "
+        f"cold start worst {max(r[3] for r in rr):.2f} s"
     )
+
+
+def prior_effect(name: str, seeds: range) -> str:
+    """The payload's error at the end of the first haul, with and without the URDF prior,
+    on the true URDF and on one with a 10 % heavier arm (the logs are the true robot's)."""
+    logs = make_logs(name, seeds, 1)
+    out = []
+    for scale in (1.0, 1.1):
+        robot = robot_of(name, scale)
+        for prior in (True, False):
+            errs, colds = [], []
+            for log in logs:
+                track = replay(log, robot, True, TrackerSettings(prior=prior))
+                end = min(c.excavation.intervals[0][0] for c in log.cycles)
+                i = np.flatnonzero(track.t < end)[-1]
+                errs.append(1e3 * np.nanmax(np.abs(track.kg[i] - log.m_true[0])))
+                colds.append(cold_start(track, log, STARTS["rest"]))
+            out.append(
+                f"arm x{scale:.1f}, prior {'on ' if prior else 'off'}: first-haul error worst "
+                f"{max(errs):.1f} g, mean {np.mean(errs):.1f} g; cold start worst "
+                f"{max(colds):.2f} s"
+            )
+    return "\n".join(out)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="2 seeds × 2 trips (a few minutes)")
+    ap.add_argument("--quick", action="store_true", help="1 seed: 2 trips, 1 constant run")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--trips", type=int, default=5)
     ap.add_argument("--robot", default="rassor", choices=["rassor", "rassor_full"])
+    ap.add_argument("--no-prior-figure", action="store_true")
     args = ap.parse_args(argv)
-    seeds, trips = (2, 2) if args.quick else (args.seeds, args.trips)
+    seeds, trips = (1, 2) if args.quick else (args.seeds, args.trips)
+    n_const, n_prior = (1, 1) if args.quick else (5, 10)
     robot = robot_of(args.robot)
-    rows: dict[str, list] = {"flags": [], "detect": []}
+    rows: dict[str, list] = {"flags": [], "detect": []}  # type: ignore[type-arg]
     start = time.perf_counter()
-    for seed in range(seeds):
-        log = make_log(args.robot, seed, trips)
+    for seed, log in enumerate(make_logs(args.robot, range(seeds), trips)):
         for route in rows:
             track = replay(log, robot, route == "flags")
             rows[route].append(
                 (recovery_times(track, log), change_counts(track, log), ledger(track, log),
-                 cold_start(track, log))
+                 cold_start(track, log, STARTS["rest"]))
             )  # fmt: skip
         print(f"seed {seed} done ({time.perf_counter() - start:.0f} s)", flush=True)
     for route, rr in rows.items():
-        rec = np.concatenate([r[0] for r in rr])
-        false = sum(r[1][0] for r in rr)
-        missed = sum(r[1][1] for r in rr)
-        led = [r[2] for r in rr]
-        true_trips = sum(x.true_trips for x in led)
-        print(
-            f"{route}: recovery worst {rec.max():.2f} s, median {np.median(rec):.2f} s, "
-            f"> 4 s: {(rec > 4).sum()}/{rec.size}; false changes {false}, missed {missed}; "
-            f"trips {sum(x.matched for x in led)}/{true_trips} matched, "
-            f"{sum(x.spurious for x in led)} spurious, {sum(x.uncertain for x in led)} "
-            f"uncertain, worst {max(x.worst_pct for x in led):.3f} %, within 3σ "
-            f"{sum(x.within_3sigma for x in led)}/{sum(x.matched for x in led)}; cold start "
-            f"worst {max(r[3] for r in rr):.2f} s"
-        )
+        print(_route_line(route, rr))
+    for kg in (0.0, 2.5)[-n_const:]:
+        false = 0
+        for log in constant_logs(args.robot, range(n_const), kg, 120.0):
+            false += sum(map(len, replay(log, robot, False).changes_s))
+        print(f"constant {kg} kg, 120 s x {n_const}: {false} false changes", flush=True)
+    if not args.no_prior_figure:
+        print(prior_effect(args.robot, range(n_prior)))
+    print(f"total {time.perf_counter() - start:.0f} s")
     return 0
 
 

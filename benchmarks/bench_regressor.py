@@ -1,8 +1,9 @@
 """Microseconds per call of the paper's regressors: Pinocchio-derived vs hand-written.
 
-Times rassor_pin.dynamics.regressor.Regressor.{Y1, Y2, Y3, Y4, basis} (six Pinocchio
-joint-torque regressor calls per basis) and rassor_pin.dynamics.paper.{Y1, Y2, Y3, Y4} (closed
-forms), for the shipped RASSOR URDF. Each entry is the median over ``--repeats`` repeats of
+Times rassor_pin.dynamics.regressor.Regressor.{Y1, Y2, Y3, Y4, polar} (the polar plan: six
+Pinocchio joint-torque regressor calls for the two-joint arm), the hand-written closed forms
+rassor_pin.dynamics.paper.{Y1, Y2, Y3, Y4} and their vectorized batch_Y1 on 1000 samples (per
+sample), for the shipped RASSOR URDF. Each entry is the median over ``--repeats`` repeats of
 ``--calls`` calls, timed with time.perf_counter. Not a test.
 
     python benchmarks/bench_regressor.py [--repeats 20] [--calls 2000] [--json]
@@ -48,17 +49,19 @@ def cases(robot) -> dict[str, Callable[[], object]]:
     qd, dqd, ddqd = rng.uniform(-np.pi, np.pi, 2), rng.uniform(-3, 3, 2), rng.uniform(-5, 5, 2)
     q_prev, dq_prev = rng.uniform(-np.pi, np.pi, 2), rng.uniform(-3, 3, 2)
     alpha = 2.0
+    Q, DQ, DDQ = (rng.uniform(-3, 3, (1000, 2)) for _ in range(3))
     reg = Regressor(robot)
     return {
         "Regressor.Y1": lambda: reg.Y1(q, dq, ddq),
         "Regressor.Y2": lambda: reg.Y2(q, dq, qd, dqd, ddqd, alpha),
         "Regressor.Y3": lambda: reg.Y3(q, dq, q_prev, dq_prev),
         "Regressor.Y4": lambda: reg.Y4(q, dq),
-        "Regressor.basis": lambda: reg.basis(q),
+        "Regressor.polar": lambda: reg.polar(q),
         "paper.Y1": lambda: paper.Y1(q, dq, ddq),
         "paper.Y2": lambda: paper.Y2(q, dq, qd, dqd, ddqd, alpha),
         "paper.Y3": lambda: paper.Y3(q, dq, q_prev, dq_prev),
         "paper.Y4": lambda: paper.Y4(q, dq),
+        "paper.batch_Y1 (1000 samples)": lambda: paper.batch_Y1(Q, DQ, DDQ),
     }
 
 

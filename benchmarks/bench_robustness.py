@@ -2,8 +2,8 @@
 
 Final mass error m̂_reg − m_reg [g] after 30 s of the paper's trajectory and gains (Table 1,
 §V; 3 kg of regolith, lunar gravity, 1 kHz), mean (signed) and worst (largest |error|) over
-5 noise seeds, for every estimator of :data:`rassor_pin.estimation.payload.ESTIMATORS` and the two
-baselines (static torque weighing, gradient-only adaptation), under:
+5 noise seeds, for every estimator of :func:`rassor_pin.estimation.estimators.estimate_all` and
+the two baselines (static torque weighing, gradient-only adaptation), under:
 
 * no noise;
 * noise: white σ_q = 1e-4 rad, σ_q̇ = 1e-3 rad/s, σ_τ = 0.01 N·m;
@@ -24,7 +24,6 @@ BEGIN/END markers), the runs to OUT/runs.csv and the error plot to OUT/errors.pn
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import os
 import sys
@@ -34,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from rassor_pin.estimation import payload
-from rassor_pin.sim.scenario import default_scenario
+from rassor_pin.estimation.estimators import DEFAULT_ESTIMATOR
+from rassor_pin.sim.scenario import apply_overrides, default_scenario
 from rassor_pin.sim.sweep import SweepTask, plot_errors, run_sweep, run_task, write_csv
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -95,7 +94,7 @@ def cell(rows: list[dict[str, Any]], name: str) -> str:
 
 def table(groups: list[tuple[str, list[dict[str, Any]]]]) -> str:
     head = "| condition | " + " | ".join(
-        f"**{c}**" if c == payload.DEFAULT_ESTIMATOR else c for c in COLUMNS
+        f"**{c}**" if c == DEFAULT_ESTIMATOR else c for c in COLUMNS
     )
     lines = [head + " |", "|" + "---|" * (len(COLUMNS) + 1)]
     for label, rows in groups:
@@ -112,12 +111,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-doc", action="store_true", help="do not rewrite docs/robustness.md")
     args = ap.parse_args(argv)
     start = time.perf_counter()
-    base = default_scenario()
-    base = dataclasses.replace(base, run=dataclasses.replace(base.run, duration=args.duration))
+    base = apply_overrides(default_scenario(), {"run.duration": args.duration})
+    data = base.to_dict()
     seeds = list(range(1, args.seeds + 1))
 
     # The noise-free run: its own row (identical for every seed) and the peak torque demand.
-    clean = run_task(SweepTask(base, 0, {}, gradient=True))
+    clean = run_task(SweepTask(data, base.source, 0, {}, gradient=True))
     if clean.get("status") != "ok":
         print(f"noise-free run failed: {clean.get('status')}", file=sys.stderr)
         return 1
@@ -127,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     labels: list[str] = []
     for label, ov, noisy in conds:
         for s in seeds if noisy else [0]:
-            tasks.append(SweepTask(base, s, dict(ov), gradient=True))
+            tasks.append(SweepTask(data, base.source, s, dict(ov), gradient=True))
             labels.append(label)
     rows = run_sweep(tasks, jobs=args.jobs, progress=True)
     for r, label in zip(rows, labels, strict=True):
@@ -155,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         f"(one run where there is no noise), {args.duration:g} s runs of the paper's trajectory "
         f"and gains, 3 kg of regolith; n/i = not identifiable. Saturation at 80 % of the "
         f"noise-free peak |τ| = ({peak[0]:.3g}, {peak[1]:.3g}) N·m. Default estimator: "
-        f"**{payload.DEFAULT_ESTIMATOR}**. Regenerate with "
+        f"**{DEFAULT_ESTIMATOR}**. Regenerate with "
         f"`python benchmarks/bench_robustness.py` ({elapsed / 60:.1f} min with "
         f"{args.jobs} jobs)."
     )

@@ -30,7 +30,7 @@ from rassor_pin.sim.summary import summarize
 
 def step_time_us(repeats: int = 7, calls: int = 2000) -> float:
     robot = load_model(with_geometry=False)
-    ctrl = ICLController(Regressor(robot), paper_trajectory())
+    ctrl = ICLController(robot, paper_trajectory())
     q = np.array([1.0, -2.5])
     dq = np.array([0.1, 0.2])
     for k in range(400):  # fill the window so every step does all the ICL work
@@ -70,15 +70,16 @@ def policy_table(sampling: str, rates: list[float], duration: float) -> list[dic
                 )
                 continue
             s = summarize(r)
+            m = next(iter(s.payloads.values()))
             table.append(
                 {
                     "sampling": sampling,
                     "policy": policy,
                     "rate_Hz": rate,
                     "eq17_rms_after_7s_g": s.eq17_rms_after_7s_g,
-                    "mass_rms_after_7s_g": s.mass_rms_after_7s_g,
-                    "mass_abs_error_final_g": s.mass_abs_error_final_g,
-                    "time_to_0p1pct_s": s.time_to_0p1pct_s,
+                    "mass_rms_after_7s_g": m["rms_after_7s_g"],
+                    "mass_abs_error_final_g": m["error_final_g"],
+                    "time_to_0p1pct_s": m["time_to_0p1pct_s"],
                     "tracking_error_at_7s_rad": float(np.linalg.norm(r.e[int(7 * rate)])),
                     "wall_s": r.wall_s,
                 }

@@ -1,18 +1,14 @@
 """The controller's hot path against Pinocchio's floor, and the command line's start-up.
 
-Prints three figures (each a ratio measured on this machine, in the same conditions):
+* Per robot (N = 2 paper RASSOR, 3 excavator_3dof, 4 rassor_full, 6 UR5 + 2 kg payload): the
+  median ``ICLController.step`` time over the median time of the regressor floor, min(1 + N +
+  N(N+1)/2, 2N + 4) ``pinocchio.computeJointTorqueRegressor`` calls (the fewest evaluations
+  any plan needs), timed interleaved sample by sample in this process; with p50/p99 [µs].
+* Unless ``--no-process``: the wall time of ``rassor-pin simulate --json --quiet`` (the paper's
+  20 s run, median of ``--runs``) and of ``rassor-pin --help`` over ``python -c "import
+  pinocchio, numpy"`` (interleaved medians).
 
-* the median ``ICLController.step`` time over the median time of six
-  ``pinocchio.computeJointTorqueRegressor`` calls (what one step's regressors cost), both
-  timed interleaved, sample by sample, in this process; with the step's p50/p99/p99.9 [µs],
-  and the same ratio for a step whose ICL update (``ICLEstimator.update``) is a no-op (what
-  the rest of the step costs);
-* the wall time of the whole process ``rassor-pin simulate --json --quiet`` (the paper's
-  20 s run), median of ``--runs`` runs;
-* the wall time of ``rassor-pin --help`` over that of ``python -c "import pinocchio, numpy"``
-  (medians of ``--runs`` runs each, interleaved).
-
-    python benchmarks/bench_step.py [--steps 20000] [--runs 5] [--json]
+    python benchmarks/bench_step.py [--steps 20000] [--runs 5] [--no-process] [--json]
 """
 
 from __future__ import annotations
@@ -23,70 +19,75 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from rassor_pin.control.controller import ICLController
-from rassor_pin.control.trajectory import paper_trajectory
-from rassor_pin.dynamics.regressor import BASIS_INPUTS, Regressor
+from rassor_pin.design import DesignSettings, design_excitation
+from rassor_pin.model.example_arm import arm_with_payload
 from rassor_pin.model.loading import load_model
 
+WARMUP = 1000
+"""Steps before timing: the window is full, so every timed step does all the ICL work."""
 
-def step_vs_regressors(steps: int) -> dict[str, float]:
-    """Interleaved samples of one step and of six regressor calls [µs]."""
-    robot = load_model(with_geometry=False)
-    reg = Regressor(robot)
-    traj = paper_trajectory()
-    ctrl = ICLController(reg, traj, theta_hat0=robot.theta)
-    bare = ICLController(Regressor(robot), traj, theta_hat0=robot.theta)
-    theta = bare.theta_hat
-    bare.estimator.update = lambda *args: theta  # type: ignore[method-assign]
-    m, d = robot.model, robot.model.createData()
-    f = pin.computeJointTorqueRegressor
-    (v0, a0), (v1, a1), (v2, a2), (v3, a3), (v4, a4), (v5, a5) = BASIS_INPUTS
-    h = ctrl.dt
-    t_all = np.arange(steps + 1000) * h
-    qd_all, dqd_all, _ = traj.evaluate(t_all)
-    q_all = qd_all + 1e-3 * np.sin(3.0 * t_all)[:, None]  # near the trajectory, moving
-    dq_all = dqd_all + 3e-3 * np.cos(3.0 * t_all)[:, None]
-    for k in range(1000):  # fill the window: every step below does all the ICL work
+
+def robots(tmp: Path) -> list[tuple[str, object]]:
+    """(name, robot) of the benchmark's robots, N = 2, 3, 4, 6."""
+    return [
+        ("rassor", load_model("rassor.urdf", with_geometry=False)),
+        ("excavator_3dof", load_model("excavator_3dof.urdf", 9.80665, with_geometry=False)),
+        ("rassor_full", load_model("rassor_full.urdf", with_geometry=False)),
+        ("ur5+payload", load_model(arm_with_payload("ur5", 2.0, out_dir=tmp), 9.81,
+                                    with_geometry=False)),
+    ]  # fmt: skip
+
+
+def floor_calls(n: int) -> int:
+    """Regressor evaluations of the cheaper plan: polar 1 + N + N(N+1)/2, direct 2N + 4."""
+    return min(1 + n + n * (n + 1) // 2, 2 * n + 4)
+
+
+def step_vs_floor(name: str, robot, steps: int) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Interleaved samples of one step and of the floor's regressor calls [µs]."""
+    traj = design_excitation(robot, settings=DesignSettings.fast()).trajectory
+    ctrl = ICLController(robot, traj)
+    n, calls = robot.nv, floor_calls(robot.nv)
+    rng = np.random.default_rng(0)
+    V, A = rng.standard_normal((calls, n)), rng.standard_normal((calls, n))
+    m, d, f = robot.model, robot.model.createData(), pin.computeJointTorqueRegressor
+    t_all = np.arange(steps + WARMUP) * ctrl.dt
+    qd, dqd, _ = traj.evaluate(t_all)
+    q_all = qd + 1e-3 * np.sin(3.0 * t_all)[:, None]  # near the trajectory, moving
+    dq_all = dqd + 3e-3 * np.cos(3.0 * t_all)[:, None]
+    configs = robot.configs(q_all)
+    for k in range(WARMUP):
         ctrl.step(float(t_all[k]), q_all[k], dq_all[k])
-        bare.step(float(t_all[k]), q_all[k], dq_all[k])
-    step = np.empty(steps)
-    six = np.empty(steps)
-    no_icl = np.empty(steps)
+    step, floor = np.empty(steps), np.empty(steps)
     clock = time.perf_counter
     for i in range(steps):
-        k = 1000 + i
-        q, dq, t = q_all[k], dq_all[k], float(t_all[k])
+        k = WARMUP + i
+        q, dq, t, c = q_all[k], dq_all[k], float(t_all[k]), configs[k]
         t0 = clock()
-        f(m, d, q, v0, a0)
-        f(m, d, q, v1, a1)
-        f(m, d, q, v2, a2)
-        f(m, d, q, v3, a3)
-        f(m, d, q, v4, a4)
-        f(m, d, q, v5, a5)
+        for j in range(calls):
+            f(m, d, c, V[j], A[j])
         t1 = clock()
         ctrl.step(t, q, dq)
-        t2 = clock()
-        bare.step(t, q, dq)
-        t3 = clock()
-        six[i] = t1 - t0
-        step[i] = t2 - t1
-        no_icl[i] = t3 - t2
-    step *= 1e6
-    six *= 1e6
-    no_icl *= 1e6
+        step[i], floor[i] = clock() - t1, t1 - t0
+    step, floor = step * 1e6, floor * 1e6
     return {
-        "six_regressors_p50_us": float(np.median(six)),
+        "robot": name,  # type: ignore[dict-item]
+        "N": n,
+        "p": ctrl.param.n,
+        "plan": ctrl.regressor.plan,  # type: ignore[dict-item]
+        "floor_calls": calls,
+        "floor_p50_us": float(np.median(floor)),
         "step_p50_us": float(np.median(step)),
         "step_p99_us": float(np.percentile(step, 99)),
-        "step_p99.9_us": float(np.percentile(step, 99.9)),
-        "ratio_step_over_six_regressors": float(np.median(step) / np.median(six)),
-        "step_without_icl_update_p50_us": float(np.median(no_icl)),
-        "ratio_step_without_icl_update": float(np.median(no_icl) / np.median(six)),
+        "ratio_step_over_floor": float(np.median(step) / np.median(floor)),
     }
 
 
@@ -119,35 +120,38 @@ def process_times(runs: int) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20000, help="timed steps")
+    parser.add_argument("--steps", type=int, default=20000, help="timed steps per robot")
     parser.add_argument("--runs", type=int, default=5, help="runs of each process")
+    parser.add_argument("--no-process", action="store_true", help="only the step ratios")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     args = parser.parse_args(argv)
     if args.steps < 100 or args.runs < 1:
         parser.error("--steps must be >= 100 and --runs >= 1")
-    out = {**step_vs_regressors(args.steps), **process_times(args.runs)}
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = [step_vs_floor(name, r, args.steps) for name, r in robots(Path(tmp))]
+    out: dict[str, object] = {"steps": rows}
+    if not args.no_process:
+        out |= process_times(args.runs)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    print(
-        f"step: {out['ratio_step_over_six_regressors']:.2f}× six computeJointTorqueRegressor "
-        f"calls ({out['step_p50_us']:.1f} vs {out['six_regressors_p50_us']:.1f} µs, medians); "
-        f"step p50/p99/p99.9 = {out['step_p50_us']:.1f} / {out['step_p99_us']:.1f} / "
-        f"{out['step_p99.9_us']:.1f} µs"
-    )
-    print(
-        f"step with a no-op ICL update: {out['ratio_step_without_icl_update']:.2f}× "
-        f"({out['step_without_icl_update_p50_us']:.1f} µs)"
-    )
-    print(
-        f"rassor-pin simulate --json --quiet (20 s paper run, whole process): "
-        f"{out['simulate_json_quiet_s']:.2f} s median of {args.runs} "
-        f"(min {out['simulate_json_quiet_min_s']:.2f} s)"
-    )
-    print(
-        f"rassor-pin --help: {out['help_s']:.3f} s = {out['ratio_help_over_import']:.2f}× "
-        f'python -c "import pinocchio, numpy" ({out["import_pinocchio_numpy_s"]:.3f} s)'
-    )
+    for r in rows:
+        print(
+            f"{r['robot']:15s} N = {r['N']}  p = {r['p']:3d}  {r['plan']:6s} step "
+            f"{r['ratio_step_over_floor']:.2f}× the floor of {r['floor_calls']} regressor calls "
+            f"({r['step_p50_us']:.1f} vs {r['floor_p50_us']:.1f} µs, medians; p99 "
+            f"{r['step_p99_us']:.1f} µs)"
+        )
+    if not args.no_process:
+        print(
+            f"rassor-pin simulate --json --quiet (20 s paper run, whole process): "
+            f"{out['simulate_json_quiet_s']:.2f} s median of {args.runs} "
+            f"(min {out['simulate_json_quiet_min_s']:.2f} s)"
+        )
+        print(
+            f"rassor-pin --help: {out['help_s']:.3f} s = {out['ratio_help_over_import']:.2f}× "
+            f'python -c "import pinocchio, numpy" ({out["import_pinocchio_numpy_s"]:.3f} s)'
+        )
     return 0
 
 

@@ -24,11 +24,13 @@ import math
 
 import numpy as np
 
-from rassor_pin import load_model, urdf_path
 from rassor_pin.control.trajectory import paper_trajectory
 from rassor_pin.estimation.online import MassTracker, TrackerSettings
+from rassor_pin.model.loading import load_model
+from rassor_pin.params import PAPER_Q0
 from rassor_pin.sim.excavation import Excavation, PayloadSchedule
-from rassor_pin.sim.simulation import PAPER_Q0, SensorModel, simulate
+from rassor_pin.sim.sensors import SensorModel
+from rassor_pin.sim.simulation import simulate
 
 TOL_G = 30.0
 """The issue's band: 1 % of a 3 kg full scale [g]."""
@@ -55,7 +57,7 @@ def replay(res, flags: bool) -> MassTracker:  # type: ignore[no-untyped-def]
             res.q_meas[k],
             res.dq_meas[k],
             res.tau_meas[k],
-            bool(exc[k]) if flags else None,
+            bool(exc[k, 0]) if flags else None,
         )
         if k % 100 == 99:
             r = tr.mass_estimate()
@@ -101,15 +103,16 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
     args = ap.parse_args(argv)
-    robot = load_model(urdf_path("rassor_drum.urdf")).with_regolith_mass(0.0)
+    robot = load_model("rassor_drum.urdf").with_payload_masses({"regolith": 0.0})
     traj = haul_trajectory()
     sched = PayloadSchedule(SCHEDULE)
     rows: dict[str, list[list[float]]] = {"flags": [], "detect": []}
     trips: dict[str, list[list[float]]] = {"flags": [], "detect": []}
     for seed in range(args.seeds):
         exc = Excavation(INTERVALS, (0.5, 1.0), (-0.3, 0.5), seed=seed)
-        res = simulate(robot, traj, duration=DURATION, q0=np.array(PAPER_Q0), payload=sched,
-                       excavation=exc, sensors=standard_noise(seed))  # fmt: skip
+        res = simulate(robot, traj, duration=DURATION, q0=np.array(PAPER_Q0),
+                       payloads={"regolith": sched}, excavation={"regolith": exc},
+                       sensors=standard_noise(seed))  # fmt: skip
         for route in rows:
             tr = replay(res, route == "flags")
             rows[route].append(recovery_times(tr, sched))
@@ -122,16 +125,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {route:6s}: recovery per interval [s] worst {worst} (max {rec.max():.2f} s);"
               f" trip error worst {te.max():.3f} %")  # fmt: skip
     false = []
+    full = robot.with_payload_masses({"regolith": 3.0})
     for seed in range(args.seeds):
-        res = simulate(robot.with_regolith_mass(3.0), traj, duration=120.0,
-                       q0=np.array(PAPER_Q0), sensors=standard_noise(100 + seed))  # fmt: skip
-        false.append(
-            len(
-                replay(
-                    dataclasses.replace(res, excavating=np.zeros(res.t.size, bool)), False
-                ).changes
-            )
-        )
+        res = simulate(full, traj, duration=120.0, q0=np.array(PAPER_Q0),
+                       sensors=standard_noise(100 + seed))  # fmt: skip
+        res = dataclasses.replace(res, excavating=np.zeros((res.t.size, 1), bool))
+        false.append(len(replay(res, False).changes[0]))
     print(f"false changes in 120 s at constant mass, no flags: {false}")
     return 0
 

@@ -50,11 +50,17 @@ _LAZY: dict[str, str] = {
     "NonPhysicalParameterError": ".exceptions",
     "OffAxisMassError": ".exceptions",
     "OutputExistsError": ".exceptions",
+    "OutputWriteError": ".exceptions",
     "RassorError": ".exceptions",
     "ScenarioError": ".exceptions",
     "SimulationDivergedError": ".exceptions",
     "UrdfError": ".exceptions",
     "UrdfParseError": ".exceptions",
+    "BagLog": ".io.bag_reading",
+    "read_bag": ".io.bag_reading",
+    "write_estimate_bag": ".io.bag_writing",
+    "write_run_bag": ".io.bag_writing",
+    "eq17_series": ".estimation.paper_estimators",
     "RobotLog": ".io.log_format",
     "read_log": ".io.log_reading",
     "write_log": ".io.log_writing",
@@ -110,6 +116,7 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs
     from .estimation.estimators import DEFAULT_ESTIMATOR, estimate_all
     from .estimation.log import estimate_log
     from .estimation.online import MassTracker
+    from .estimation.paper_estimators import eq17_series
     from .estimation.payload_model import PayloadModel
     from .estimation.physical import MassEstimate
     from .estimation.track import track_log
@@ -122,12 +129,15 @@ if TYPE_CHECKING:  # the same names for type checkers and IDEs
         NonPhysicalParameterError,
         OffAxisMassError,
         OutputExistsError,
+        OutputWriteError,
         RassorError,
         ScenarioError,
         SimulationDivergedError,
         UrdfError,
         UrdfParseError,
     )
+    from .io.bag_reading import BagLog, read_bag
+    from .io.bag_writing import write_estimate_bag, write_run_bag
     from .io.log_format import RobotLog
     from .io.log_reading import read_log
     from .io.log_writing import write_log
@@ -151,6 +161,7 @@ __all__ = [
     "THETA_UNITS",
     "ActuatorModel",
     "AxisError",
+    "BagLog",
     "CosineTrajectory",
     "DesignLimits",
     "DesignResult",
@@ -172,6 +183,7 @@ __all__ = [
     "NonPhysicalParameterError",
     "OffAxisMassError",
     "OutputExistsError",
+    "OutputWriteError",
     "Parameterization",
     "PayloadModel",
     "PayloadSchedule",
@@ -194,6 +206,7 @@ __all__ = [
     "default_scenario",
     "design_excitation",
     "design_limits",
+    "eq17_series",
     "estimate_all",
     "estimate_log",
     "example_robot_urdf",
@@ -201,6 +214,7 @@ __all__ = [
     "load_scenario",
     "paper_trajectory",
     "parameterization",
+    "read_bag",
     "read_log",
     "run_scenario",
     "simulate",
@@ -209,5 +223,7 @@ __all__ = [
     "theta_to_dict",
     "track_log",
     "urdf_path",
+    "write_estimate_bag",
     "write_log",
+    "write_run_bag",
 ]

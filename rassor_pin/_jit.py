@@ -1,31 +1,19 @@
 """The numba decorator of every kernel module, and a notice while kernels compile.
 
-Every ``_*_kernels.py`` module decorates with :data:`jit` (``njit(cache=True, nogil=True)``):
-the machine code is compiled on a kernel's first call and cached on disk in the user's cache
-directory (:func:`cache_dir`: ``$RASSOR_PIN_CACHE_DIR``, else platformdirs' user cache dir, e.g.
-``~/.cache/rassor-pin/numba``), never inside the installed package (an installed copy left
-beside an editable one would otherwise shadow it). Only the first run on a machine (or after
-numba, the source or the CPU changes) pays the compilation; later processes load the cache in
-milliseconds. A cache directory that cannot be written means compiling in every process.
+:data:`jit` is ``njit(nogil=True)`` with numba's on-disk cache in :func:`cache_dir`
+(``$RASSOR_PIN_CACHE_DIR``, else platformdirs' user cache dir), never inside the installed
+package (an installed copy beside an editable one would shadow it). numba keys a cached kernel
+on its own bytecode only, not on the kernels it calls, so the key also holds a hash of every
+``_*_kernels.py`` module and this file: editing one recompiles all once. A cache directory that
+cannot be written means compiling in every process.
 
-numba keys a cached kernel on its own bytecode only, not on the kernels it calls from other
-modules (a stale ``control_step`` would keep an old ``combine_basis`` inlined, silently). So
-:data:`jit` adds to every key a hash of the source of all the package's kernel modules
-(``_*_kernels.py`` and this file): editing any of them recompiles every kernel once.
+:func:`ready` initialises numba's CPU target with only the two extension modules it needs from
+scipy.linalg (``cython_blas``, ``cython_lapack``), not all of scipy.linalg (≈ 0.3-0.6 s).
 
-Start-up: numba's first dispatch initialises its CPU target, which checks for BLAS by
-importing ``scipy.linalg.cython_blas``; that imports all of ``scipy.linalg`` (≈ 0.3-0.6 s
-here, more than the 20 s closed loop itself costs). :func:`ready` does that initialisation
-with the two extension modules numba needs (``cython_blas``, ``cython_lapack``) loaded
-directly, then takes them out of ``sys.modules`` again, so a later ``import scipy.linalg``
-is the ordinary one. The regressor and the controller call it when built; if anything
-about it fails, numba initialises as it would have.
-
-That first compilation happens inside the first control period and would look like a stuck
-progress bar, so :func:`compile_notice` shows a bar "compiling numba kernels (one-off,
-cached)" while numba compiles (its ``numba:compile`` events fire only on a cache miss, so a
-warm cache shows nothing and costs nothing). Compiling at install time instead would need a
-build step that this pure-Python package does not have; the notice keeps installation plain.
+:func:`compile_notice` shows a bar "compiling numba kernels (one-off, cached) n/total [ETA]"
+while numba compiles (its ``numba:compile`` events fire only on a cache miss). When a kernel
+starts compiling, the total grows by the uncached package kernels it calls (read from their
+bytecode), so n/total and tqdm's ETA (the measured time per kernel) cover the phase under way.
 """
 
 from __future__ import annotations
@@ -57,8 +45,7 @@ CACHE_DIR_ENV = "RASSOR_PIN_CACHE_DIR"
 
 
 def cache_dir() -> Path:
-    """Where the compiled kernels are cached: ``$RASSOR_PIN_CACHE_DIR`` if set, else
-    ``<user cache dir>/rassor-pin/numba``."""
+    """``$RASSOR_PIN_CACHE_DIR`` if set, else ``<user cache dir>/rassor-pin/numba``."""
     env = os.environ.get(CACHE_DIR_ENV)
     if env:
         return Path(env).expanduser()
@@ -77,6 +64,8 @@ def _sources_hash() -> str:
 
 
 _SOURCES = _sources_hash()
+_KERNELS: set[Any] = set()
+"""Every dispatcher made by :func:`jit` (the kernels :func:`compile_notice` counts)."""
 
 
 class _UserCacheLocator(_SourceFileBackedLocatorMixin, _CacheLocator):  # type: ignore[misc]
@@ -96,8 +85,7 @@ class _UserCacheImpl(CompileResultCacheImpl):  # type: ignore[misc]
 
 
 class _PackageCache(FunctionCache):  # type: ignore[misc]
-    """numba's on-disk cache under :func:`cache_dir`, keyed also on the source of every kernel
-    module."""
+    """numba's on-disk cache under :func:`cache_dir`, keyed also on the kernels' sources."""
 
     _impl_class = _UserCacheImpl
 
@@ -112,12 +100,14 @@ def jit(fn: Callable[..., Any]) -> Any:
         dispatcher._cache = _PackageCache(dispatcher.py_func)  # type: ignore[attr-defined]
     except RuntimeError:  # no writable cache directory: compile in every process
         pass
+    _KERNELS.add(dispatcher)
     return dispatcher
 
 
 def jit_inline(fn: Callable[..., Any]) -> Any:
-    """``numba.njit(inline="always")`` for a few-line helper (a view into a workspace): typed
-    inside each caller instead of compiled once per literal argument, which cuts compilation."""
+    """``numba.njit(inline="always")``: typed inside its caller (one or two), with no compile
+    of its own nor one per literal argument; numba re-optimizes every called kernel inside each
+    caller, so shallow call trees compile faster."""
     return njit(nogil=True, inline="always")(fn)
 
 
@@ -134,20 +124,13 @@ def _load_blas_extensions() -> list[str]:
     added = []
     for name in ("cython_blas", "cython_lapack"):
         full = f"scipy.linalg.{name}"
-        path = next(
-            (
-                linalg / f"{name}{s}"
-                for s in importlib.machinery.EXTENSION_SUFFIXES
-                if (linalg / f"{name}{s}").is_file()
-            ),
-            None,
-        )
+        paths = [linalg / f"{name}{s}" for s in importlib.machinery.EXTENSION_SUFFIXES]
+        path = next((p for p in paths if p.is_file()), None)
         if path is None or full in sys.modules:
             break
         loader = importlib.machinery.ExtensionFileLoader(full, str(path))
-        module = importlib.util.module_from_spec(
-            importlib.util.spec_from_file_location(full, path, loader=loader)  # type: ignore[arg-type]
-        )
+        spec_ = importlib.util.spec_from_file_location(full, path, loader=loader)
+        module = importlib.util.module_from_spec(spec_)  # type: ignore[arg-type]
         loader.exec_module(module)
         sys.modules[full] = module
         added.append(full)
@@ -155,7 +138,8 @@ def _load_blas_extensions() -> list[str]:
 
 
 def ready() -> None:
-    """Initialise numba's CPU target now, cheaply (see the module docstring). Idempotent."""
+    """Initialise numba's CPU target now, cheaply (module doc); idempotent. If anything fails,
+    numba initialises itself at the first call."""
     global _READY
     if _READY:
         return
@@ -167,16 +151,36 @@ def ready() -> None:
         from numba.core.registry import cpu_target
 
         cpu_target.target_context.refresh()
-    except Exception:  # numba then initialises itself at the first call
+    except Exception:  # numba then initialises itself
         pass
     finally:
         for name in added:
             sys.modules.pop(name, None)
 
 
+def _callees(dispatcher: Any) -> set[Any]:
+    """The package kernels ``dispatcher`` calls, directly or through inlined helpers."""
+    found: set[Any] = set()
+    todo = [dispatcher]
+    while todo:
+        fn = todo.pop().py_func
+        for name in fn.__code__.co_names:
+            d = fn.__globals__.get(name)
+            if hasattr(d, "py_func") and d not in found and d is not dispatcher:
+                found.add(d)
+                todo.append(d)
+    return found & _KERNELS
+
+
+def _uncached(dispatcher: Any) -> bool:
+    cache = getattr(dispatcher, "_cache", None)
+    path = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    return not dispatcher.overloads and not (path and os.path.exists(path))
+
+
 class _CompileBar(event.Listener):  # type: ignore[misc]
-    """A tqdm counter on stderr, created at the first compilation event; it also adds up the
-    time spent compiling (outermost events only: compilations nest)."""
+    """The bar on stderr, created at the first compilation; it also adds up the time spent
+    compiling (outermost events only: compilations nest)."""
 
     def __init__(self, show: bool) -> None:
         self.bar: Any = None
@@ -184,22 +188,35 @@ class _CompileBar(event.Listener):  # type: ignore[misc]
         self.seconds = 0.0
         self._depth = 0
         self._t0 = 0.0
+        self._counted: set[Any] = set()
+        self._done: set[Any] = set()
 
     def on_start(self, ev: event.Event) -> None:
         if self._depth == 0:
             self._t0 = time.perf_counter()
         self._depth += 1
+        d = ev.data.get("dispatcher")
+        if d not in _KERNELS or d in self._counted:
+            return
+        new = {d} | {c for c in _callees(d) if _uncached(c)} - self._counted
+        self._counted |= new
         if self.bar is None and self.show:
             from tqdm import tqdm
 
-            self.bar = tqdm(desc=_DESC, unit=" kernels", file=sys.stderr, leave=False)
+            self.bar = tqdm(desc=_DESC, unit=" kernels", file=sys.stderr, leave=False, total=0)
+        if self.bar is not None:
+            self.bar.total = max(len(self._counted), self.bar.n)
+            self.bar.refresh()
 
     def on_end(self, ev: event.Event) -> None:
         self._depth = max(0, self._depth - 1)
         if self._depth == 0:
             self.seconds += time.perf_counter() - self._t0
-        if self.bar is not None:
-            self.bar.update(1)
+        d = ev.data.get("dispatcher")
+        if d in self._counted and d not in self._done:
+            self._done.add(d)
+            if self.bar is not None:
+                self.bar.update(1)
 
     def close(self) -> None:
         if self.bar is not None:

@@ -220,6 +220,20 @@ class OutputExistsError(RassorError, FileExistsError):
         super().__init__(f"{self.path}: {message}")
 
 
+class OutputWriteError(RassorError, OSError):
+    """An output file that could not be written (full disk, size limit, permission, read-only
+    or busy file system); nothing is left half-written.
+
+    Attributes:
+        path: The file.
+        cause: The operating system's error (``errno``, ``strerror``).
+    """
+
+    def __init__(self, message: str, path: str | Path, cause: OSError):
+        self.path, self.cause = Path(path), cause
+        super().__init__(f"{self.path}: {message}")
+
+
 class SimulationDivergedError(RassorError, RuntimeError):
     """The closed loop left any physical range (non-finite or runaway state).
 

@@ -4,6 +4,7 @@ message and stamp; ``simulate --bag`` and ``estimate --out`` bags read back with
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import math
@@ -596,18 +597,25 @@ def test_simulate_bag_then_estimate_it(tmp_path, capsys, robot):
 
 
 def test_a_written_estimate_of_a_csv_log_reads_back(robot, csv_log, tmp_path):
-    """On a CSV log's clock (t = 0 at its start), with the Cramér–Rao σ where computed."""
+    """On a CSV log's clock (t = 0 at its start); the inertia the URDF's scaled to the mass;
+    the Cramér–Rao σ written where computed (finite) and left out where not (NaN)."""
     est = estimate_log(csv_log, robot, run_icl=False)
     m = est.payloads["regolith"]
-    write_estimate_bag(tmp_path / "e.mcap", est, csv_log, robot)
-    msgs, _ = _messages(tmp_path / "e.mcap")
-    ((ts, final),) = msgs["/rassor_pin/regolith/inertia"]
-    assert final.inertia.m == m.kg and ts == round(csv_log.t[-1] * 1e9)
-    crb = getattr(m, "crb_std_kg", math.nan)
-    if math.isfinite(crb):
-        assert [x.data for _, x in msgs["/rassor_pin/regolith/mass_crb_std"]] == [crb]
-    else:
-        assert "/rassor_pin/regolith/mass_crb_std" not in msgs
+    for crb in (math.nan, 0.5 * m.std_kg):
+        with_crb = {"regolith": dataclasses.replace(m, crb_std_kg=crb)}
+        path = write_estimate_bag(
+            tmp_path / f"e{crb}.mcap", dataclasses.replace(est, payloads=with_crb), csv_log, robot
+        )
+        msgs, _ = _messages(path)
+        ((ts, final),) = msgs["/rassor_pin/regolith/inertia"]
+        assert final.inertia.m == m.kg and ts == round(csv_log.t[-1] * 1e9)
+        written = [x.data for _, x in msgs.get("/rassor_pin/regolith/mass_crb_std", [])]
+        assert written == ([crb] if math.isfinite(crb) else [])
+    el = ET.fromstring(robot.urdf_text).find("./link[@name='regolith']/inertial")
+    scale = m.kg / float(el.find("mass").get("value"))
+    J = el.find("inertia").attrib
+    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+        assert getattr(final.inertia, key) == pytest.approx(scale * float(J[key]), rel=1e-12)
 
 
 def test_cli_errors_are_clean(tmp_path, capsys, robot, rows):

@@ -71,3 +71,35 @@ def test_sigma_of_noisy_simulations_is_calibrated() -> None:
     z = np.array([e / s for e, s, _ in runs if math.isfinite(s)])
     assert z.size == 40
     assert_calibrated(z)
+
+
+SHORT_RUN = {"run.duration": 2.0, "sensors.seed": 3}
+"""A 2 s run of the paper's start (its first 50 ms hold most of the mass's information)."""
+ONE_PERIOD_GAIN = 0.6
+"""σ on one-period windows over σ on Δt windows, exact rates: measured 0.45 on 10 s runs (the
+Δt windows average the start-up transient away); 0.6 leaves room for the shorter run."""
+
+
+@pytest.mark.parametrize("rates", ["exact", "noisy"])
+def test_efficient_stack_picks_one_period_windows_only_on_exact_rates(rates: str) -> None:
+    from rassor_pin.estimation.windows import efficient_stack, rebuild_stack
+    from rassor_pin.sim.scenario import apply_overrides, default_scenario, run_scenario
+    from rassor_pin.sim.summary import payload_model
+
+    noise = {"sensors.tau_noise_std": 0.01}
+    if rates == "noisy":
+        noise |= {"sensors.q_noise_std": 1e-4, "sensors.dq_noise_std": 1e-3}
+    res = run_scenario(apply_overrides(default_scenario(), {**SHORT_RUN, **noise}))
+    model = payload_model(res)
+
+    def std(**kw: object) -> float:
+        st = rebuild_stack(res, drift=True, skip_stops=True, **kw)  # type: ignore[arg-type]
+        return physical_masses(model, st)["regolith"].std_kg
+
+    picked = physical_masses(model, efficient_stack(res, model, drift=True))["regolith"]
+    one, full = std(window_s=1e-3), std()
+    if rates == "exact":
+        assert picked.std_kg == one and one < ONE_PERIOD_GAIN * full, (one, full)
+    else:
+        assert picked.std_kg == full and not one < full, (one, full)  # NaN: singular
+    assert picked.crb_std_kg <= picked.std_kg

@@ -1,6 +1,6 @@
 """The Cramér–Rao bound of the masses against a Monte Carlo of the exact linear-Gaussian case
 (per-period torques τ = Ū θ + β + ε with white noise: the least squares is efficient there),
-the Schur-complement algebra, and the sensor-noise pieces against independent references."""
+the Schur-complement algebra, and the rate-noise level against a known one."""
 
 from __future__ import annotations
 
@@ -16,7 +16,6 @@ from rassor_pin.estimation.payload_model import PayloadModel
 from rassor_pin.estimation.physical import physical_masses
 from rassor_pin.estimation.windows import offset_columns
 from rassor_pin.model.loading import load_model
-from rassor_pin.sim.sensors import SensorModel
 
 TRIALS = 300
 PERIODS = 2000
@@ -102,26 +101,3 @@ def test_rate_noise_from_second_differences() -> None:
     noisy = dq + rng.normal(size=dq.shape) * [1e-3, 3e-4]
     np.testing.assert_allclose(crb.rate_noise(noisy), [1e-3, 3e-4], rtol=0.03)
     assert np.all(crb.rate_noise(dq) < 1e-6)  # a smooth rate: only h² q⃛ ≈ 1e-7 rad/s
-
-
-def test_sensor_variance_against_a_monte_carlo() -> None:
-    """Λ of rate noise and a 12-bit encoder's quantization (Δ²/12) equals the variance of the
-    torque Y4(q + δq, q̇ + δq̇) θ − Y4(q, q̇) θ over random δ (uniform count errors)."""
-    robot = load_model(with_geometry=False)
-    reg = Regressor(robot)
-    rng = np.random.default_rng(8)
-    n = 400
-    q = np.stack([1 + 0.1 * rng.uniform(-1, 1, n), -2.6 + 0.2 * rng.uniform(-1, 1, n)], axis=1)
-    dq = 0.3 + 0.05 * rng.uniform(-1, 1, (n, 2))  # away from the Coulomb jump at 0
-    theta = robot.paper.theta
-    sens = SensorModel(dq_noise_std=0.01, tau_noise_std=0.02, encoder_counts_per_rev=4096)
-    lam = crb.sensor_variance(sens, reg, q, dq, theta)
-    count = 2 * math.pi / 4096
-    base = reg.momentum_y4_batch(q, dq)[1] @ theta
-    d = []
-    for _ in range(30):
-        dqq = rng.uniform(-0.5, 0.5, q.shape) * count
-        dvv = rng.normal(size=dq.shape) * 0.01
-        d.append(reg.momentum_y4_batch(q + dqq, dq + dvv)[1] @ theta - base)
-    mc = 0.02**2 + np.var(np.concatenate(d), axis=0)
-    np.testing.assert_allclose(lam, mc, rtol=0.05)

@@ -110,10 +110,23 @@ def test_theta_with_other_regolith_mass(drum: RobotModel, m_reg: float) -> None:
     np.testing.assert_allclose(other.require_paper().theta, theta, rtol=0, atol=TOL_THETA)
 
 
+def eq17_by_hand(theta: np.ndarray, drum: RobotModel) -> float:
+    """m_reg of eq. (17), G2² / (p2 g²) − m_ex, and of its p3 twin, p3² / (a1² p2) − m_ex."""
+    c = drum.require_paper().constants
+    return float(theta[4] ** 2 / (theta[1] * c.g**2) - c.m_ex)
+
+
+def refused_as_negative(estimate, kg: float) -> None:
+    assert not estimate.identifiable and math.isnan(estimate.kg)
+    assert "is negative" in estimate.reason and f"{kg:.4g}" in estimate.reason, estimate.reason
+
+
 def test_estimators_on_exact_theta(drum: RobotModel, model: PayloadModel) -> None:
     out = estimate_all(drum.paper.theta, model)
-    assert out["eq17"].kg < 0  # eq. (17) assumes p2 = m2 a2²: nonsense here
-    assert out["eq17_p3"].kg < 0
+    kg = eq17_by_hand(drum.paper.theta, drum)
+    assert kg < 0  # eq. (17) assumes p2 = m2 a2²: nonsense here, and refused as such
+    refused_as_negative(out["eq17"], kg)
+    refused_as_negative(out["eq17_p3"], kg)  # p3 = a1 G2 / g for this θ: the same number
     for name in ("g1", "inertia", "physical"):
         assert out[name].kg == pytest.approx(REG_M, abs=1e-9), name
     assert DEFAULT_ESTIMATOR in ("g1", "inertia", "physical")
@@ -134,4 +147,5 @@ def test_closed_loop_recovers_mass(
     assert default.identifiable
     assert abs(default.kg - REG_M) * 1000 < tol_g
     assert math.isfinite(default.std_kg)
-    assert abs(out["eq17"].kg - REG_M) > 1.0  # eq. (17): kilograms off
+    kg = eq17_by_hand(res.theta_hat[-1], drum)
+    assert abs(kg - REG_M) > 1.0 and not out["eq17"].identifiable  # eq. (17): kilograms off

@@ -178,8 +178,8 @@ def test_replay_stack_equals_the_simulated_controllers(name: str, tmp_path: Path
     w, p = e.gains.policy.data_gain * e.dt, short.S.shape[0]
     assert e.windows_used == short.stack_points
     S_max, b_max = np.abs(short.S).max(), np.abs(short.b).max()
-    assert np.abs(w * e.stack.S[:p, :p] - short.S).max() <= RTOL_STACK * S_max
-    assert np.abs(w * e.stack.b[:p] - short.b).max() <= RTOL_STACK * b_max
+    assert np.abs(w * e.windows.S[:p, :p] - short.S).max() <= RTOL_STACK * S_max
+    assert np.abs(w * e.windows.b[:p] - short.b).max() <= RTOL_STACK * b_max
 
 
 @robots
@@ -227,7 +227,9 @@ def test_a_torque_sensor_offset_is_estimated_not_weighed(name: str, tmp_path: Pa
         plain = estimate_log(log, robot, run_icl=False, tau_offsets=False)
         # without offset columns the offset makes θ_LS unphysical (p2 = 0.0011 for 0.068 kg·m²):
         # no mass rather than a wrong one (the physical estimator would read ~170 g too much)
-        assert not plain.mass.identifiable and "not a physical" in plain.advice, plain.advice
+        # or fits this robot far worse than a free fit (the consistency verdict)
+        why = ("not a physical", "cannot come from this robot")
+        assert not plain.mass.identifiable and any(w in plain.advice for w in why), plain.advice
 
 
 @robots

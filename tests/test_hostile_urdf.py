@@ -21,6 +21,7 @@ import urdf_factory as uf
 from rassor_pin.cli import main
 from rassor_pin.exceptions import (
     AxisError,
+    JointStructureError,
     NonPhysicalParameterError,
     UrdfMismatchError,
     UrdfParseError,
@@ -282,6 +283,18 @@ HOSTILE = {
         AxisError,
         ("joint '{joint}'", "zero length"),
     ),
+    "negative_inertia": (
+        lambda t, lk, j: _in_link(
+            t, lk, INERTIA, '<inertia ixx="-1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+        ),
+        NonPhysicalParameterError,
+        ("link '{link}'", "eigenvalue -1 kg·m² < 0"),
+    ),
+    "mimic": (
+        lambda t, lk, j: _in_joint(t, j, AXIS, r'\g<0><mimic joint="other" multiplier="2"/>'),
+        JointStructureError,
+        ("joint '{joint}' mimics joint 'other'", "not supported", "--fix-joint {joint}"),
+    ),
 }
 
 
@@ -305,15 +318,18 @@ def test_file_level_checks_hold_for_every_robot(name, hostile, tmp_path):
         assert fragment in message, f"{fragment!r} not in: {message}"
 
 
-@pytest.mark.parametrize("hostile", ["trailing_space_mass", "zero_axis"])
-def test_base_params_refuses_hostile_files(capfd, tmp_path, hostile):
-    """`rassor-pin base-params` (any robot) refuses them too: exit 2, no traceback."""
-    path, link, joint, _ = ROBOTS["excavator_3dof"]
+@pytest.mark.parametrize("hostile", list(HOSTILE))
+@pytest.mark.parametrize("name", ["excavator_3dof", "ur5"])
+def test_base_params_refuses_hostile_files(capfd, tmp_path, name, hostile):
+    """`rassor-pin base-params` (any robot) refuses every class too: exit 2, one line on
+    stderr naming the file and the link or joint, no traceback, no file changed."""
+    path, link, joint, _ = ROBOTS[name]
     bad = tmp_path / "bad.urdf"
     bad.write_text(HOSTILE[hostile][0](path.read_text(encoding="utf-8"), link, joint))
-    refused(
-        capfd, tmp_path, ["base-params", "--urdf", str(bad), "--gravity", "9.81"], str(bad), "stick"
-    )
+    fragments = [f.format(link=link, joint=joint) for f in HOSTILE[hostile][2]]
+    argv = ["base-params", "--urdf", str(bad), "--gravity", "9.81"]
+    err = refused(capfd, tmp_path, argv, str(bad), *fragments)
+    assert err.count("\n") == 1 and err.startswith("rassor-pin base-params: error: "), err
 
 
 def test_theta_refuses_another_structure(capfd, tmp_path):
@@ -331,10 +347,18 @@ def test_theta_refuses_another_structure(capfd, tmp_path):
     assert err.count("\n") == 1
 
 
+@pytest.mark.parametrize("command", ["theta", "base-params", "variant"])
 @pytest.mark.parametrize("g", ["1e300", "nan", "inf", "-1.65", "0", "1e-9"])
-def test_absurd_gravity(capfd, tmp_path, g):
-    err = refused(capfd, tmp_path, ["theta", "--gravity", g], "gravity")
+def test_absurd_gravity(capfd, tmp_path, g, command):
+    """Every robot command refuses it in one line (no NaN printed with exit 0)."""
+    argv = [command, "--gravity", g]
+    argv += (
+        ["--out", str(tmp_path / "v.urdf"), "--arm-length", "0.4"] if command == "variant" else []
+    )
+    err = refused(capfd, tmp_path, argv, "gravity")
     assert "must be a positive number" in err or f"{MAX_GRAVITY:g}] m/s²" in err, err
+    assert err.count("\n") == 1, err
+    assert not (tmp_path / "v.urdf").exists()
 
 
 # --- files that are not URDF text ------------------------------------------------------------

@@ -3,8 +3,13 @@ joints, gzip, refusals of another robot's log, and the streaming reader."""
 
 from __future__ import annotations
 
+import errno
 import gzip
 import math
+import os
+import re
+import signal
+import stat
 import warnings
 from pathlib import Path
 
@@ -12,11 +17,13 @@ import numpy as np
 import pytest
 
 from rassor_pin.estimation.plausibility import check_torque_scale
-from rassor_pin.exceptions import LogError
+from rassor_pin.exceptions import LogError, RassorError
 from rassor_pin.io import log_file
+from rassor_pin.io.jsonio import write_json
 from rassor_pin.io.log_format import LogColumns, LogWarning, log_columns
 from rassor_pin.io.log_reading import read_log
 from rassor_pin.io.log_writing import write_log, write_log_arrays
+from rassor_pin.io.results import write_csv
 
 SEED = 7
 H = 1e-3
@@ -497,3 +504,127 @@ def test_log_columns_reject_inconsistent_descriptions(full_robot):
         log_columns(joint_units=("rad", "deg"))
     with pytest.raises(ValueError, match="joint types"):
         LogColumns(("revolute", "ball"))
+
+
+# --- inputs that are not files, output modes and write errors --------------------------------
+
+
+def _not_files(tmp_path: Path) -> list[tuple[Path, str]]:
+    """A folder, a FIFO, a socket and a device, with what the refusal calls each."""
+    import socket
+
+    folder, fifo, sock_path = tmp_path / "dir.csv", tmp_path / "fifo.csv", tmp_path / "s.csv"
+    folder.mkdir()
+    os.mkfifo(fifo)
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(sock_path))
+    found = [(folder, "is a folder"), (fifo, "is a FIFO"), (sock_path, "is a socket")]
+    return found + [(Path("/dev/zero"), "is a device")] * Path("/dev/zero").exists()
+
+
+def test_inputs_that_are_not_regular_files_are_refused_before_reading(tmp_path):
+    signal.signal(signal.SIGALRM, lambda *_: pytest.fail("read_log blocked on a non-file"))
+    signal.alarm(20)  # opening the FIFO would block; reading /dev/zero would never end
+    try:
+        for path, what in _not_files(tmp_path):
+            with pytest.raises(LogError) as err:
+                read_log(path)
+            text = str(err.value)
+            assert text.startswith(f"{path}: {what}") and "\n" not in text, text
+            assert err.value.path == path
+    finally:
+        signal.alarm(0)
+
+
+def test_the_progress_bar_shows_the_total(tmp_path, monkeypatch, capsys):
+    t, q, dq, tau = motion(2)
+    for name in ("log.csv", "log.csv.gz"):
+        path = write_log_arrays(tmp_path / name, t, q, tau, dq)
+        monkeypatch.setattr(log_file, "PROGRESS_MIN_BYTES", 100)
+        read_log(path)
+        assert re.search(rf"reading {re.escape(name)}: +\d+%\|", capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_outputs_get_the_mode_of_a_new_file(tmp_path, umask):
+    t, q, dq, tau = motion(2, n=50)
+    old = os.umask(umask)
+    try:
+        written = [
+            write_log_arrays(tmp_path / "log.csv", t, q, tau, dq),
+            write_log_arrays(tmp_path / "log.csv.gz", t, q, tau),
+        ]
+        write_json(tmp_path / "a.json", {"x": 1.0})
+        write_csv(tmp_path / "a.csv", ["t_s"], t[:, None])
+        plain = tmp_path / "plain"
+        plain.write_text("")
+    finally:
+        os.umask(old)
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in (*written, tmp_path / "a.json")}
+    modes["a.csv"] = stat.S_IMODE((tmp_path / "a.csv").stat().st_mode)
+    assert set(modes.values()) == {stat.S_IMODE(plain.stat().st_mode)} == {0o666 & ~umask}
+
+
+def _unchanged_after(path: Path, write) -> RassorError:  # type: ignore[no-untyped-def]
+    """The error of ``write()``; the target and its folder are as they were."""
+    before = sorted(path.parent.iterdir()), path.read_bytes()
+    with pytest.raises(RassorError) as err:
+        write()
+    assert (sorted(path.parent.iterdir()), path.read_bytes()) == before
+    return err.value
+
+
+@pytest.mark.parametrize(
+    ("code", "advice"),
+    [(errno.ENOSPC, "disk is full"), (errno.EBUSY, "busy"), (errno.EROFS, "read-only")],
+)
+def test_a_failed_rename_is_one_line_and_leaves_nothing(tmp_path, monkeypatch, code, advice):
+    t, q, dq, tau = motion(2, n=50)
+    path = write_log_arrays(tmp_path / "log.csv", t, q, tau, dq)
+
+    def refuse(src, dst):  # type: ignore[no-untyped-def]
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(os, "replace", refuse)
+    for write in (
+        lambda: write_log_arrays(path, t, q, tau),
+        lambda: write_json(path, {"x": 1}),
+    ):
+        exc = _unchanged_after(path, write)
+        assert str(exc).startswith(f"{path}: cannot be written ({os.strerror(code)}); ")
+        assert advice in str(exc) and "\n" not in str(exc)
+        assert isinstance(exc.__cause__, OSError) and exc.__cause__.errno == code
+
+
+def test_a_file_size_limit_is_one_line_and_leaves_nothing(tmp_path):
+    import resource
+
+    t, q, dq, tau = motion(2, n=2000)
+    path = write_log_arrays(tmp_path / "log.csv", t, q, tau, dq)
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (20000, hard))  # Python ignores SIGXFSZ
+    try:
+        exc = _unchanged_after(path, lambda: write_log_arrays(path, t, q, tau, dq))
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+    assert str(exc).startswith(f"{path}: cannot be written (File too large); the file-size")
+
+
+@pytest.mark.parametrize("folder", ["/proc", "/sys"])
+def test_writing_under_proc_or_sys_is_one_line(folder):
+    if not Path(folder).is_dir():
+        pytest.skip(f"no {folder}")
+    path = Path(folder) / "rassor-pin-test.json"
+    with pytest.raises(RassorError, match=rf"^{path}: cannot be written \(") as err:
+        write_json(path, {"x": 1})
+    assert "\n" not in str(err.value) and not path.exists()
+
+
+@pytest.mark.parametrize("where", ["header", "data"])
+def test_a_line_without_end_is_refused_not_held_in_memory(tmp_path, where):
+    path = tmp_path / "log.csv"
+    head = b"" if where == "header" else b"t_s,q1_rad,q2_rad,tau1_Nm,tau2_Nm\n0,1,2,3,4\n"
+    path.write_bytes(head + b"7" * (6 * log_file.MAX_LINE_BYTES))
+    line = 1 if where == "header" else 3
+    with pytest.raises(LogError, match=rf"line {line} is longer than {log_file.MAX_LINE_BYTES}"):
+        read_log(path)

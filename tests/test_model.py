@@ -20,6 +20,7 @@ import urdf_factory as uf
 
 from rassor_pin.dynamics import paper
 from rassor_pin.dynamics.parameterization import (
+    base_parameterization,
     default_parameterization,
     paper_parameterization,
 )
@@ -427,8 +428,8 @@ def test_bare_shipped_name_resolves(tmp_path, monkeypatch):
 def test_continuous_drum_joint(robot, states):
     """A drum joint of type ``continuous`` loads: Pinocchio's configuration of it is
     (cos q2, sin q2), its angle is unbounded, its dynamics are the revolute drum's (the paper's
-    closed form with Table 1's θ), and Y1 θ (base parameters: the paper's θ is for two revolute
-    joints) equals rnea + friction through robot.config."""
+    closed form with Table 1's θ), its paper θ is the revolute drum's, and Y1 θ (paper θ and
+    base parameters) equals rnea + friction through robot.config."""
     r = load_model(urdf_string=uf.continuous_drum(), with_geometry=False)
     assert r.joint_types == ("revolute", "continuous") and r.has_continuous
     assert r.model.nq == 3 and r.nv == 2
@@ -449,20 +450,18 @@ def test_continuous_drum_joint(robot, states):
     np.testing.assert_array_equal(r.configs(np.array([[0.3, 7.0]])), [r.config([0.3, 7.0])])
     shifted = load_model(urdf_string=uf.continuous_drum(), q_offset=(0.0, 0.4), with_geometry=False)
     np.testing.assert_allclose(shifted.config([0.1, 1.4]), [0.1, math.cos(1.0), math.sin(1.0)])
-    param = default_parameterization(r)
-    assert param.kind == "base"
-    reg = Regressor(r)
-    theta = param.theta_of(r)
-    for q, dq, ddq in states[:8]:
-        for q2 in (q, q + np.array([0.0, 4 * math.pi])):  # past ±π: no wrapping needed
-            tau = rnea(r, q2, dq, ddq)
-            assert rel(reg.Y1(q2, dq, ddq) @ theta, tau) < RTOL_DYNAMICS, f"{q2=}"
-            assert rel(tau, rnea(robot, q, dq, ddq)) < RTOL_DYNAMICS, "vs the revolute drum"
-            ref = paper.Y1(q, dq, ddq) @ TABLE_1_THETA
-            np.testing.assert_allclose(tau, ref, rtol=0, atol=1e-10, err_msg=f"{q2=}")
-    with pytest.raises(JointStructureError, match="'drum_joint' is 'continuous'") as info:
-        r.require_paper()
-    assert info.value.joints == ("drum_joint",)
+    assert default_parameterization(r).kind == "paper"
+    np.testing.assert_array_equal(r.require_paper().theta, robot.require_paper().theta)
+    for param in (default_parameterization(r), base_parameterization(r)):
+        reg = Regressor(r, param)
+        theta = param.theta_of(r)
+        for q, dq, ddq in states[:8]:
+            for q2 in (q, q + np.array([0.0, 4 * math.pi])):  # past ±π: no wrapping needed
+                tau = rnea(r, q2, dq, ddq)
+                assert rel(reg.Y1(q2, dq, ddq) @ theta, tau) < RTOL_DYNAMICS, f"{q2=}"
+                assert rel(tau, rnea(robot, q, dq, ddq)) < RTOL_DYNAMICS, "vs the revolute drum"
+                ref = paper.Y1(q, dq, ddq) @ TABLE_1_THETA
+                np.testing.assert_allclose(tau, ref, rtol=0, atol=1e-10, err_msg=f"{q2=}")
 
 
 def test_ur5_loads_with_its_ros_blocks_ignored():

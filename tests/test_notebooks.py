@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+import importlib
 import time
 from pathlib import Path
 
@@ -13,12 +15,48 @@ nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("*.ipynb"))
 BUDGET_S = 120.0
-"""Longest a notebook may take [s] (they run in ~10–20 s here)."""
+"""Longest a notebook may take [s] (01, 02, 05, 06 run in 20–30 s on an idle 2-core machine,
+45–95 s when it is loaded by other jobs)."""
 
 
 def test_there_are_notebooks() -> None:
     names = {p.name for p in NOTEBOOKS}
     assert {"01_reproduce_paper.ipynb", "02_custom_urdf.ipynb", "03_meshcat.ipynb"} <= names
+
+
+def _package_imports(path: Path) -> list[tuple[str, str | None]]:
+    """(module, name or None) of every ``rassor_pin`` import in the notebook's code cells."""
+    book = nbformat.read(path, as_version=4)
+    out: list[tuple[str, str | None]] = []
+    for cell in book.cells:
+        if cell.cell_type != "code":
+            continue
+        source = "\n".join(line for line in cell.source.splitlines() if not line.startswith("%"))
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("rassor_pin"):
+                out += [(node.module, alias.name) for alias in node.names]  # type: ignore[misc]
+            elif isinstance(node, ast.Import):
+                out += [(a.name, None) for a in node.names if a.name.startswith("rassor_pin")]
+    return out
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_imports_exist(path: Path) -> None:
+    """Every module and name a notebook imports from the package exists (found without running
+    the notebook: a renamed or deleted module shows here in a second)."""
+    missing = []
+    for module, name in _package_imports(path):
+        try:
+            found = importlib.import_module(module)
+        except ImportError:
+            missing.append(module)
+            continue
+        if name is not None and not hasattr(found, name):
+            try:  # a submodule imported by name
+                importlib.import_module(f"{module}.{name}")
+            except ImportError:
+                missing.append(f"{module}.{name}")
+    assert not missing, f"{path.name} imports what the package does not have: {missing}"
 
 
 FIGURE_NOTEBOOKS = ("01_reproduce_paper", "02_custom_urdf", "04_excitation", "06_dig_haul_dump")

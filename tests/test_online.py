@@ -8,14 +8,17 @@ recover each mass to rounding-level accuracy; with the standard noise, without f
 
 from __future__ import annotations
 
-import dataclasses
+import math
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
 
-from rassor_pin.estimation.online import MassTracker, TrackerSettings, trips_from_segments
-from rassor_pin.sim.scenario import default_scenario, run_scenario
-from rassor_pin.sim.simulation import SensorModel
+from rassor_pin.estimation.ledger import REGOLITH_DENSITY_KG_M3, Segment, trips_from_segments
+from rassor_pin.estimation.online import MassTracker, TrackerSettings
+from rassor_pin.model.files import urdf_path
+from rassor_pin.model.loading import load_model
+from rassor_pin.sim.scenario import apply_overrides, default_scenario, run_scenario
 
 M_BEFORE, M_AFTER = 3.0, 1.0
 FLAGGED_S = 4.0  # the second run's first seconds (its start-up transient) are flagged
@@ -29,20 +32,11 @@ NOISY_TOL_KG = 0.03
 
 
 def _run(m: float, duration: float, noise: bool, seed: int):
-    sc = default_scenario()
-    sensors = (
-        SensorModel(q_noise_std=1e-4, dq_noise_std=1e-3, tau_noise_std=0.01, seed=seed)
-        if noise
-        else SensorModel()
-    )
-    return run_scenario(
-        dataclasses.replace(
-            sc,
-            robot=dataclasses.replace(sc.robot, regolith_mass=m),
-            sensors=sensors,
-            run=dataclasses.replace(sc.run, duration=duration),
-        )
-    )
+    over = {"robot.regolith_mass": m, "run.duration": duration}
+    if noise:
+        over |= {"sensors.q_noise_std": 1e-4, "sensors.dq_noise_std": 1e-3,
+                 "sensors.tau_noise_std": 0.01, "sensors.seed": seed}  # fmt: skip
+    return run_scenario(apply_overrides(default_scenario(), over))
 
 
 def _feed(tr: MassTracker, a, b, flags: bool) -> float:
@@ -68,17 +62,17 @@ def test_a_change_is_tracked_noise_free(clean_runs, flags):
     t0 = _feed(tr, a, b, flags)
     r = tr.mass_estimate()
     assert r.identifiable and abs(r.kg - M_AFTER) < MASS_TOL_NOISE_FREE_KG, f"{r=}"
-    assert len(tr.changes) == 1, f"{tr.changes=}"
-    t_change = tr.changes[0]
+    assert len(tr.changes[0]) == 1, f"{tr.changes=}"
+    t_change = tr.changes[0][0]
     assert t0 < t_change <= t0 + FLAGGED_S + 1.0, f"{t0=} {t_change=}"
-    before = tr.all_segments[0]
+    before = tr.segments[0][0]
     assert abs(before.kg - M_BEFORE) < MASS_TOL_NOISE_FREE_KG, f"{before.kg=}"
     trips = tr.trips()
     assert len(trips) == 1
     assert abs(trips[0].dumped_kg - (M_BEFORE - M_AFTER)) < 2 * MASS_TOL_NOISE_FREE_KG
-    if flags:  # the new segment starts with the first window after the flagged interval
-        assert t_change == pytest.approx(t0 + FLAGGED_S + tr.settings.window, abs=2e-3)
-        h = np.array([(t, kg) for t, kg, _, change in tr.history if not change])
+    if flags:  # the new segment starts at the first unflagged sample
+        assert t_change == pytest.approx(t0 + FLAGGED_S, abs=2e-3)
+        h = np.array([(t, kg) for t, kg, _, change in tr.history[0] if not change])
         after = h[h[:, 0] >= t_change + RECOVERY_S]
         assert np.all(np.abs(after[:, 1] - M_AFTER) < RECOVERY_TOL_KG), after[:3]
 
@@ -90,17 +84,56 @@ def test_constant_mass_has_no_false_change():
         tr.push(a.t[k], a.q_meas[k], a.dq_meas[k], a.tau_meas[k])
     tr.flush()
     r = tr.mass_estimate()
-    assert tr.changes == [], f"{tr.changes=}"
+    assert tr.changes == [[]], f"{tr.changes=}"
     assert r.identifiable and abs(r.kg - M_BEFORE) < NOISY_TOL_KG, f"{r=}"
     assert abs(r.kg - M_BEFORE) < 4 * r.std_kg + 1e-3, f"{r=}"
 
 
-def test_empty_hauls_and_digs_are_not_trips():
-    class Seg:
-        def __init__(self, t, kg, std):
-            self.t_start, self.kg, self.std_kg = t, kg, std
+MIN_TRIP_KG = TrackerSettings().min_trip_kg
 
-    segs = [Seg(0, 0.0, 0.01), Seg(5, 3.0, 0.01), Seg(9, 0.02, 0.01), Seg(14, 0.0, 0.01)]
-    trips = trips_from_segments(segs, TrackerSettings().min_trip_kg)  # type: ignore[arg-type]
-    assert [(t.trip, t.t_dump_s) for t in trips] == [(1, 9)]
+
+def _segs(*kg_std: tuple[float, float]) -> list[Segment]:
+    return [Segment(5.0 * i, i, kg=kg, std_kg=std) for i, (kg, std) in enumerate(kg_std)]
+
+
+def test_empty_hauls_and_digs_are_not_trips():
+    segs = _segs((0.0, 0.01), (3.0, 0.01), (0.02, 0.01), (0.0, 0.01))
+    trips = trips_from_segments(segs, MIN_TRIP_KG)
+    assert [(t.trip, t.t_dump_s, t.status) for t in trips] == [(1, 10.0, "ok")]
     assert trips[0].dumped_kg == pytest.approx(2.98)
+    assert trips[0].std_kg == pytest.approx(np.hypot(0.01, 0.01))
+
+
+def test_a_trip_needs_both_masses_identified():
+    segs = _segs((3.0, 0.01), (np.nan, np.nan), (0.2, 0.01))
+    assert trips_from_segments(segs, MIN_TRIP_KG) == []
+
+
+@pytest.mark.parametrize(
+    ("segs", "capacity", "reason"),
+    [
+        (((3.0, 0.01), (0.1, 0.01)), 2.5, "capacity"),  # the full drum above the capacity
+        (((3.0, 0.5), (0.1, 0.5)), None, "σ"),  # σ 0.71 kg > 5 % of 2.9 kg
+        (((20.0, 0.1), (0.0, 0.1), (1.0, 0.01), (0.0, 0.01)), None, ""),  # 2× the largest
+    ],
+)
+def test_uncertain_trips_carry_their_reason(segs, capacity, reason):
+    trips = trips_from_segments(_segs(*segs), MIN_TRIP_KG, "regolith", capacity)
+    first = trips[0]
+    if reason:
+        assert first.status == "uncertain" and reason in first.reason, first
+        assert first.to_dict()["status"] == "uncertain"
+    else:  # 20 kg is the largest seen: within 2× of itself; the 1 kg trip is ok too
+        assert [t.status for t in trips] == ["ok", "ok"], trips
+
+
+def test_capacity_defaults_to_the_drum_volume():
+    drum = ET.parse(urdf_path("rassor.urdf")).getroot().find("./link[@name='drum']")
+    assert drum is not None
+    cyl = drum.find("./visual/geometry/cylinder")
+    assert cyl is not None
+    volume = math.pi * float(cyl.get("radius", "")) ** 2 * float(cyl.get("length", ""))
+    robot = load_model("rassor.urdf")
+    want = volume * REGOLITH_DENSITY_KG_M3
+    assert MassTracker(robot, 1000.0).capacity == [pytest.approx(want, rel=1e-12)]
+    assert MassTracker(robot, 1000.0, TrackerSettings(capacity_kg=2.0)).capacity == [2.0]

@@ -31,7 +31,7 @@ from rassor_pin.estimation.paper_estimators import (
 )
 from rassor_pin.estimation.payload_model import PayloadModel
 from rassor_pin.estimation.physical import physical_masses
-from rassor_pin.estimation.windows import drift_columns, offset_columns
+from rassor_pin.estimation.windows import _unseen_crossings, drift_columns, offset_columns
 from rassor_pin.model.loading import load_model
 from rassor_pin.params import KnownConstants, theta_from_physical
 
@@ -208,3 +208,17 @@ def test_series_matches_pointwise() -> None:
             assert s[i] == pytest.approx(PAPER_ESTIMATORS[name](hist[i], c).kg, abs=1e-12)
     with pytest.raises(KeyError):
         series("nope", hist, model)
+
+
+def test_a_stop_between_samples_is_found_without_a_sampled_sign_change() -> None:
+    """A rate that decelerates to rest and chatters there without changing sign at the samples
+    (the excavator's arm joint at t = 4.848 s: −1.4e-5, −2.7e-4, −6.2e-5 rad/s) marks every
+    window over the stop; windows where |q̇| stays above its step change (3e-4) mark none."""
+    chatter = [-1.79e-3, -1.49e-3, -1.19e-3, -8.9e-4, -5.9e-4, -2.9e-4, -1.4e-5, -2.7e-4, -6.2e-5]
+    dq = np.concatenate([-3e-4 * np.arange(40, 6, -1), chatter, -3e-4 * np.arange(1, 41)])
+    ks = np.arange(5, dq.size)
+    found = _unseen_crossings(dq[:, None], ks, 5)[:, 0]
+    over_stop = (ks - 5 <= 34 + 8) & (ks - 1 >= 34 + 6)  # windows holding periods 40-42
+    assert np.all(found[over_stop] > 0)
+    far = np.array([np.abs(dq[k - 5 : k + 1]).min() > 2 * 3e-4 for k in ks])
+    assert far.sum() > 40 and np.all(found[far] == 0)

@@ -27,7 +27,8 @@ from rassor_pin.sim.simulation import SimulationResult, simulate
 from rassor_pin.sim.summary import summarize
 
 FINAL_TOL = 1e-5
-"""Relative error of the final stack fit, noise-free (measured <= 3e-6 on these robots)."""
+"""Relative error of the final stack fit, noise-free (measured ≤ 6.7e-6 on these robots: the
+paper's arm in base parameters; ≤ 3e-6 the others)."""
 RUN_S = 10.0
 """Each payload within 1 % by then, from rest."""
 EARTH = 9.81
@@ -155,7 +156,9 @@ def test_payload_masses_other_than_the_urdf(
 def test_same_mass_as_the_papers_theta(robots, kind: str) -> None:
     """The paper's robot, its §V trajectory and initial state, 10 s: the mass from base
     parameters (the route of every other robot) and from the paper's θ agree within twice
-    their combined σ (both fits' own uncertainty)."""
+    their combined σ, or within the noise-free fit's own tolerance (FINAL_TOL each: the
+    controllers' gains differ, so their data and discretization errors differ too, and on
+    noise-free data σ does not cover the discretization error; measured 6.7e-6 relative)."""
     robot = robots["rassor"]
     paper = summarize(simulate(robot, paper_trajectory(), duration=RUN_S)).payloads["regolith"]
     param = base_parameterization(robot, split=kind == "split")
@@ -163,9 +166,10 @@ def test_same_mass_as_the_papers_theta(robots, kind: str) -> None:
     res = simulate(robot, paper_trajectory(), parameterization=param, duration=RUN_S)
     assert res.param is param and res.gains != Gains()  # the scaled gains, not Table 1
     out = summarize(res).payloads["regolith"]
-    tol = 2.0 * math.hypot(paper["mass_std_kg"], out["mass_std_kg"])
+    tol = max(2.0 * math.hypot(paper["mass_std_kg"], out["mass_std_kg"]), 2 * FINAL_TOL * 3.0)
     assert abs(out["mass_hat_kg"] - paper["mass_hat_kg"]) < tol, f"{out=} {paper=} {tol=}"
     assert abs(paper["mass_hat_kg"] - 3.0) < FINAL_TOL * 3.0, paper
+    assert abs(out["mass_hat_kg"] - 3.0) < FINAL_TOL * 3.0, out
     assert out["time_to_1pct_s"] is not None and out["time_to_1pct_s"] < RUN_S
 
 

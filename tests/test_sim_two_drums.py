@@ -40,8 +40,6 @@ one (noise-free; the excavation torques act only inside the intervals): measured
 RECOVERY_S = 2.0
 TRIP_RTOL = 0.01
 """Each trip's dumped mass, relative to the true one (measured 3e-6)."""
-WINDOW_S = 0.2
-"""The ICL window: a drum's new segment starts with the first window after its interval."""
 
 
 def _settled(t: np.ndarray, link: str) -> np.ndarray:
@@ -96,16 +94,15 @@ def test_the_plant_follows_each_schedule(run):
 
 def test_each_drum_is_tracked_after_each_interval(run):
     """Within 30 g from 2 s after each of its intervals (and after the start) until its next
-    one; the tracker starts a new segment of a drum after each of its intervals (with the
-    first window that no longer overlaps it), and only then."""
+    one; the tracker starts a new segment of a drum where each of its intervals ends, and
+    only then."""
     tr = run.tracker
     assert tr is not None and tr.links == LINKS
     t, m_hat, m_true = run.t, run.m_hat_online, run.m_true
     assert m_hat is not None and m_hat.shape == (t.size, 2)
     for k, link in enumerate(LINKS):
         ends = [b for _, b in INTERVALS[link]]
-        want = [b + WINDOW_S for b in ends]
-        assert tr.changes[k] == pytest.approx(want, abs=1e-6), f"{link=} {tr.changes[k]=}"
+        assert tr.changes[k] == pytest.approx(ends, abs=1e-6), f"{link=} {tr.changes[k]=}"
         starts = [a for a, _ in INTERVALS[link]] + [t[-1] + 1.0]
         for begin, nxt in zip([0.0, *ends], starts, strict=True):
             sel = (t >= begin + RECOVERY_S) & (t < nxt)
@@ -143,8 +140,8 @@ def test_trips_per_drum(run):
         assert [trip.link for trip in trips] == [link] * len(want), f"{link=} {trips=}"
         for trip, (t_end, kg) in zip(trips, want, strict=True):
             assert abs(trip.dumped_kg - kg) < TRIP_RTOL * kg, f"{link=} {trip=} {kg=}"
-            # at the start of the segment after the dump
-            assert trip.t_dump_s == pytest.approx(t_end + WINDOW_S, abs=1e-6), f"{trip=}"
+            # at the start of the segment after the dump: the end of its interval
+            assert trip.t_dump_s == pytest.approx(t_end, abs=1e-6), f"{trip=}"
     every = tr.trips()
     assert len(every) == 4 and [x.trip for x in every] == [1, 2, 3, 4]
     assert [x.t_dump_s for x in every] == sorted(x.t_dump_s for x in every)

@@ -55,6 +55,11 @@ def test_help_and_theta_do_not_load_heavy_modules():
     )
     assert not heavy & help_mods, f"{heavy & help_mods=}"
     assert "pinocchio" not in help_mods
+    view_mods = _modules_after(
+        "from rassor_pin.cli import main\ntry:\n    main(['view', '--help'])\nexcept SystemExit:\n"
+        "    pass"
+    )
+    assert not (heavy | {"pinocchio", "numpy"}) & view_mods, f"{view_mods=}"
     for urdf in ("rassor.urdf", "rassor_full.urdf", "excavator_3dof.urdf"):  # the last two refused
         theta_mods = _modules_after(
             f"from rassor_pin.cli import main\nmain(['theta', '--urdf', '{urdf}'])"

@@ -158,6 +158,11 @@ def test_cli_sweep(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     summary = json.loads(capsys.readouterr().out)
     assert summary["runs"] == 2 and summary["failed"] == 0
     assert DEFAULT_ESTIMATOR in summary["estimators"]
+    groups = summary["by_setting"]  # the table split by the swept value
+    col = "sensors.tau_noise_std_Nm"
+    assert [g["setting"] for g in groups] == [{col: 0}, {col: 0.01}], groups
+    assert [g["label"] for g in groups] == ["tau_noise_std = 0 N·m", "tau_noise_std = 0.01 N·m"]
+    assert all(g["runs"] == 1 and DEFAULT_ESTIMATOR in g["estimators"] for g in groups)
     assert (out / "runs.csv").is_file()
     assert (out / "errors.png").stat().st_size > 1000
 
@@ -174,3 +179,17 @@ def test_dask_local_cluster(short: Scenario) -> None:
     rows = run_sweep(tasks, jobs=2, dask="local", progress=False)
     assert [r["seed"] for r in rows] == [1, 2]
     assert all(r["status"] == "ok" for r in rows)
+
+
+def test_the_error_table_is_split_by_the_swept_value() -> None:
+    """Per grid setting: its runs, and each estimator's mean, mean |e| and worst |e| of them."""
+    from rassor_pin.cli.sweep import _by_setting
+
+    col = "sensors.tau_noise_std_Nm"
+    runs = [(0, 1.0), (0, -3.0), (0.01, 5.0)]
+    rows = [{col: v, "seed": i, "physical_error_g": e} for i, (v, e) in enumerate(runs)]
+    groups = _by_setting(rows)
+    assert [(g["setting"], g["runs"]) for g in groups] == [({col: 0}, 2), ({col: 0.01}, 1)]
+    first, second = (g["estimators"]["physical"] for g in groups)
+    assert (first["mean_error_g"], first["mean_abs_error_g"]) == (-1.0, 2.0)
+    assert first["worst_abs_error_g"] == 3.0 and second["worst_abs_error_g"] == 5.0

@@ -116,13 +116,12 @@ def test_third_revolute_joint():
     assert info.value.joints == ("arm_joint", "drum_joint", "scoop_joint")
 
 
-def test_continuous_joint():
+def test_continuous_joints_fit_the_paper():
+    """Continuous arm and drum joints are revolute joints without limits: the same θ."""
     u = uf.shipped()
     uf.set_joint(u, "drum_joint", type="continuous")
-    with pytest.raises(JointStructureError, match="'drum_joint' is 'continuous'") as info:
-        paper_of_edited(u)
-    check_common(info.value, "needs two revolute joints")
-    assert info.value.joints == ("drum_joint",)
+    uf.set_joint(u, "arm_joint", type="continuous")
+    np.testing.assert_array_equal(paper_of_edited(u).theta, paper_of_edited(uf.shipped()).theta)
 
 
 def test_prismatic_joint():

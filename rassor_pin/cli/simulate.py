@@ -16,12 +16,11 @@ from typing import Any
 
 from ..control.icl import POLICIES
 from .common import (
+    CliError,
     OutputDir,
-    _urdf_type,
     add_force_option,
+    add_robot_options,
     check_memory,
-    gravity,
-    input_file,
     number,
     print_json,
     urdf_argument,
@@ -41,69 +40,42 @@ def register(sub: argparse._SubParsersAction) -> None:
         "Pinocchio plant of any robot, and report its payload masses. Without options this is "
         "the paper's Table 1 / §V set-up at a 1 kHz controller.",
     )
-    p.add_argument(
-        "--scenario", metavar="FILE", help="scenario TOML (missing keys: the robot's defaults)"
-    )
-    p.add_argument(
-        "--urdf",
-        metavar="FILE",
-        type=_urdf_type,
-        help="the robot's URDF (default: the shipped rassor.urdf; a bare shipped name works "
-        "anywhere)",
-    )
-    p.add_argument("--gravity", metavar="G", type=gravity, help="gravity magnitude [m/s²]")
-    p.add_argument(
-        "--payload-link",
-        metavar="NAME",
-        action="append",
-        default=None,
-        help="a payload link (repeatable; default: the URDF's links named regolith/payload)",
-    )
-    p.add_argument(
+    arg = p.add_argument
+    arg("scenario_name", nargs="?", metavar="SCENARIO",
+        help="a scenario TOML, or a shipped scenario's name: dig (dig–haul–dump with the "
+        "paper's arm), two_drums (both drums of rassor_full); see scenarios/README.md")  # fmt: skip
+    arg("--scenario", metavar="FILE", help="scenario TOML (missing keys: the robot's defaults)")
+    add_robot_options(p)
+    arg(
         "--regolith-mass",
         metavar="KG",
         type=number("a mass [kg]", low=0.0, low_inclusive=True),
         help="the mass of the robot's one payload link [kg]",
     )
-    p.add_argument("--duration", metavar="S", type=number("a time [s]", low=0.0), help="[s]")
-    p.add_argument("--rate", metavar="HZ", type=number("a rate [Hz]", low=0.0), help="[Hz]")
-    p.add_argument("--policy", choices=POLICIES, help="history-stack policy")
-    p.add_argument(
+    arg("--duration", metavar="S", type=number("a time [s]", low=0.0), help="[s]")
+    arg("--rate", metavar="HZ", type=number("a rate [Hz]", low=0.0), help="[Hz]")
+    arg("--policy", choices=POLICIES, help="history-stack policy")
+    arg(
         "--out",
         metavar="DIR",
-        help="write summary.json, timeseries.csv, log.csv, scenario.toml and figures (PNG) "
-        "into DIR",
+        help="write summary.json, timeseries.csv, log.csv, scenario.toml and figures into DIR",
     )
     add_force_option(p)
-    p.add_argument(
+    arg(
         "--html",
         action="store_true",
         help="with --out: also write DIR/animation.html (meshcat, plays offline)",
     )
-    p.add_argument("--no-figures", action="store_true", help="with --out: skip the PNG figures")
-    p.add_argument(
+    arg("--no-figures", action="store_true", help="with --out: skip the PNG figures")
+    arg(
         "--bag",
         action="store_true",
         help="with --out: also write DIR/run.mcap (joint states, desired trajectory, commands, "
         "excavation flags) for Foxglove, ros2 bag play or 'rassor-pin estimate'",
     )
-    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    arg("--json", action="store_true", help="one JSON object on stdout")
+    arg("--quiet", action="store_true", help="no progress bar")  # fmt: skip
     p.set_defaults(func=run)
-
-
-def _overrides(args: argparse.Namespace) -> dict[str, Any]:
-    """The command line's dotted-key overrides of the scenario."""
-    pairs = (
-        ("robot.urdf", urdf_argument(args.urdf)),
-        ("robot.gravity", args.gravity),
-        ("robot.payload_links", args.payload_link),
-        ("robot.regolith_mass", args.regolith_mass),
-        ("run.duration", args.duration),
-        ("run.rate", args.rate),
-        ("gains.policy", args.policy),
-    )
-    return {k: v for k, v in pairs if v is not None}
 
 
 def _scenario(args: argparse.Namespace) -> Any:
@@ -112,10 +84,23 @@ def _scenario(args: argparse.Namespace) -> Any:
     from ..sim.scenario import load_scenario
     from ..sim.scenario_parse import merge_overrides, parse_scenario
 
-    if args.scenario:
-        input_file(args.scenario, "--scenario")
-        return load_scenario(args.scenario, _overrides(args))
-    return parse_scenario(merge_overrides({}, _overrides(args)))
+    pairs = (
+        ("robot.urdf", urdf_argument(args.urdf)),
+        ("robot.gravity", args.gravity),
+        ("robot.q_offset", args.q_offset),
+        ("robot.payload_links", args.payload_link),
+        ("robot.regolith_mass", args.regolith_mass),
+        ("run.duration", args.duration),
+        ("run.rate", args.rate),
+        ("gains.policy", args.policy),
+    )
+    overrides = {k: v for k, v in pairs if v is not None}
+    if args.scenario and args.scenario_name:
+        raise CliError(f"give one scenario: {args.scenario_name} or --scenario {args.scenario}")
+    args.scenario = args.scenario or args.scenario_name
+    if args.scenario:  # a file, or a shipped scenario's name (read_scenario_data names the rest)
+        return load_scenario(args.scenario, overrides)
+    return parse_scenario(merge_overrides({}, overrides))
 
 
 def _outputs(args: argparse.Namespace) -> list[str]:
@@ -124,22 +109,18 @@ def _outputs(args: argparse.Namespace) -> list[str]:
         from ..viz.plots import figure_names
 
         names += list(figure_names())
-    if args.html:
-        names.append("animation.html")
-    if args.bag:
-        names.append(RUN_BAG)
-    return names
+    return names + ["animation.html"] * args.html + [RUN_BAG] * args.bag
 
 
 def run(args: argparse.Namespace) -> int:
     for flag in ("html", "no_figures", "bag"):
         if getattr(args, flag) and not args.out:
-            raise _cli_error(f"--{flag.replace('_', '-')} needs --out DIR (it writes a file there)")
+            raise CliError(f"--{flag.replace('_', '-')} needs --out DIR (it writes a file there)")
     sc = _scenario(args)
     check_memory(sc.run.duration, sc.run.rate, "--duration" if args.duration else "[run] duration")
     out = None
     if args.out:
-        inputs = [args.scenario, sc.robot.urdf_path]
+        inputs = [sc.source, sc.robot.urdf_path]
         out = OutputDir(args.out, _outputs(args), last=SUMMARY, inputs=inputs, force=args.force)
     result = _simulate(sc, quiet=args.quiet or args.json)
     from ..sim.summary import summarize
@@ -158,40 +139,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cli_error(message: str) -> Exception:
-    from .common import CliError
-
-    return CliError(message)
-
-
 def _simulate(sc: Any, *, quiet: bool) -> Any:
     """Run the scenario with a progress bar on stderr (unless ``quiet``)."""
-    from ..sim.scenario import run_scenario
-
-    if quiet:
-        return run_scenario(sc, None)
     from tqdm import tqdm
 
+    from ..sim.scenario import run_scenario
+
     n = int(round(sc.run.duration * sc.run.rate)) + 1
-    bar = tqdm(total=n, unit="step", desc="simulate", file=sys.stderr, leave=False, mininterval=0.5)
-    done = [0]
-
-    def progress(k: int) -> None:
-        bar.update(k - done[0])
-        done[0] = k
-
-    try:
-        return run_scenario(sc, progress)
-    finally:
-        bar.close()
+    with tqdm(total=n, unit="step", desc="simulate", file=sys.stderr, leave=False,
+              mininterval=0.5, disable=quiet) as bar:  # fmt: skip
+        return run_scenario(sc, None if quiet else lambda k: bar.update(k - bar.n))
 
 
 def _write(out: OutputDir, args: argparse.Namespace, sc: Any, result: Any, summary: Any) -> None:
     """Every output into the staging folder, the summary last."""
+    from ..io.jsonio import atomic_open
     from ..io.log_writing import write_log
     from ..io.results import write_json, write_timeseries
 
-    out.path("scenario.toml").write_text(sc.to_toml(), encoding="utf-8")
+    with atomic_open(out.path("scenario.toml")) as fh:
+        fh.write(sc.to_toml())
     write_timeseries(result, out.path("timeseries.csv"))
     write_log(result, out.path("log.csv"))
     if not args.no_figures:

@@ -12,7 +12,7 @@ HINT = (
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from .common import add_robot_options
+    from .base_params import add_model_options
 
     p = sub.add_parser(
         "theta",
@@ -22,24 +22,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "A robot of another structure is refused with the reason (its parameters: "
         "`rassor-pin base-params`).",
     )
-    add_robot_options(p)
+    add_model_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..exceptions import UrdfError
-    from ..model.loading import LUNAR_GRAVITY, load_model
     from ..model.paper_view import describe
-    from .common import CliError, print_json, urdf_argument
+    from .base_params import load_robot
+    from .common import CliError, print_json
 
-    robot = load_model(
-        urdf_argument(args.urdf),
-        LUNAR_GRAVITY if args.gravity is None else args.gravity,
-        q_offset=args.q_offset,
-        payload_links=args.payload_link,
-        with_geometry=False,
-    )
+    robot = load_robot(args)
     try:
         view = robot.require_paper()
     except UrdfError as exc:

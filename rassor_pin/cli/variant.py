@@ -23,47 +23,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         "at a2 from the drum axis; masses keep their centres of mass and scale their inertia.",
     )
     p.add_argument("--from", dest="source", metavar="URDF", help="source URDF (default: shipped)")
-    p.add_argument("--arm-length", metavar="M", type=float, help="a1: pivot to drum axis [m]")
-    p.add_argument("--arm-mass", metavar="KG", type=float, help="m1: arm body mass [kg]")
-    p.add_argument("--drum-mass", metavar="KG", type=float, help="m_ex: empty drum mass [kg]")
-    p.add_argument(
-        "--regolith-mass", metavar="KG", type=float, help="m_reg: regolith link mass [kg]"
-    )
-    p.add_argument(
-        "--com-offset",
-        metavar="M",
-        type=float,
-        help="a2: drum axis to the drum's and regolith's centres of mass [m]",
-    )
-    p.add_argument(
-        "--damping",
-        metavar=("A", "B"),
-        type=float,
-        nargs=2,
-        help="viscous friction f_v1 f_v2 of the arm and drum joints [N·m·s/rad]",
-    )
-    p.add_argument(
-        "--friction",
-        metavar=("A", "B"),
-        type=float,
-        nargs=2,
-        help="Coulomb friction f_s1 f_s2 of the arm and drum joints [N·m]",
-    )
-    p.add_argument(
-        "--gravity",
-        metavar="G",
-        type=float,
-        default=None,
-        help="gravity magnitude for validation and the printed θ [m/s²] (default lunar 1.65)",
-    )
-    p.add_argument(
-        "--q-offset",
-        metavar=("Q1", "Q2"),
-        type=float,
-        nargs=2,
-        default=None,
-        help="q_paper = q_urdf + offset of the source [rad] (default 0 0)",
-    )
+    AB = ("A", "B")
+    for flag, metavar, nargs, text in (
+        ("--arm-length", "M", None, "a1: pivot to drum axis [m]"),
+        ("--arm-mass", "KG", None, "m1: arm body mass [kg]"),
+        ("--drum-mass", "KG", None, "m_ex: empty drum mass [kg]"),
+        ("--regolith-mass", "KG", None, "m_reg: regolith link mass [kg]"),
+        ("--com-offset", "M", None, "a2: drum axis to drum's and regolith's centres of mass [m]"),
+        ("--damping", AB, 2, "viscous friction f_v1 f_v2 (arm, drum joint) [N·m·s/rad]"),
+        ("--friction", AB, 2, "Coulomb friction f_s1 f_s2 (arm, drum joint) [N·m]"),
+        ("--gravity", "G", None, "gravity magnitude [m/s²] (default lunar 1.65)"),
+        ("--q-offset", ("Q1", "Q2"), 2, "q_paper = q_urdf + offset of the source [rad]"),
+    ):
+        p.add_argument(flag, metavar=metavar, type=float, nargs=nargs, help=text)
     p.add_argument("--out", metavar="FILE", required=True, help="the URDF file to write")
     p.add_argument("--force", action="store_true", help="replace --out if it exists")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
@@ -88,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         gravity=LUNAR_GRAVITY if args.gravity is None else args.gravity,
         q_offset=args.q_offset,
     )
-    robot = variant.robot
+    robot, paper = variant.robot, variant.robot.require_paper()
     if args.json:
         print_json(
             {
@@ -96,10 +68,10 @@ def run(args: argparse.Namespace) -> int:
                 "source": str(variant.source) if variant.source else None,
                 "changes": settings.changes(),
                 "gravity_m_s2": robot.gravity,
-                "theta": robot.require_paper().theta_dict(),
-                "constants": dataclasses.asdict(robot.require_paper().constants),
-                "m_reg_kg": robot.require_paper().m_reg,
-                "m2_kg": robot.require_paper().m2,
+                "theta": paper.theta_dict(),
+                "constants": dataclasses.asdict(paper.constants),
+                "m_reg_kg": paper.m_reg,
+                "m2_kg": paper.m2,
                 "a2_m": variant.a2,
                 "notes": list(variant.notes),
             }

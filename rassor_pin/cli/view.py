@@ -35,26 +35,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "'Open Controls' → Animations has play/pause/reset and a time scrubber), then waits "
         "for Ctrl-C and stops the server.",
     )
-    p.add_argument("directory", metavar="DIR", type=Path, help="folder of a saved run")
-    p.add_argument(
-        "--speed",
-        metavar="X",
-        type=float,
-        default=1.0,
-        help="playback speed: 1 = real time (default), 2 = twice as fast, 0.5 = half speed",
-    )
-    p.add_argument(
-        "--fps",
-        metavar="F",
-        type=float,
-        default=DEFAULT_FPS,
-        help=f"frames per second of simulated time (default {DEFAULT_FPS:g})",
-    )
-    p.add_argument(
-        "--no-wait",
-        action="store_true",
-        help="print the URL and exit at once (stops the server), e.g. for scripts and tests",
-    )
+    arg = p.add_argument
+    # fmt: off
+    arg("directory", metavar="DIR", type=Path, help="folder of a saved run")
+    arg("--speed", metavar="X", type=float, default=1.0,
+        help="playback speed: 1 = real time (default), 2 = twice as fast, 0.5 = half speed")
+    arg("--fps", metavar="F", type=float, default=DEFAULT_FPS,
+        help=f"frames per second of simulated time (default {DEFAULT_FPS:g})")
+    arg("--no-wait", action="store_true",
+        help="print the URL and exit at once (stops the server), e.g. for scripts and tests")
+    # fmt: on
     p.set_defaults(func=run)
 
 
@@ -89,12 +79,9 @@ def _serve(replay: Replay, args: argparse.Namespace) -> int:
             viewer.load_animation(replay, speed=args.speed, fps=args.fps)
             if args.no_wait:
                 return 0
-            print(
-                f"replaying {args.directory} ({replay.duration:g} s at {args.speed:g}x); "
-                "open the URL above in a browser. Press Ctrl-C to stop.",
-                file=sys.stderr,
-                flush=True,
-            )
+            msg = f"replaying {args.directory} ({replay.duration:g} s at {args.speed:g}x)"
+            print(f"{msg}; open the URL above in a browser. Press Ctrl-C to stop.",
+                  file=sys.stderr, flush=True)  # fmt: skip
             try:
                 while not stop.wait(0.5):
                     pass

@@ -28,7 +28,7 @@ from ..dynamics._regressor_kernels import (
     polar_rows,
     polar_y4,
 )
-from ._icl_kernels import H_REACHED, icl_step, theta_view
+from ._icl_kernels import H_REACHED, O_FIRST, R_THETA, _step
 from ._trajectory_kernels import cosines
 
 __all__ = [
@@ -49,58 +49,11 @@ OK, REACHED, NOT_FINITE, NOT_SPD = 0, 1, 2, 3
 # int header: N, r, p, K (trajectory terms), trajectory flag, clip flag, nq, projection widths
 L_N, L_R, L_P, L_K, L_TRAJ, L_CLIP, L_NQ, L_WIN, L_WG = range(9)
 N_HEADER = 10
-REGIONS = (
-    "desired",
-    "e",
-    "r",
-    "a",
-    "y",
-    "tau",
-    "applied",
-    "applied_prev",
-    "limit",
-    "kvec",
-    "grad",
-    "Y2",
-    "momentum",
-    "Y4",
-    "G",
-    "Mc",
-    "Cb",
-    "P_in",
-    "P_g",
-    "coef",
-    "offset",
-    "config",
-    "scalars",
-    "zero",
-)
-(
-    R_DES,
-    R_E,
-    R_R,
-    R_A,
-    R_Y,
-    R_TAU,
-    R_APP,
-    R_PREV,
-    R_LIM,
-    R_K,
-    R_GRAD,
-    R_Y2,
-    R_MOM,
-    R_Y4,
-    R_G,
-    R_MC,
-    R_CB,
-    R_PIN,
-    R_PG,
-    R_COEF,
-    R_OFF,
-    R_CONF,
-    R_SC,
-    R_ZERO,
-) = range(len(REGIONS))
+REGIONS = ("desired", "e", "r", "a", "y", "tau", "applied", "applied_prev", "limit", "kvec",
+           "grad", "Y2", "momentum", "Y4", "G", "Mc", "Cb", "P_in", "P_g", "coef", "offset",
+           "config", "scalars", "zero")  # fmt: skip
+(R_DES, R_E, R_R, R_A, R_Y, R_TAU, R_APP, R_PREV, R_LIM, R_K, R_GRAD, R_Y2, R_MOM, R_Y4, R_G,
+ R_MC, R_CB, R_PIN, R_PG, R_COEF, R_OFF, R_CONF, R_SC, R_ZERO) = range(len(REGIONS))  # fmt: skip
 S_ALPHA, S_SCALE = 0, 1  # slots of "scalars"
 
 
@@ -108,32 +61,12 @@ def layout(
     n: int, r: int, p: int, width_in: int, width_g: int, n_terms: int, nq: int
 ) -> tuple[np.ndarray, dict[str, tuple[int, tuple[int, ...]]]]:
     """The int64 layout and {region: (start, shape)} of a workspace."""
-    shapes: dict[str, tuple[int, ...]] = {
-        "desired": (3, n),
-        "e": (n,),
-        "r": (n,),
-        "a": (n,),
-        "y": (n,),
-        "tau": (n,),
-        "applied": (n,),
-        "applied_prev": (n,),
-        "limit": (n,),
-        "kvec": (n,),
-        "grad": (p,),
-        "Y2": (n, p),
-        "momentum": (n, p),
-        "Y4": (n, p),
-        "G": (n, r),
-        "Mc": (n, n, r),
-        "Cb": (n, n, n, r),
-        "P_in": (r, width_in),
-        "P_g": (r, width_g),
-        "coef": (n, 2 + 3 * n_terms),
-        "offset": (n,),
-        "config": (nq,),
-        "scalars": (4,),
-        "zero": (n,),
-    }
+    vec, mat = (n,), (n, p)
+    shapes: dict[str, tuple[int, ...]] = dict.fromkeys(REGIONS, vec)
+    shapes |= {"desired": (3, n), "grad": (p,), "Y2": mat, "momentum": mat, "Y4": mat}
+    shapes |= {"G": (n, r), "Mc": (n, n, r), "Cb": (n, n, n, r), "P_in": (r, width_in)}
+    shapes |= {"P_g": (r, width_g), "coef": (n, 2 + 3 * n_terms), "config": (nq,)}
+    shapes["scalars"] = (4,)
     lay = np.zeros(N_HEADER + len(REGIONS) + 1, dtype=np.int64)
     lay[[L_N, L_R, L_P, L_K, L_NQ, L_WIN, L_WG]] = (n, r, p, n_terms, nq, width_in, width_g)
     regions = {}
@@ -144,18 +77,6 @@ def layout(
         at += int(np.prod(shapes[name]))
     lay[N_HEADER + len(REGIONS)] = at
     return lay, regions
-
-
-@jit_inline
-def _v(ws, lay, k, size):  # type: ignore[no-untyped-def]
-    o = lay[N_HEADER + k]
-    return ws[o : o + size]
-
-
-@jit_inline
-def _m(ws, lay, k, rows, cols):  # type: ignore[no-untyped-def]
-    o = lay[N_HEADER + k]
-    return ws[o : o + rows * cols].reshape((rows, cols))
 
 
 @jit
@@ -172,7 +93,7 @@ def config_into(cmap, offset, q, out):  # type: ignore[no-untyped-def]
             out[iq] = x
 
 
-@jit
+@jit_inline
 def _finite(q, dq, measured):  # type: ignore[no-untyped-def]
     for i in range(q.size):
         if not (math.isfinite(q[i]) and math.isfinite(dq[i]) and math.isfinite(measured[i])):
@@ -180,50 +101,73 @@ def _finite(q, dq, measured):  # type: ignore[no-untyped-def]
     return True
 
 
-@jit
+@jit_inline
 def _errors(ws, lay, t, q, dq, measured):  # type: ignore[no-untyped-def]
     """The previous period's torque, q_d (compiled cosines if flagged), e, r, a = q̈_d + α ė
     and y = q̇_d + α e."""
-    n = lay[L_N]
-    prev = _v(ws, lay, R_PREV, n)
+    n, o = lay[L_N], N_HEADER
+    prev, des = lay[o + R_PREV], lay[o + R_DES]
     for i in range(n):  # first: ``measured`` may alias ``applied``
-        prev[i] = measured[i]
-    des = _m(ws, lay, R_DES, 3, n)
+        ws[prev + i] = measured[i]
     if lay[L_TRAJ] == 1:
-        cosines(t, _m(ws, lay, R_COEF, n, 2 + 3 * lay[L_K]), des)
-    alpha = _v(ws, lay, R_SC, 4)[S_ALPHA]
-    e, r, a, y = _v(ws, lay, R_E, n), _v(ws, lay, R_R, n), _v(ws, lay, R_A, n), _v(ws, lay, R_Y, n)
+        width = 2 + 3 * lay[L_K]
+        coef = ws[lay[o + R_COEF] : lay[o + R_COEF] + n * width].reshape((n, width))
+        cosines(t, coef, ws[des : des + 3 * n].reshape((3, n)))
+    alpha = ws[lay[o + R_SC] + S_ALPHA]
+    e, r, a, y = lay[o + R_E], lay[o + R_R], lay[o + R_A], lay[o + R_Y]
     for i in range(n):
-        e[i] = des[0, i] - q[i]
-        de = des[1, i] - dq[i]
-        r[i] = de + alpha * e[i]
-        a[i] = des[2, i] + alpha * de
-        y[i] = des[1, i] + alpha * e[i]
+        ws[e + i] = ws[des + i] - q[i]
+        de = ws[des + n + i] - dq[i]
+        ws[r + i] = de + alpha * ws[e + i]
+        ws[a + i] = ws[des + 2 * n + i] + alpha * de
+        ws[y + i] = ws[des + n + i] + alpha * ws[e + i]
 
 
-@jit
-def _torque(ws, lay, theta):  # type: ignore[no-untyped-def]
-    """τ = Y2 θ̂ + e + k r (eq. 15), clipped to the limits if asked; grad = Y2ᵀ r."""
-    n, p = lay[L_N], lay[L_P]
-    Y2 = _m(ws, lay, R_Y2, n, p)
-    e, r = _v(ws, lay, R_E, n), _v(ws, lay, R_R, n)
-    tau, app = _v(ws, lay, R_TAU, n), _v(ws, lay, R_APP, n)
-    lim, k = _v(ws, lay, R_LIM, n), _v(ws, lay, R_K, n)
+@jit_inline
+def _torque(ws, lay, f, theta):  # type: ignore[no-untyped-def]
+    """τ = Y2 θ̂ + e + k r (eq. 15), clipped to the limits if asked; grad = Y2ᵀ r. θ̂ is at
+    f[theta:]."""
+    n, p, o = lay[L_N], lay[L_P], N_HEADER
+    Y2, e, r, k = lay[o + R_Y2], lay[o + R_E], lay[o + R_R], lay[o + R_K]
+    tau, app, lim = lay[o + R_TAU], lay[o + R_APP], lay[o + R_LIM]
     for i in range(n):
         s = 0.0
         for c in range(p):
-            s += Y2[i, c] * theta[c]
-        v = s + e[i] + k[i] * r[i]
-        tau[i] = v
+            s += ws[Y2 + i * p + c] * f[theta + c]
+        v = s + ws[e + i] + ws[k + i] * ws[r + i]
+        ws[tau + i] = v
         if lay[L_CLIP] == 1:
-            v = min(max(v, -lim[i]), lim[i])
-        app[i] = v
-    grad = _v(ws, lay, R_GRAD, p)
+            v = min(max(v, -ws[lim + i]), ws[lim + i])
+        ws[app + i] = v
+    grad = lay[o + R_GRAD]
     for c in range(p):
         s = 0.0
         for i in range(n):
-            s += Y2[i, c] * r[i]
-        grad[c] = s
+            s += ws[Y2 + i * p + c] * ws[r + i]
+        ws[grad + c] = s
+
+
+@jit_inline
+def _views(ws, lay):  # type: ignore[no-untyped-def]
+    """The regions the regressor kernels take, as arrays: P_in, P_g, G, Mc, Cb, Y2, momentum,
+    Y4, a, y, zero, applied_prev, grad."""
+    n, r, p, o = lay[L_N], lay[L_R], lay[L_P], N_HEADER
+    s = lay[o : o + len(REGIONS)]
+    return (
+        ws[s[R_PIN] : s[R_PIN] + r * lay[L_WIN]].reshape((r, lay[L_WIN])),
+        ws[s[R_PG] : s[R_PG] + r * lay[L_WG]].reshape((r, lay[L_WG])),
+        ws[s[R_G] : s[R_G] + n * r].reshape((n, r)),
+        ws[s[R_MC] : s[R_MC] + n * n * r].reshape((n, n, r)),
+        ws[s[R_CB] : s[R_CB] + n * n * n * r].reshape((n, n, n, r)),
+        ws[s[R_Y2] : s[R_Y2] + n * p].reshape((n, p)),
+        ws[s[R_MOM] : s[R_MOM] + n * p].reshape((n, p)),
+        ws[s[R_Y4] : s[R_Y4] + n * p].reshape((n, p)),
+        ws[s[R_A] : s[R_A] + n],
+        ws[s[R_Y] : s[R_Y] + n],
+        ws[s[R_ZERO] : s[R_ZERO] + n],
+        ws[s[R_PREV] : s[R_PREV] + n],
+        ws[s[R_GRAD] : s[R_GRAD] + p],
+    )
 
 
 @jit
@@ -232,22 +176,14 @@ def polar_step(ptrs, lay, ws, t, q, dq, measured, f, fi):  # type: ignore[no-unt
     regressors, the ICL update (26). Returns a status code."""
     if not _finite(q, dq, measured):
         return NOT_FINITE
-    n, r, p = lay[L_N], lay[L_R], lay[L_P]
-    P_in = _m(ws, lay, R_PIN, r, lay[L_WIN])
-    P_g = _m(ws, lay, R_PG, r, lay[L_WG])
     _errors(ws, lay, t, q, dq, measured)
-    G = _m(ws, lay, R_G, n, r)
-    Mc = ws[lay[N_HEADER + R_MC] : lay[N_HEADER + R_MC] + n * n * r].reshape((n, n, r))
-    Cb = ws[lay[N_HEADER + R_CB] : lay[N_HEADER + R_CB] + n * n * n * r].reshape((n, n, n, r))
-    polar_blocks(ptrs, n, P_in, P_g, G, Mc, Cb)
-    Y2, mom, Y4 = _m(ws, lay, R_Y2, n, p), _m(ws, lay, R_MOM, n, p), _m(ws, lay, R_Y4, n, p)
-    a, y = _v(ws, lay, R_A, n), _v(ws, lay, R_Y, n)
+    P_in, P_g, G, Mc, Cb, Y2, mom, Y4, a, y, z, prev, grad = _views(ws, lay)
+    polar_blocks(ptrs, lay[L_N], P_in, P_g, G, Mc, Cb)
     polar_rows(G, Mc, Cb, a, dq, y, dq, True, Y2)
-    _torque(ws, lay, theta_view(f, fi))
-    z = _v(ws, lay, R_ZERO, n)
+    _torque(ws, lay, f, fi[O_FIRST + R_THETA])
     polar_rows(G, Mc, Cb, dq, z, z, dq, False, mom)
     polar_y4(G, Cb, dq, Y4)
-    if not icl_step(f, fi, mom, Y4, dq, _v(ws, lay, R_PREV, n), _v(ws, lay, R_GRAD, p)):
+    if not _step(f, fi, mom, Y4, dq, prev, grad):
         return NOT_SPD
     return REACHED if fi[H_REACHED] else OK
 
@@ -258,24 +194,23 @@ def direct_pre(lay, ws, t, q, dq, measured, V, A, cmap):  # type: ignore[no-unty
     and the configuration. Returns a status code."""
     if not _finite(q, dq, measured):
         return NOT_FINITE
-    n = lay[L_N]
+    n, o = lay[L_N], N_HEADER
     _errors(ws, lay, t, q, dq, measured)
-    sc = _v(ws, lay, R_SC, 4)
-    sc[S_SCALE] = direct_inputs(dq, dq, _v(ws, lay, R_Y, n), _v(ws, lay, R_A, n), V, A)
-    config_into(cmap, _v(ws, lay, R_OFF, n), q, _v(ws, lay, R_CONF, lay[L_NQ]))
+    a, y, off, conf = lay[o + R_A], lay[o + R_Y], lay[o + R_OFF], lay[o + R_CONF]
+    ws[lay[o + R_SC] + S_SCALE] = direct_inputs(dq, dq, ws[y : y + n], ws[a : a + n], V, A)
+    config_into(cmap, ws[off : off + n], q, ws[conf : conf + lay[L_NQ]])
     return OK
 
 
 @jit
 def direct_main(ptrs, lay, ws, dq, f, fi):  # type: ignore[no-untyped-def]
     """After the direct plan's evaluations: eq. (15), the ICL regressors and update."""
-    n, r, p = lay[L_N], lay[L_R], lay[L_P]
-    P_in = _m(ws, lay, R_PIN, r, lay[L_WIN])
-    P_g = _m(ws, lay, R_PG, r, lay[L_WG])
-    Y2, mom, Y4 = _m(ws, lay, R_Y2, n, p), _m(ws, lay, R_MOM, n, p), _m(ws, lay, R_Y4, n, p)
+    n = lay[L_N]
+    P_in, P_g, _, _, _, Y2, mom, Y4, _, _, _, prev, grad = _views(ws, lay)
     direct_y2(ptrs, n, P_in, P_g, dq, Y2)
-    _torque(ws, lay, theta_view(f, fi))
-    direct_momentum_y4(ptrs, n, P_in, P_g, dq, _v(ws, lay, R_SC, 4)[S_SCALE], mom, Y4)
-    if not icl_step(f, fi, mom, Y4, dq, _v(ws, lay, R_PREV, n), _v(ws, lay, R_GRAD, p)):
+    _torque(ws, lay, f, fi[O_FIRST + R_THETA])
+    scale = ws[lay[N_HEADER + R_SC] + S_SCALE]
+    direct_momentum_y4(ptrs, n, P_in, P_g, dq, scale, mom, Y4)
+    if not _step(f, fi, mom, Y4, dq, prev, grad):
         return NOT_SPD
     return REACHED if fi[H_REACHED] else OK

@@ -1,14 +1,8 @@
-"""The tracking controller (15) with the ICL estimator (26), as one discrete-time object, for
-any robot.
-
-A real control loop calls :meth:`ICLController.step` once per period with what the robot
-measures (time, joint coordinates, joint rates and, optionally, the torque actually applied
-over the last period) and applies the torque it returns.
-
-The step is near Pinocchio's floor: the fewest ``computeJointTorqueRegressor`` calls from which
-Y2, M q̇ and Y4 all follow (:mod:`rassor_pin.dynamics.regressor`: six for two joints), then one
-compiled call for the trajectory, eq. (15), the ICL regressors and the ICL update; every array
-it writes is preallocated (one flat workspace, views of it as attributes).
+"""The tracking controller (15) with the ICL estimator (26) for any robot: a control loop calls
+:meth:`ICLController.step` once per period with what the robot measures and applies the torque
+it returns. The step is the fewest ``computeJointTorqueRegressor`` calls from which Y2, M q̇ and
+Y4 follow (:mod:`rassor_pin.dynamics.regressor`), then one compiled call for the trajectory,
+eq. (15), the ICL regressors and update, into one preallocated workspace.
 """
 
 from __future__ import annotations
@@ -86,13 +80,9 @@ class ICLController:
             measured torque the ICL integrates the clipped command (the torque applied).
         observer: Fed every period (e.g. :class:`rassor_pin.estimation.online.MassTracker`).
 
-    Attributes (after each :meth:`step`; views of the workspace, overwritten by the next
-    step: copy them to keep them):
-        law: The update law object (``None``: the paper's ICL, inside the compiled step).
-        theta_hat: θ̂ for the next period.
-        e, r: Tracking error (10) and filtered error (11).
-        qd, dqd: Desired coordinates and rates at the last step.
-        tau: The commanded torque. applied: The command clipped to ``tau_limit``.
+    Attributes (views of the workspace, overwritten by each :meth:`step`): ``theta_hat`` (θ̂
+    for the next period), ``e``, ``r`` (errors 10, 11), ``qd``, ``dqd``, ``tau`` (command),
+    ``applied`` (clipped to ``tau_limit``); ``law``: the update law (``None``: the paper's).
 
     Raises:
         ValueError: a trajectory of another joint count, bad θ̂(0), limits or rate.

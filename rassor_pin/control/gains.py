@@ -1,10 +1,6 @@
-"""Gains of the tracking controller (15) and the ICL update law (26), with the stack policy.
-
-A leaf of :mod:`rassor_pin.control` (no controller object): the offline replays of
-:mod:`rassor_pin.estimation` take their Γ, k_icl, Δt and stack policy from here. The defaults
-are the paper's Table 1 (k = 50, α = 1, Γ = 50 I, k_icl = 0.05, Δt = 0.2 s); any robot's own
-scaled defaults come from :func:`rassor_pin.control.gains_scaling.default_gains`.
-"""
+"""Gains of the tracking controller (15) and the update law (26) with the stack policy: the
+paper's Table 1 by default (k = 50, α = 1, Γ = 50 I, k_icl = 0.05, Δt = 0.2 s); any robot's own
+scaled ones come from :func:`rassor_pin.control.gains_scaling.default_gains`."""
 
 from __future__ import annotations
 

@@ -73,11 +73,8 @@ WINDOW_TOL = 1e-9
 
 
 def window_samples(window: float, dt: float) -> int:
-    """Periods per window, n = Δt / h.
-
-    Raises:
-        ValueError: h <= 0, or Δt not a whole number (>= 1) of periods (to :data:`WINDOW_TOL`).
-    """
+    """Periods per window, n = Δt / h; ValueError if h <= 0 or Δt is not a whole number (>= 1)
+    of periods (to :data:`WINDOW_TOL`)."""
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"sample period dt = {dt!r} s must be > 0")
     if not (window > 0 and math.isfinite(window)):
@@ -91,9 +88,6 @@ def window_samples(window: float, dt: float) -> int:
     return int(n)
 
 
-# --- eigenvalue tests ----------------------------------------------------------------------------
-
-
 def lambda_min(S: np.ndarray) -> float:
     """Smallest eigenvalue of a symmetric matrix."""
     return float(np.linalg.eigvalsh(S)[0])
@@ -102,8 +96,10 @@ def lambda_min(S: np.ndarray) -> float:
 def is_excited(S: np.ndarray, threshold: float) -> bool:
     """λ_min(S) >= threshold, by a Cholesky factorization of S − threshold·I (the test the
     stack runs after every point)."""
-    S = np.ascontiguousarray(S, dtype=float)
-    return bool(_k.is_above(S, float(threshold), np.empty_like(S), np.empty_like(S)))
+    n = np.shape(S)[0]
+    buf = np.zeros(3 * n * n)
+    buf[: n * n] = np.ravel(S)
+    return bool(_k.is_above(buf, 0, float(threshold), n * n, 2 * n * n, n))
 
 
 def excitation_time(t: np.ndarray, lam: np.ndarray, threshold: float) -> float | None:
@@ -113,31 +109,19 @@ def excitation_time(t: np.ndarray, lam: np.ndarray, threshold: float) -> float |
     return float(np.asarray(t)[hit[0]]) if hit.size else None
 
 
-# --- the stack policy and the stack's data --------------------------------------------------------
-
-
 @dataclass(frozen=True)
 class StackPolicy:
     """How data enter the history stack.
 
-    Attributes:
-        name: ``"paper"``: a point every controller sample, each of weight 1, until
-            λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} reaches ``lambda_stop``, then frozen (paper §V).
-            ``"cumulative"`` (the default): a point every sample with weight
-            ``data_gain``·h [1/s · s], so Σ is a time integral whose size does not depend on
-            the data rate, and the stack never freezes (more data keeps averaging noise);
-            meant to run with the implicit update.
-        lambda_stop: λ_min threshold (units of Σ) at which the paper policy stops adding data;
-            for the cumulative policy it only marks the excitation time.
-        data_gain: Weight per second of data of the cumulative policy [1/s].
-        skip_reversals: Leave out, from each window, the rows (joints) whose velocity changes
-            sign inside it (the whole window if every row does). Near q̇ = 0 Coulomb friction
-            is set-valued (stiction, or chattering of the sgn(q̇) feed-forward), so samples
-            cannot integrate it, and the unknown friction torque is in that joint's row of
-            𝒯 only: such rows carry errors that a cumulative stack would keep forever, while
-            the other joint's row stays exact (so a joint held still does not starve the
-            stack). ``None``: on for ``"cumulative"``, off for ``"paper"`` (which takes every
-            sample).
+    ``"paper"``: a point every sample, of weight 1, until λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} reaches
+    ``lambda_stop`` (units of Σ), then frozen (§V). ``"cumulative"`` (default, meant for the
+    implicit update): a point every sample of weight ``data_gain``·h [1/s · s], so Σ is a time
+    integral independent of the data rate, never frozen (``lambda_stop`` only marks the
+    excitation time). ``skip_reversals`` leaves out of each window the rows of joints whose
+    q̇ changes sign inside it: near q̇ = 0 Coulomb friction is set-valued (stiction, chattering
+    sgn(q̇) feed-forward) and cannot be integrated from samples, and its error sits in that
+    joint's row of 𝒯 only, which a cumulative stack would keep forever; the other rows stay
+    exact. ``None``: on for ``"cumulative"``, off for ``"paper"``.
     """
 
     name: str = "cumulative"
@@ -176,22 +160,12 @@ class StackPolicy:
 
 @dataclass(frozen=True, eq=False)
 class StackData:
-    """The normal equations of the ICL data: S = Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, b = Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
-
-    The first ``n_theta`` columns are the model's parameters (θ's 9 by default); ``extra``
-    names nuisance columns appended after them (e.g. a torque-sensor offset per joint, whose
-    𝒴 column is Δt on its joint's row).
-
-    Attributes:
-        S: Shape (n_theta + k, n_theta + k).
-        b: Shape (n_theta + k,).
-        points: Number of data points (windows) in the sums.
-        extra: Names of the k nuisance columns, SI unit in the name.
-        tss: Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ if known (with ``rows``, gives the residual variance).
-        weight: The weight w of each point.
-        overlap: Points per independent window (n when every sample ends a window of n
-            periods): the residuals of overlapping windows are correlated.
-        rows: Rows (joint equations) in the sums, if known (``None``: unknown).
+    """The normal equations of the ICL data: S = Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ, b = Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ over ``points``
+    windows of weight ``weight``. The first ``n_theta`` columns are the model's parameters;
+    ``extra`` names k nuisance columns after them (SI unit in the name; e.g. a torque offset per
+    joint, 𝒴 column Δt on its row). ``tss`` = Σ wᵢ 𝒯ᵢᵀ𝒯ᵢ and ``rows`` (joint equations in the
+    sums) give the residual variance when known; ``overlap``: points per independent window
+    (n when every sample ends a window of n periods: overlapping residuals are correlated).
     """
 
     S: np.ndarray
@@ -229,20 +203,10 @@ class StackData:
         return lambda_min(self.S[:k, :k])
 
 
-# --- the workspace -------------------------------------------------------------------------------
-
-
 class Workspace:
-    """The preallocated state of a window, a stack and an update law (see
-    :mod:`rassor_pin.control._icl_kernels` for the layout).
-
-    Args:
-        n_joints: Rows of 𝒴.
-        n_params: Columns of 𝒴.
-        n: Periods per window.
-        dt: Sample period h [s].
-        coulomb_columns: Column of each joint's Coulomb term (``-1``: none).
-    """
+    """The preallocated state of a window, a stack and an update law (layout:
+    :mod:`rassor_pin.control._icl_kernels`): 𝒴 of n_joints × n_params, n periods per window,
+    sample period dt [s], the column of each joint's Coulomb term (``-1``: none)."""
 
     def __init__(
         self, n_joints: int, n_params: int, n: int, dt: float, coulomb_columns: Sequence[int]
@@ -277,41 +241,17 @@ class Workspace:
 
     def reset_window(self) -> None:
         """Empty the integral window (a new log segment); the stack is kept."""
-        n, (nj, npar) = self.n, self.shape
-        for name, shape in (
-            ("P", (n + 1, nj, npar)),
-            ("dY", (n, nj, npar)),
-            ("dT", (n, nj)),
-            ("cross", (n, nj)),
-            ("sumY", (nj, npar)),
-            ("sumT", (nj,)),
-            ("prevY4", (nj, npar)),
-            ("prevdq", (nj,)),
-        ):
-            self.view(name, *shape)[...] = 0.0
+        self.f[self._starts[0] : self._starts[_k.REGIONS.index("calY")]] = 0.0  # P … prevdq
         self.i[[_k.H_COUNT, _k.H_HAS_PREV]] = 0
-        self.i[_k.O_END : _k.O_END + nj] = 0
-
-
-# --- the streaming window -------------------------------------------------------------------------
+        self.i[_k.O_END : _k.O_END + self.shape[0]] = 0
 
 
 class IntegralWindow:
-    """The moving integral window of length Δt over fixed-rate samples (eqs 19–25).
-
-    O(1) work per sample: rings of the last n + 1 momentum regressors and of the last n
-    per-period integrals of Y4 and τ, with running sums refreshed once per window.
-
-    Args:
-        window: Δt [s].
-        dt: Sample period h [s]; Δt must be a whole number of periods.
-        n_joints, n_params: Shape of 𝒴 (default the paper's 2 × 9).
-        coulomb_columns: Column of each joint's Coulomb term (default θ's f_s1, f_s2).
-        workspace: Share this workspace (an :class:`ICLEstimator`'s); a new one by default.
-
-    Raises:
-        ValueError: Δt < h or not a multiple of h.
-    """
+    """The moving integral window of length Δt [s] over samples every dt [s] (eqs 19–25; Δt a
+    whole number of periods, else ValueError): O(1) work per sample (rings of the last n + 1
+    momentum regressors and of the last n per-period integrals, running sums refreshed once
+    per window). 𝒴 is n_joints × n_params (default the paper's 2 × 9, Coulomb columns θ's f_s1,
+    f_s2); ``workspace`` shares an :class:`ICLEstimator`'s."""
 
     def __init__(
         self,
@@ -351,7 +291,7 @@ class IntegralWindow:
 
     @property
     def full(self) -> bool:
-        """Whether the last push gave a point: more than Δt of data (t > Δt in eq. 19)."""
+        """Whether the last push gave a point (t > Δt in eq. 19)."""
         return self.count > self.n + 1
 
     def push_inplace(
@@ -364,14 +304,9 @@ class IntegralWindow:
     def push(
         self, momentum: np.ndarray, Y4: np.ndarray, dq: np.ndarray, tau_interval: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Add the sample at t_k; returns copies of (𝒴_k, 𝒯_k) once t_k > Δt.
-
-        Args:
-            momentum: Regressor of M(q_k) q̇_k, shape (n_joints, n_params).
-            Y4: Y4(q_k, q̇_k), same shape.
-            dq: q̇_k [rad/s] (for locating friction sign changes).
-            tau_interval: Torque applied over [t_{k−1}, t_k] [N·m] (ignored for k = 0).
-        """
+        """Add the sample at t_k: the regressors of M(q_k) q̇_k and Y4(q_k, q̇_k) (n_joints,
+        n_params), q̇_k and the torque applied over [t_{k−1}, t_k] (ignored for k = 0); returns
+        copies of (𝒴_k, 𝒯_k) once t_k > Δt."""
         args = [np.ascontiguousarray(x, dtype=float) for x in (momentum, Y4, dq, tau_interval)]
         if self.push_inplace(*args):
             return self.calY.copy(), self.calT.copy()
@@ -382,21 +317,10 @@ class IntegralWindow:
         self.ws.reset_window()
 
 
-# --- the history stack ----------------------------------------------------------------------------
-
-
 class HistoryStack:
-    """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ over the selected data points (eq. 26).
-
-    Every point of a policy has the same weight w (:meth:`StackPolicy.weight`), so the
-    unweighted sums are kept and scaled on demand.
-
-    Args:
-        policy: Which points enter, with which weight.
-        dt: Sample period h [s].
-        n_joints, n_params: Shape of 𝒴 (default the paper's 2 × 9).
-        workspace: Share this workspace (an :class:`ICLEstimator`'s); a new one by default.
-    """
+    """Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ over the points a policy takes at sample period dt [s]
+    (eq. 26). Every point has the same weight w (:meth:`StackPolicy.weight`), so the unweighted
+    sums are kept and scaled on demand. ``workspace`` shares an :class:`ICLEstimator`'s."""
 
     def __init__(
         self,
@@ -444,12 +368,9 @@ class HistoryStack:
     def add(
         self, calY: np.ndarray, calT: np.ndarray, t: float, rows: np.ndarray | None = None
     ) -> bool:
-        """Offer the point (𝒴, 𝒯) taken at time t [s]; returns whether it was added.
-
-        ``rows`` (bool per joint) keeps only those rows. The excitation time is the first t
-        at which λ_min(S) >= lambda_stop (tested by a Cholesky factorization of S − λ_stop I,
-        :func:`is_excited`); the paper policy freezes there.
-        """
+        """Offer the point (𝒴, 𝒯) taken at time t [s], only the ``rows`` (bool per joint) if
+        given; returns whether it was added. The excitation time is the first t at which
+        λ_min(S) >= lambda_stop (:func:`is_excited`); the paper policy freezes there."""
         keep = self._keep if rows is None else np.asarray(rows, dtype=np.bool_)
         calY = np.ascontiguousarray(calY, dtype=float)
         calT = np.ascontiguousarray(calT, dtype=float)
@@ -475,24 +396,11 @@ class HistoryStack:
         return StackData(self.S, self.b, self.points, weight=self.weight)
 
 
-# --- the update law -------------------------------------------------------------------------------
-
-
 class ICLEstimator:
-    """θ̂ under the update law (26), one control period at a time, in one workspace.
-
-    Args:
-        gamma: Γ, positive definite, shape (n_params, n_params).
-        k_icl: k_icl > 0.
-        window: Δt [s].
-        dt: Control period h [s].
-        policy: History-stack policy.
-        theta0: θ̂(0), shape (n_params,).
-        implicit: Integrate the ICL term implicitly (default). ``False`` gives explicit
-            (forward) Euler, kept for comparison: it diverges once the stack is large.
-        n_joints: Rows of 𝒴 (default 2).
-        coulomb_columns: Column of each joint's Coulomb term (default θ's f_s1, f_s2).
-    """
+    """θ̂ under the update law (26), one control period h = dt [s] at a time, in one workspace:
+    Γ positive definite (p × p), k_icl > 0, window Δt [s], the stack policy, θ̂(0) (p,).
+    ``implicit=False`` gives explicit Euler, kept for comparison (it diverges once the stack is
+    large)."""
 
     def __init__(
         self,
@@ -534,22 +442,10 @@ class ICLEstimator:
         tau_interval: np.ndarray,
         gradient: np.ndarray,
     ) -> np.ndarray:
-        """Add the sample at t [s] and advance θ̂ over one period; returns θ̂(t + h) (the
-        estimator's own array, updated in place: copy it to keep it).
-
-        All arrays must be contiguous float64 (the controller's workspace is).
-
-        Args:
-            t: Sample time [s].
-            momentum: M(q) q̇ regressor at t, shape (n_joints, n_params).
-            Y4: Y4(q, q̇) at t, same shape.
-            dq: Measured q̇ at t [rad/s].
-            tau_interval: Torque applied over the previous period [N·m].
-            gradient: Y2ᵀ r at t, shape (n_params,) (the tracking-error term of eq. 26).
-
-        Raises:
-            numpy.linalg.LinAlgError: Γ⁻¹ + h k_icl S is not positive definite.
-        """
+        """Add the sample at t [s] (as :meth:`IntegralWindow.push`, contiguous float64) with
+        the gradient Y2ᵀ r (p,) and advance θ̂ over one period; returns θ̂(t + h), the
+        estimator's own array updated in place. LinAlgError if Γ⁻¹ + h k_icl S is not positive
+        definite."""
         ws = self.ws
         if not _k.icl_step(ws.f, ws.i, momentum, Y4, dq, tau_interval, gradient):
             raise np.linalg.LinAlgError("Γ⁻¹ + h k_icl S is not positive definite")

@@ -21,7 +21,7 @@ __all__ = [
 
 def sign_changes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Where sgn(a) ≠ sgn(b), elementwise: a velocity reversal, start or stop inside the
-    period from a to b (sgn(0) = 0). Vectorized twin of the kernel ``sign_changed``; no
+    period from a to b (sgn(0) = 0). Vectorized twin of the window kernel's test; no
     product, so no underflow for tiny rates."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
@@ -30,7 +30,7 @@ def sign_changes(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def coulomb_integrals(a: np.ndarray, b: np.ndarray, h: float) -> np.ndarray:
     """∫ sgn(v) over a period h for v linear from a to b, elementwise (exact). Vectorized twin
-    of the kernel ``coulomb_period``."""
+    of the window kernel's (``_icl_kernels.window_push``)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     out = h * np.sign(a)

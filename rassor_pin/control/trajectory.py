@@ -38,12 +38,8 @@ class Trajectory(Protocol):
 
 @dataclass(frozen=True)
 class JointCosines:
-    """One joint's q(t) = offset + Σ A cos(ω t + φ).
-
-    Attributes:
-        offset: Constant part [rad or m].
-        terms: (A [rad or m], ω [rad/s], φ [rad]) per cosine.
-    """
+    """One joint's q(t) = offset [rad or m] + Σ A cos(ω t + φ), ``terms`` (A [rad or m],
+    ω [rad/s], φ [rad]) per cosine."""
 
     offset: float
     terms: tuple[tuple[float, float, float], ...] = ()
@@ -73,14 +69,8 @@ class JointCosines:
 
 
 class CosineTrajectory:
-    """q_d(t) of N joints, each an offset plus a sum of cosines.
-
-    Args:
-        joints: One :class:`JointCosines` per joint (Pinocchio's joint order).
-
-    Raises:
-        ValueError: no joint.
-    """
+    """q_d(t) of N joints, one :class:`JointCosines` each (Pinocchio's joint order; at least
+    one, else ValueError)."""
 
     def __init__(self, *joints: JointCosines) -> None:
         if len(joints) == 1 and not isinstance(joints[0], JointCosines):

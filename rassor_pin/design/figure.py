@@ -111,6 +111,10 @@ def write_design_figure(path: str | Path, result: Any, robot: RobotModel) -> Non
         ok = np.isfinite(ex.sigma[:, k]) & (ex.sigma[:, k] > 0)
         a[5].semilogy(ex.t[ok], ex.sigma[ok, k], label=link)
     a[5].set(title="predicted σ of the payload masses", ylabel="[kg per N·m of torque noise]")
+    from matplotlib.ticker import FuncFormatter
+
+    for axis in (a[5].yaxis.set_major_formatter, a[5].yaxis.set_minor_formatter):
+        axis(FuncFormatter(lambda v, _: f"{v:g}"))  # 2, 3, 4 … not 2×10⁰ on a short log axis
     for ax in a:
         if ax.axison:
             ax.set(xlabel="t [s]")

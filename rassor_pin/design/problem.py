@@ -45,27 +45,23 @@ from .response import PayloadResponse
 __all__ = ["CoefficientProblem", "CosineSeries", "DesignSettings", "Start", "feasible_start"]
 
 REVERSAL_MARGIN = 0.25
-"""ε_i = this × ω0 ρ_i: every joint moves by at least this fraction of its room and leaves a
-reversal promptly, so that tracking errors and velocity noise do not flip the sign of its
-velocity (a reversing row is left out of the stack) nor hide its motion."""
+"""ε_i = this × ω0 ρ_i: each joint leaves a reversal promptly, so tracking errors and rate
+noise neither flip its q̇ (a reversing row leaves the stack) nor hide its motion."""
 TORQUE_SAMPLING_MARGIN = 0.02
-"""Fraction of each effort limit kept free on the sampled torque (τ is not a trigonometric
-polynomial; the fine check after the search has the last word)."""
+"""Fraction of each effort limit kept free on the sampled τ (not a trigonometric polynomial;
+the fine check after the search has the last word)."""
 INFEASIBLE = 1e-6
 """Largest violation of a linear row (in its unit) accepted from SLSQP."""
 CHECKPOINTS = (0.25, 0.5, 0.75, 1.0)
-"""Fractions of the horizon at which σ is scored: a trajectory that identifies the masses
-early beats one that catches up by the horizon."""
+"""Fractions of the horizon at which σ is scored (identifying early beats catching up)."""
 NOT_IDENTIFIABLE = 1e3
 """Objective of a trajectory that leaves a mass unidentifiable at a checkpoint."""
 MASS_SCALE_FLOOR = 1.0
 """Scale s_l [kg] of a payload whose URDF mass is 0."""
 FIRST_AMPLITUDES = (0.8, 0.6, 0.45, 0.35, 0.3, 0.27)
-"""First harmonic of a guess, as fractions of the room tried in turn (the reversal margin
-needs more than :data:`~rassor_pin.design.problem.REVERSAL_MARGIN`)."""
+"""First harmonic of a guess, fractions of the room tried in turn (> :data:`REVERSAL_MARGIN`)."""
 HARMONIC_SPREAD = 0.1
-"""Standard deviation of a guess's harmonic k >= 2, times k², as a fraction of its first (so
-that the velocity keeps its sign near the reversals)."""
+"""σ of a guess's harmonic k >= 2, times k², as a fraction of its first (q̇ keeps its sign)."""
 CENTER_TOL = 1e-6
 """The centre's ball may be this fraction smaller than the largest, to sit mid-range."""
 AMPLITUDE_FLOOR = 1e-12

@@ -60,21 +60,16 @@ def _proj(R, i, P, c):  # type: ignore[no-untyped-def]
 
 
 @jit
-def _zero_friction(r, out):  # type: ignore[no-untyped-def]
-    """Zero the friction columns (from column r on) of out (N, p)."""
+def _friction(dq, r, out, full=True):  # type: ignore[no-untyped-def]
+    """Friction columns (from column r on) of out (N, p): [diag q̇ | diag sgn q̇] if ``full``,
+    else zeros."""
+    n = dq.size
     for i in range(out.shape[0]):
         for c in range(r, out.shape[1]):
             out[i, c] = 0.0
-
-
-@jit
-def _friction(dq, r, out):  # type: ignore[no-untyped-def]
-    """Friction columns [diag q̇ | diag sgn q̇] from column r on, into out (N, p)."""
-    n = dq.size
-    _zero_friction(r, out)
-    for i in range(n):
-        out[i, r + i] = dq[i]
-        out[i, r + n + i] = 0.0 if dq[i] == 0.0 else math.copysign(1.0, dq[i])
+        if full:
+            out[i, r + i] = dq[i]
+            out[i, r + n + i] = 0.0 if dq[i] == 0.0 else math.copysign(1.0, dq[i])
 
 
 def polar_inputs(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -119,10 +114,7 @@ def polar_rows(G, Mc, Cb, a, x, y, dq, full, out):  # type: ignore[no-untyped-de
                 for k in range(n):
                     s += x[j] * y[k] * Cb[j, k, i, c]
             out[i, c] = s
-    if full:
-        _friction(dq, r, out)
-    else:
-        _zero_friction(r, out)
+    _friction(dq, r, out, full)
 
 
 @jit
@@ -181,7 +173,7 @@ def direct_momentum_y4(ptrs, n, P_in, P_g, dq, s, mom, Y4):  # type: ignore[no-u
             for m in range(n):
                 acc += dq[m] * (_proj(Rp, m, P_in, c) - _proj(Rm, m, P_in, c))
             Y4[i, c] = _proj(R0, i, P_g, c) + w * acc
-    _zero_friction(r, mom)
+    _friction(dq, r, mom, False)
     _friction(dq, r, Y4)
 
 

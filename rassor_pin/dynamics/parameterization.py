@@ -71,33 +71,27 @@ class Parameterization:
 
     @property
     def n_rigid(self) -> int:
-        """r."""
-        return int(self.K.shape[0])
+        return int(self.K.shape[0])  # r
 
     @property
     def n(self) -> int:
-        """p = r + 2 N."""
-        return self.n_rigid + 2 * self.n_joints
+        return self.n_rigid + 2 * self.n_joints  # p
 
     @property
     def n_standard(self) -> int:
-        """10 N."""
-        return int(self.K.shape[1])
+        return int(self.K.shape[1])  # 10 N
 
     @property
     def viscous_columns(self) -> tuple[int, ...]:
-        """Column of each joint's f_v q̇ term."""
-        return tuple(range(self.n_rigid, self.n_rigid + self.n_joints))
+        return tuple(range(self.n_rigid, self.n_rigid + self.n_joints))  # f_v q̇ per joint
 
     @property
     def coulomb_columns(self) -> tuple[int, ...]:
-        """Column of each joint's f_s sgn(q̇) term."""
-        return tuple(range(self.n_rigid + self.n_joints, self.n))
+        return tuple(range(self.n_rigid + self.n_joints, self.n))  # f_s sgn(q̇) per joint
 
     @property
     def split(self) -> bool:
-        """Whether inertial and gravity columns are separate (``paper`` and ``split``)."""
-        return self.kind != "base"
+        return self.kind != "base"  # inertial and gravity columns apart
 
     def values(self, pi: np.ndarray, damping: np.ndarray, friction: np.ndarray) -> np.ndarray:
         """θ of standard parameters π (10 N,) and friction coefficients (N,) each."""
@@ -135,16 +129,13 @@ class Parameterization:
 
     def to_dict(self, robot: RobotModel) -> dict[str, Any]:
         """JSON-friendly form: counts and each column as its combination."""
-        theta = self.theta_of(robot)
+        theta, keys = self.theta_of(robot), ("link", "name", "coefficient")
         columns = [
             {
                 "name": name,
                 "unit": self.units[i],
                 "value": float(theta[i]),
-                "combination": [
-                    {"link": link, "name": p, "coefficient": c}
-                    for link, p, c in self.combination(i)
-                ],
+                "combination": [dict(zip(keys, t, strict=True)) for t in self.combination(i)],
             }
             for i, name in enumerate(self.names)
         ]
@@ -162,9 +153,8 @@ class Parameterization:
 def random_states(
     robot: RobotModel, n: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """n random (q, q̇, q̈), each (n, N): q uniform within the joint limits (within ±π for
-    revolute and continuous joints and ±1 m for prismatic ones where the limits are wider),
-    q̇, q̈ in [−1, 1]."""
+    """n random (q, q̇, q̈), each (n, N): q uniform within the joint limits (and within ±π, or
+    ±1 m for prismatic joints), q̇, q̈ in [−1, 1]."""
     lo, hi = robot.position_limits
     wide = np.array([1.0 if t == "prismatic" else math.pi for t in robot.joint_types])
     finite = np.isfinite(lo) & np.isfinite(hi)
@@ -191,7 +181,7 @@ def _stacks(robot: RobotModel, n: int, seed: int) -> tuple[np.ndarray, np.ndarra
 
 def _select(W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(independent columns, K, |R_jj|/|R_00|) of a stack W, columns picked in Pinocchio's
-    order where there is a clear gap (else by the pivoted choice)."""
+    order where there is a clear gap (else the pivoted choice)."""
     import scipy.linalg as sla
 
     n_std = W.shape[1]
@@ -254,11 +244,7 @@ def base_parameterization(
 
 
 def paper_parameterization(robot: RobotModel) -> Parameterization:
-    """The paper's θ of a robot of its structure.
-
-    Raises:
-        UrdfError: the robot does not have the paper's structure (the error says why).
-    """
+    """The paper's θ of a robot of its structure (else UrdfError, saying why)."""
     view = robot.require_paper()
     n_std = view.B.shape[0]
     return Parameterization(
@@ -274,12 +260,8 @@ def paper_parameterization(robot: RobotModel) -> Parameterization:
 
 
 def parameterization(robot: RobotModel, kind: str | None = None) -> Parameterization:
-    """The robot's parameterization of ``kind`` (default: :func:`default_parameterization`).
-
-    Raises:
-        ValueError: an unknown kind.
-        UrdfError: ``"paper"`` for a robot of another structure.
-    """
+    """The robot's parameterization of ``kind`` (default: :func:`default_parameterization`);
+    ValueError for an unknown kind, UrdfError for ``"paper"`` on another structure."""
     if kind is None:
         return default_parameterization(robot)
     if kind not in KINDS:
@@ -291,22 +273,17 @@ def parameterization(robot: RobotModel, kind: str | None = None) -> Parameteriza
 
 def default_parameterization(robot: RobotModel) -> Parameterization:
     """The paper's θ for a robot of the paper's structure, else the base parameters."""
-    return (
-        paper_parameterization(robot) if robot.paper is not None else base_parameterization(robot)
-    )
+    return paper_parameterization(robot) if robot.paper else base_parameterization(robot)
 
 
 def embedding(source: Parameterization, target: Parameterization) -> np.ndarray:
-    """V with θ_target = V θ_source, exact for every θ_source, into a gravity-split target.
+    """V with θ_target = V θ_source, exact for every θ_source, into a gravity-split target
+    (else ValueError, as for different joint counts).
 
     A split target's inertial columns regroup Pinocchio's inertial regressor and its gravity
     columns the gravity regressor (its K rows turn any π into them), so the source's bodies map
     separately: V_r = K_t,in B_s,in + K_t,g B_s,g; friction maps to itself. For ``paper`` into
-    ``split``: Y_split V = Y_θ, V of full column rank, so θ = V⁺ θ_split on that structure.
-
-    Raises:
-        ValueError: a target that is not split, or different joint counts.
-    """
+    ``split``: Y_split V = Y_θ, V of full column rank, so θ = V⁺ θ_split on that structure."""
     if not target.split or target.n_joints != source.n_joints:
         raise ValueError("the target must be a gravity-split parameterization of the same robot")
     inertial = np.any(target.B_inertial != 0.0, axis=0)

@@ -34,9 +34,8 @@ from . import _regressor_kernels as _k
 from .parameterization import Parameterization, default_parameterization
 
 Array = np.ndarray
-"""A float64 array (the signatures' shorthand)."""
 PLANS = ("polar", "direct")
-"""The evaluation plans, see the module doc."""
+"""The evaluation plans (module doc)."""
 POLAR_MAX_JOINTS = 3
 """Largest N for which the polar plan needs no more calls than the direct one."""
 
@@ -62,7 +61,7 @@ class Evaluations:
     def run(self, config: Array, count: int | None = None) -> None:
         """Evaluate the first ``count`` (default all) at Pinocchio configuration ``config``."""
         f, m = self.f, self.model
-        for d, v, a in self._items if count is None else self._items[:count]:
+        for d, v, a in self._items if count is None else self._items[:count]:  # no list per call
             f(m, d, config, v, a)
 
 
@@ -107,7 +106,7 @@ class Regressor:
     @property
     def n_calls(self) -> int:
         """Pinocchio calls of one control step under this plan."""
-        return len(self.polar_evals) if self.plan == "polar" else len(self.direct_evals)
+        return len(self.polar_evals if self.plan == "polar" else self.direct_evals)
 
     def polar(self, q: Array) -> None:
         """The polar plan's blocks :attr:`G`, :attr:`Mc`, :attr:`Cb` at q [rad or m]."""
@@ -190,7 +189,7 @@ class Regressor:
         return np.stack([self.Y1(q[k], dq[k], ddq[k]) for k in range(q.shape[0])])
 
     def pinocchio_regressor(self, q: Array, dq: Array, ddq: Array) -> Array:
-        """Pinocchio's Y_π(q, q̇, q̈), shape (N, 10N) (this and below: straight from Pinocchio)."""
+        """Pinocchio's Y_π(q, q̇, q̈), (N, 10N) (this and below: straight from Pinocchio)."""
         c = self.robot.config(q)
         return np.array(pin.computeJointTorqueRegressor(self.model, self.data, c, dq, ddq))
 

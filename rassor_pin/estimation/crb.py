@@ -8,8 +8,8 @@ sensors: a_j = ε_τ − (∂τ/∂q) δq − (∂τ/∂q̇) δq̇, white per jo
 
     Λ_i = σ_τ,i² + ⟨(∂τ_i/∂q)²⟩ (σ_q² + Δ²/12) + ⟨(∂τ_i/∂q̇)²⟩ σ_q̇²
 
-(:func:`sensor_variance`: Δ²/12 is an encoder count's quantization; the derivatives are of
-the friction, gravity and Coriolis torques). Velocity noise also enters the boundary momentum
+(Δ²/12 is an encoder count's quantization; the derivatives are of the friction, gravity
+and Coriolis torques). Velocity noise also enters the boundary momentum
 M(q) q̇ of a window, but as a difference M δq̇_k − M δq̇_{k−n}: its spectrum vanishes at the
 regressor's frequencies, so it adds nothing to Λ; it biases the fit (errors in variables:
 E[δ𝒴ᵀδ𝒴], removed from S by the fit) and adds a term of its own to the fit's covariance
@@ -23,11 +23,12 @@ other coordinates, the friction, the sensor offsets and drift: nuisances estimat
 J F⁻¹ Jᵀ is the inverse of the Schur complement F_mm − F_mν F_νν⁻¹ F_νm: marginalizing the
 nuisances costs exactly the information they share with the mass (:func:`mass_bounds`).
 The regressor follows the measured trajectory, smoothed (:func:`period_regressors`); Λ_i is
-the fit's own estimate (below). ``crb_std_kg`` counts the periods (rows) the stack's kept
-windows cover; ``details["crb_all_data_kg"]`` every period of the data. Windows of Δt cannot
-resolve what changes faster than Δt: the paper's start (a 55 N·m step on an arm at rest)
-holds most of a 10 s run's mass information in its first 50 ms, so there the bound is ~5×
-below the windows' error; from rest on the trajectory the two agree.
+the fit's own estimate (below). ``crb_std_kg`` counts the periods the stack's kept windows
+cover, ``details["crb_all_data_kg"]`` all. Windows of Δt average away what changes faster:
+the paper's start (a 55 N·m step on an arm at rest) holds most of a 10 s run's information in
+its first 50 ms, where Δt windows err ~5× the bound and one-period windows (exact rates,
+:func:`~rassor_pin.estimation.windows.efficient_stack`) ~1.4× (the smoothing spreads the
+step into covered periods: the bound is low there).
 
 **σ of the fit.** The stack's windows are weighted sums 𝒯_k = Σ_j K_{j−k} τ_j over their
 periods (K = h over Δt, or the Hann weights of the velocity-free windows), so the estimate
@@ -44,31 +45,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any
 
 import numpy as np
 
 from ..control.icl import StackData, window_batch
 from ..dynamics.regressor import Regressor
 
-__all__ = [
-    "MIN_DOF",
-    "RCOND",
-    "NoisyStack",
-    "SensorNoise",
-    "StackNoise",
-    "augmented",
-    "mass_bounds",
-    "merge",
-    "noise_levels",
-    "period_regressors",
-    "rate_noise",
-    "run_noise",
-    "sensor_variance",
-    "spd_solve",
-    "stack_noise",
-    "velocity_moment",
-]
+__all__ = ["NoisyStack", "StackNoise", "mass_bounds", "merge", "run_noise", "spd_solve"]
 
 BATCH_WINDOWS = 2
 """Batch length of the noise-level estimate, in window lengths: the windows of two batches
@@ -86,25 +70,9 @@ STRIDE = 4
 trajectory over every period; they are summed over every STRIDE-th one (× STRIDE): at 1 kHz
 4 ms is a fifth of the fastest transient's time constant, the sums change by < 1 %."""
 RCOND = 1e-12
-"""Reciprocal condition number (of the Jacobi-scaled normal matrix) below which a stack is
-treated as not exciting the estimate's parameters."""
+"""Reciprocal condition number of the Jacobi-scaled normal matrix below which it is singular."""
 MAD_SIGMA = 1.4826
 """σ of a Gaussian per median absolute deviation."""
-
-
-class SensorNoise(Protocol):
-    """A sensor model (:class:`rassor_pin.sim.sensors.SensorModel` is one)."""
-
-    @property
-    def q_noise_std(self) -> float: ...
-    @property
-    def dq_noise_std(self) -> float: ...
-    @property
-    def tau_noise_std(self) -> float: ...
-    @property
-    def encoder_counts_per_rev(self) -> int | None: ...
-    @property
-    def rate_sensor(self) -> bool: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -347,27 +315,6 @@ def augmented(Ybar: np.ndarray, t: np.ndarray, offsets: bool, drift: bool) -> np
     return np.concatenate(cols, axis=2)
 
 
-def sensor_variance(
-    sensors: SensorNoise, reg: Regressor, q: np.ndarray, dq: np.ndarray, theta: np.ndarray
-) -> np.ndarray:
-    """Λ_i of a sensor model along a trajectory (module doc), by central differences of the
-    torque Y4(q, q̇) θ, (N,) [(N·m)²]."""
-    c = sensors.encoder_counts_per_rev
-    var_q = sensors.q_noise_std**2 + ((2 * math.pi / c) ** 2 / 12.0 if c else 0.0)
-    var_v = sensors.dq_noise_std**2 if sensors.rate_sensor else 0.0
-    lam = np.full(reg.n, sensors.tau_noise_std**2)
-    step = 1e-6
-    for i in range(reg.n):
-        d = np.zeros(reg.n)
-        d[i] = step
-        for var, dqq, dvv in ((var_q, d, 0 * d), (var_v, 0 * d, d)):
-            if var > 0:
-                hi = reg.momentum_y4_batch(q + dqq, dq + dvv)[1] @ theta
-                lo = reg.momentum_y4_batch(q - dqq, dq - dvv)[1] @ theta
-                lam += var * np.mean(((hi - lo) / (2 * step)) ** 2, axis=0)
-    return lam
-
-
 def run_noise(
     reg: Regressor,
     run: tuple[np.ndarray, np.ndarray, np.ndarray | None],
@@ -395,21 +342,9 @@ def merge(a: StackNoise | None, b: StackNoise | None) -> StackNoise | None:
     """The :class:`StackNoise` of two independent pieces of data (log segments)."""
     if a is None or b is None:
         return a or b
-
-    def add(x: np.ndarray | None, y: np.ndarray | None) -> np.ndarray | None:
-        return None if x is None or y is None else x + y
-
-    return StackNoise(
-        np.concatenate([a.batch_Y, b.batch_Y]),
-        np.concatenate([a.batch_T, b.batch_T]),
-        a.meat + b.meat,
-        a.c + b.c,
-        a.rows_S + b.rows_S,
-        a.rows_b + b.rows_b,
-        a.rows_tss + b.rows_tss,
-        a.rows_K2 + b.rows_K2,
-        add(a.fisher, b.fisher),
-        add(a.fisher_all, b.fisher_all),
-        add(a.eiv, b.eiv),
-        add(a.vel_meat, b.vel_meat),
-    )
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(StackNoise):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        batch = f.name.startswith("batch_")
+        out[f.name] = None if x is None or y is None else np.concatenate([x, y]) if batch else x + y
+    return StackNoise(**out)

@@ -23,21 +23,20 @@ back to *hauling* when R_l over the last ``off_span_s`` falls below ``r_off``: a
 segmentation with hysteresis, so a dig of any length is one interval. The interval's end is
 dated to the start of the quiet span (every chunk after it is rigid-body motion).
 
-Why chunks and not the tracker's 0.2 s windows: a window's residual integrates the
-excavation torque into a smooth curve and is dominated, after a change, by the smooth payload
-error; differences of windows or local refits either miss the end of a dig or absorb the
-excavation itself (the inertial columns follow the jitter the cutting force causes). A 10 ms
-chunk samples a 33 ms-correlated cutting torque of 0.6 N·m at ~5 (arm) to ~40 (drum) noise σ
-while a 3 kg payload error stays below 0.1 σ between chunks. Measured on a plant with long
-rough digs (``benchmarks/bench_long_digs.py``): R over 0.4 s stays below 1.8 in every haul
-(with the true fit, a 3 kg-wrong fit or 30 %-wrong friction) and above 6 in every
-interval; over 0.1 s below 2.6 in hauls.
+Why chunks and not the tracker's 0.2 s windows: a window integrates the excavation torque into
+a smooth curve, dominated after a change by the payload error. A 10 ms chunk samples a 33 ms-
+correlated cutting torque of 0.6 N·m at ~5 (arm) to ~40 (drum) noise σ while a 3 kg payload
+error stays below 0.1 σ between chunks. Measured on a plant with long rough digs
+(``benchmarks/bench_long_digs.py``): R over 0.4 s stays below 1.8 in every haul (with the true
+fit, a 3 kg-wrong fit or 30 %-wrong friction) and above 6 in every interval; over 0.1 s below
+2.6 in hauls.
 
 The noise σ_j is learnt online from the quiet spans of hauls: an exponential average
 (:data:`NOISE_TIME_S`) of the span's mean square, each update capped at :data:`NOISE_CAP`
 times the current value (so excavation can never teach it that roughness is noise), started
-from the median of the spans of the first :data:`NOISE_INIT_S` of data. The velocity noise behind the
-ambiguous band is the median of |Δ²q̇| / √6 (white noise; the motion's jerk adds ~1e-4 of it).
+from the median of the spans of the first :data:`NOISE_INIT_S` of data. The velocity noise
+behind the ambiguous band is the median of |Δ²q̇| / √6 (white noise; the motion's jerk adds
+~1e-4 of it).
 """
 
 from __future__ import annotations

@@ -9,11 +9,13 @@ evidence for the default (the robustness table) is in docs/robustness.md and the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 
 from ..control.icl import StackData
+from . import plausibility
 from .paper_estimators import PAPER_ESTIMATORS, eq17_series, theta_covariance
 from .payload_model import PayloadModel
 from .physical import MassEstimate, not_identifiable, physical_masses, spd_solve
@@ -22,6 +24,7 @@ __all__ = [
     "DEFAULT_ESTIMATOR",
     "ESTIMATOR_NAMES",
     "estimate_all",
+    "judged",
     "physical_series",
     "project",
     "series",
@@ -69,6 +72,21 @@ def _projected(
     return out
 
 
+def judged(m: MassEstimate, limit: float) -> MassEstimate:
+    """``m`` made not identifiable when implausible for a payload of at most ``limit`` kg
+    (:func:`~rassor_pin.estimation.plausibility.mass_problem`); a negative mass within its
+    noise at the physical bound 0 kg (the maximum-likelihood estimate under m ≥ 0 of a Gaussian
+    estimate), the unconstrained value kept in ``details["unconstrained_kg"]``."""
+    if not m.identifiable:
+        return m
+    bad = plausibility.mass_problem(m.kg, m.std_kg, limit)
+    if bad:
+        return not_identifiable(m.name, f"implausible: {bad}", m.link)
+    if m.kg >= 0:
+        return m
+    return dataclasses.replace(m, kg=0.0, details={**m.details, "unconstrained_kg": m.kg})
+
+
 def estimate_all(
     theta_hat: np.ndarray,
     model: PayloadModel,
@@ -77,7 +95,8 @@ def estimate_all(
     theta_cov: np.ndarray | None = None,
     link: str | None = None,
 ) -> dict[str, MassEstimate]:
-    """Every estimator that applies, for one payload link (default: the model's first).
+    """Every estimator that applies, for one payload link (default: the model's first),
+    each :func:`judged` against the link's plausible range.
 
     Args:
         theta_hat: θ̂, shape (p,).
@@ -102,7 +121,8 @@ def estimate_all(
         cov = theta_cov if theta_cov is not None else theta_covariance(model, stack)
         for name, f in PAPER_ESTIMATORS.items():
             out[name] = f(np.asarray(theta_hat, dtype=float), constants, cov)
-    return out
+    limit = plausibility.payload_limit(model.robot, link)
+    return {name: judged(m, limit) for name, m in out.items()}
 
 
 def physical_series(model: PayloadModel, theta_hist: np.ndarray, W: np.ndarray) -> np.ndarray:

@@ -78,15 +78,8 @@ class Trip:
     reason: str = ""
 
     def to_dict(self) -> dict[str, float | int | str]:
-        return {
-            "trip": self.trip,
-            "link": self.link,
-            "t_dump_s": self.t_dump_s,
-            "dumped_kg": self.dumped_kg,
-            "std_kg": self.std_kg,
-            "status": self.status,
-            "reason": self.reason,
-        }
+        keys = ("trip", "link", "t_dump_s", "dumped_kg", "std_kg", "status", "reason")
+        return {k: getattr(self, k) for k in keys}
 
 
 def drum_capacity(robot: RobotModel, link: str) -> float | None:
@@ -115,9 +108,7 @@ def trips_from_segments(
 ) -> list[Trip]:
     """The trips of one link's segments (module doc), numbered from 1."""
     seen = [s.kg for s in segments if math.isfinite(s.kg)]
-    cap = capacity_kg
-    if cap is None and seen:
-        cap = CAPACITY_FACTOR * max(seen)
+    cap = CAPACITY_FACTOR * max(seen) if capacity_kg is None and seen else capacity_kg
     out: list[Trip] = []
     for before, after in itertools.pairwise(segments):
         if not (math.isfinite(before.kg) and math.isfinite(after.kg)):

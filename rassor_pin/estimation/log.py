@@ -396,29 +396,44 @@ def _payload_stack(
     setup: _Setup,
     acc: _Accumulator,
     tau_offsets: bool,
-) -> tuple[StackData, list[str]]:
-    """The stack the payload estimators see: the windows of the least squares when the log
-    has rate columns; without them, the velocity-free Hann-weighted windows of
-    :func:`rassor_pin.estimation.windows.log_stack` (plain windows if no segment is long
-    enough)."""
+) -> tuple[StackData, list[str], StackData]:
+    """(the stack the payload estimators see, notes, the least squares' own windows). With
+    rate columns: of the log's windows of Δt and of one period, the one whose masses have the
+    smaller variance (:func:`~rassor_pin.estimation.windows.least_variance`; both with their
+    noise data, so σ and the Cramér–Rao bound); without them, the velocity-free Hann-weighted
+    windows of :func:`~rassor_pin.estimation.windows.log_stack` (the least squares' windows if
+    no segment is long enough)."""
     extra = offset_columns(acc.N) if tau_offsets else ()
     ls = acc.ls
     plain = StackData(
         ls.S.copy(), ls.b.copy(), ls.points, extra, ls.tss, 1.0, float(setup.n), ls.rows
     )
-    if log.velocity_source == "log":
-        return plain, []
-    from .windows import log_stack
+    from .windows import least_variance, log_stack
+
+    if log.velocity_source == "log":  # the windows with their noise data: σ and the bound
+        kw: dict[str, Any] = {"offsets": tau_offsets, "regressor": setup.reg}
+        try:
+            stacks = [
+                log_stack(log, robot, gains, window_s=w, velocity="measured", **kw)
+                for w in (setup.win, float(log.dt))
+            ]
+        except ValueError:
+            return plain, [], plain
+        return least_variance(setup.model, stacks), [], plain
 
     try:
         st = log_stack(log, robot, gains, offsets=tau_offsets, regressor=setup.reg)
     except ValueError as exc:
-        return plain, [f"velocity-free stack not used ({exc}); windows on estimated rates"]
-    return st, [
-        "no rate columns: the mass estimators use velocity-free Hann-weighted windows "
-        f"(windows.log_stack, {st.points} windows; rates only in the Coriolis and Coulomb terms, "
-        "from a zero-phase Savitzky–Golay fit of q)"
-    ]
+        return plain, [f"velocity-free stack not used ({exc}); windows on estimated rates"], plain
+    return (
+        st,
+        [
+            "no rate columns: the mass estimators use velocity-free Hann-weighted windows "
+            f"(windows.log_stack, {st.points} windows; rates only in the Coriolis and Coulomb terms, "
+            "from a zero-phase Savitzky–Golay fit of q)"
+        ],
+        plain,
+    )
 
 
 def _masses(
@@ -458,8 +473,8 @@ def _finish(
     names = setup.reg.param.names
     cv = lr.covariance(acc.ls, acc.batches, setup.n)
     cond, cond_raw, weakest = lr.conditioning(acc.ls, names)
-    stack, stack_note = _payload_stack(log, robot, gains, setup, acc, tau_offsets)
-    v = lr.verdict(log, robot, setup.reg, setup.win, acc.ls, stack, cv, cond, weakest)
+    stack, stack_note, windows = _payload_stack(log, robot, gains, setup, acc, tau_offsets)
+    v = lr.verdict(log, robot, setup.reg, setup.win, acc.ls, stack, cv, cond, weakest, setup.model)
     theta = cv.theta if cv.ok else np.full(acc.p, np.nan)
     payloads, estimators, icl = _masses(acc, setup, cv, stack, v)
     payloads, warns = lr.judge_masses(payloads, v, robot)
@@ -495,6 +510,7 @@ def _finish(
         duration=log.duration,
         gains=gains,
         stack=stack,
+        windows=windows,
         history=lr.histories(acc, setup.model),
         residuals=residuals,
         notes=tuple(notes),
@@ -503,4 +519,7 @@ def _finish(
         urdf=robot.urdf_path,
         gravity=robot.gravity,
         joints=robot.joint_names,
+        consistency=lr.consistency(setup.model, stack)
+        if v.fit_ok and setup.model.links
+        else (math.nan, math.nan),
     )

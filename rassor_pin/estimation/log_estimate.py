@@ -40,8 +40,11 @@ class LogEstimate:
         condition_number, condition_number_raw: Of the stacked 𝒴 (columns scaled; raw).
         residual_rms_Nm: RMS of (𝒯 − 𝒴θ_LS)/Δt per joint on the independent windows.
         stack: The normal equations the masses come from (over [θ | nuisance columns]).
+        windows: Those of the least squares' (and the ICL replay's) own windows.
         history: Columns ``t`` [s], ``m_ls``, ``m_icl`` (n_records, P) [kg], ``lambda_min``.
         residuals: Columns ``t`` [s], ``r`` (m, N) [N·m·s] (𝒯 − 𝒴θ_LS) every Δt/10.
+        consistency: (χ²/dof, excess fraction) of the URDF's robot against a free fit
+            (:func:`~rassor_pin.estimation.log_report.consistency`).
     """
 
     theta_ls: np.ndarray
@@ -71,6 +74,7 @@ class LogEstimate:
     duration: float
     gains: Gains
     stack: StackData
+    windows: StackData
     history: dict[str, np.ndarray] = field(repr=False)
     residuals: dict[str, np.ndarray] = field(repr=False)
     notes: tuple[str, ...] = ()
@@ -79,6 +83,7 @@ class LogEstimate:
     urdf: Path | None = None
     gravity: float = math.nan
     joints: tuple[str, ...] = ()
+    consistency: tuple[float, float] = (math.nan, math.nan)
 
     @property
     def default_estimator(self) -> str:
@@ -107,7 +112,8 @@ class LogEstimate:
                 "identifiable": ok,
                 "reason": m.reason,
                 "estimator": m.name,
-                "mass_icl_kg": icl.kg if icl is not None and icl.identifiable else None,
+                "crb_std_kg": m.crb_std_kg if ok else None,
+                "mass_icl_kg": icl.kg if ok and icl is not None and icl.identifiable else None,
             }
         out: dict[str, Any] = {
             "log": None if self.log_path is None else str(self.log_path),
@@ -138,6 +144,8 @@ class LogEstimate:
             "covariance_batches": self.batches,
             "covariance_method": self.covariance_method,
             "residual_rms_Nm": list(self.residual_rms_Nm),
+            "consistency_chi2_per_dof": self.consistency[0],
+            "consistency_excess_fraction": self.consistency[1],
             "window_s": self.window,
             "dt_s": self.dt,
             "duration_s": self.duration,
@@ -186,6 +194,8 @@ class LogEstimate:
             f"{self.condition_number:.3g} (column-scaled)",
             f"windows: {self.windows_used} used, {self.windows_skipped} skipped (reversals), "
             f"{self.windows_independent} independent; residual rms {rms} N·m",
+            f"consistency with the URDF: {self.consistency[0]:.3g} noise variances per degree of "
+            f"freedom, {self.consistency[1]:.2%} more residual than a free fit",
             "θ̂ (batch LS ± 1σ):",
         ]
         for name, v, s, u in zip(

@@ -13,8 +13,8 @@ import numpy as np
 from ..control.icl import StackData
 from ..params import format_with_std
 from . import plausibility
-from .estimators import physical_series
-from .physical import MassEstimate, not_identifiable
+from .estimators import judged, physical_series
+from .physical import MassEstimate, fit_physical, not_identifiable, spd_solve
 
 __all__ = [
     "BATCH_WINDOWS",
@@ -45,6 +45,15 @@ BATCH_WINDOWS = 5
 """Length of the batches of the covariance estimate, in windows Δt."""
 MIN_BATCHES = 10
 """Fewest batches for the batch-means covariance to be considered."""
+CONSISTENCY_CHI2 = 25.0
+"""The URDF's robot with free payloads contradicts the data when its fit's excess residual over
+a free fit exceeds this many noise variances per constrained degree of freedom (the statistic
+is χ²(dof)/dof under the model, mean 1; measured 0.2–3 on consistent logs, 60–75 under a wrong
+g) ..."""
+CONSISTENCY_EXCESS = 0.1
+"""... and adds more than this fraction to the free fit's residual sum of squares (an effect
+too small to matter is not called a contradiction however long the log: 0.4 % on consistent
+noisy logs, 150 % under a wrong g)."""
 PAPER_ADVICE = {
     "p1": "accelerate the arm (q1) harder, back and forth",
     "p2": "accelerate the drum (q2) harder, back and forth",
@@ -214,13 +223,14 @@ class Verdict:
     reason: str
     advice: str
     warnings: tuple[str, ...] = ()
-    gravity_problem: str = ""
+    contradiction: str = ""  # the data contradict the robot: no mass is reported
+    gravity_free: bool = False  # ... and the estimators that do not use g are quoted
 
 
 NOT_PHYSICAL_ADVICE = (
     "spikes or outliers in the log (read_log drops them unless outliers='keep'), a "
     "torque-sensor offset (estimated unless --no-offsets / tau_offsets=False), torques not in "
-    "N·m, the wrong URDF or q_offset, or forces the model lacks (contact, backlash)"
+    "N·m, the wrong URDF, gravity or q_offset, or forces the model lacks (contact, backlash)"
 )
 
 
@@ -239,6 +249,51 @@ def theta_of_stack(stack: StackData, theta: np.ndarray) -> np.ndarray:
         if np.linalg.cond(Ss) <= COND_MAX**2:
             return np.asarray(np.linalg.solve(Ss, b / d) / d)[:p]
     return theta
+
+
+def consistency(model: Any, stack: StackData) -> tuple[float, float]:
+    """(χ²/dof, excess fraction) of the constrained fit (θ = A z + c: the URDF's robot, each
+    payload free) against the free least squares on the same stack: the generalized likelihood
+    ratio of "this robot" vs "any θ", in noise variances from the free fit's residual
+    (overlap-corrected); NaN when the stack cannot tell."""
+    fit = fit_physical(model, stack)
+    n = stack.S.shape[0]
+    if fit is None or stack.tss is None or not stack.rows or stack.rows <= n:
+        return math.nan, math.nan
+    x, _, rc = spd_solve(stack.S, stack.b)
+    rss = float(stack.tss - 2.0 * x @ stack.b + x @ stack.S @ x)
+    dof = model.param.n - model.n_unknowns
+    if rc <= 0 or dof <= 0 or not rss > 0 or not math.isfinite(fit.excess):
+        return math.nan, math.nan
+    s2 = rss * stack.overlap / (stack.rows - n)
+    return fit.excess / s2 / dof, fit.excess / rss
+
+
+def _contradiction(model: Any, stack: StackData, robot: Any) -> str:
+    chi2, frac = consistency(model, stack)
+    if not (chi2 > CONSISTENCY_CHI2 and frac > CONSISTENCY_EXCESS):
+        return ""
+    return (
+        f"{robot.name} with free payload masses fits the data far worse than a free fit "
+        f"({chi2:.3g} noise variances per degree of freedom, limit {CONSISTENCY_CHI2:g}; "
+        f"{frac:.0%} more residual): the data cannot come from this robot — check the URDF "
+        f"(the one the log was recorded with, its payload links), --gravity (g = "
+        f"{robot.gravity:g} m/s² given), the joint order and the torque signs and units"
+    )
+
+
+def _changing_payload(log: Any) -> str:
+    """Why one mass per link does not describe a log whose excavation flags are set, or ``""``."""
+    flags = getattr(log, "excavating", None)
+    if flags is None or not np.any(flags):
+        return ""
+    t = np.asarray(log.t)[np.any(np.asarray(flags, dtype=bool), axis=1)]
+    return (
+        f"not identifiable: the log's excavating flags are set from t = {t[0]:.4g} s to "
+        f"{t[-1]:.4g} s ({t.size} samples): the payload changes during the log, so one mass per "
+        "payload link does not describe it: use --track (the mass through each dig and dump, "
+        "and the trips), or estimate a stretch of constant payload"
+    )
 
 
 def _unphysical(what: str) -> Verdict:
@@ -261,13 +316,18 @@ def verdict(
     cv: Covariance,
     cond: float,
     weakest: list[str],
+    model: Any = None,
 ) -> Verdict:
     """Enough windows and conditioning (:func:`advice`), then a θ̂ of the payload estimators'
-    stack that is a physical robot and agrees with the given g (:mod:`.plausibility`)."""
+    stack that is a physical robot, agrees with the given g (:mod:`.plausibility`) and with
+    the URDF's robot (:func:`consistency`, when ``model`` is given)."""
     ok = bool(cv.ok and ls.points >= MIN_WINDOWS and cond <= COND_MAX)
     reason, adv = advice(log, ls.points, win, ok, cond, weakest, robot)
     if not ok:
         return Verdict(False, False, reason, adv)
+    changing = _changing_payload(log)
+    if changing:
+        return Verdict(True, False, "the payload changes during the log", changing, (), changing)
     theta = theta_of_stack(stack, cv.theta)
     label = "θ̂" if theta is cv.theta else "θ̂ (fitted with the torque offsets)"
     # Without rate columns the payload stack is the velocity-free one, whose unconstrained
@@ -283,7 +343,11 @@ def verdict(
     g_bad = plausibility.gravity_problem(theta, cv.cov, robot, reg.param.names)
     if g_bad:
         reason = f"the fit contradicts the given g = {robot.gravity:g} m/s² (see the advice)"
-        return Verdict(True, False, reason, f"not identifiable: {g_bad}", (), g_bad)
+        return Verdict(True, False, reason, f"not identifiable: {g_bad}", (), g_bad, True)
+    bad = _contradiction(model, stack, robot) if model is not None and model.links else ""
+    if bad:
+        reason = "the data contradict the robot model (see the advice)"
+        return Verdict(True, False, reason, f"not identifiable: {bad}", (), bad)
     return Verdict(True, True, reason, adv)
 
 
@@ -291,14 +355,15 @@ def judge_masses(
     masses: dict[str, MassEstimate], v: Verdict, robot: Any, link: str | None = None
 ) -> tuple[dict[str, MassEstimate], tuple[str, ...]]:
     """Masses outside the URDF's plausible range, or too uncertain, made not identifiable
-    (with the reason); all of them when the given g contradicts the fit (a warning then
-    quotes the estimators that do not use g). Keys: estimator names (``link`` given) or
+    (with the reason), negative ones within their noise at 0 kg (:func:`judged`); all of them
+    when the data contradict the robot (a warning then quotes, for a wrong g, the estimators
+    that do not use g). Keys: estimator names (``link`` given) or
     payload links (each judged against its own limit)."""
-    if v.gravity_problem:
+    if v.contradiction:
         free = [
             f"{name} {format_with_std(m.kg, m.std_kg, 'kg')}"
             for name, m in masses.items()
-            if name in plausibility.GRAVITY_FREE_ESTIMATORS and m.identifiable
+            if v.gravity_free and name in plausibility.GRAVITY_FREE_ESTIMATORS and m.identifiable
         ]
         quoted = (
             f"; the estimators that do not use g give {', '.join(free)} (right if the URDF's a1 is)"
@@ -306,13 +371,11 @@ def judge_masses(
             else ""
         )
         out = {n: not_identifiable(m.name, v.reason, m.link) for n, m in masses.items()}
-        return out, (f"{v.gravity_problem}; no mass is reported{quoted}",)
-    out = {}
-    for key, m in masses.items():
-        limit = plausibility.payload_limit(robot, link or m.link or None)
-        bad = plausibility.mass_problem(m.kg, m.std_kg, limit) if m.identifiable else ""
-        out[key] = not_identifiable(m.name, f"implausible: {bad}", m.link) if bad else m
-    return out, ()
+        return out, (f"{v.contradiction}; no mass is reported{quoted}",)
+    limits = {
+        key: plausibility.payload_limit(robot, link or m.link or None) for key, m in masses.items()
+    }
+    return {key: judged(m, limits[key]) for key, m in masses.items()}, ()
 
 
 def histories(acc: Any, model: Any) -> dict[str, np.ndarray]:

@@ -26,23 +26,22 @@ model's residuals (:mod:`rassor_pin.estimation.detection`): the detector raises 
 few tens of milliseconds into a dig and, once it has seen ``off_span_s`` of rigid-body motion,
 dates the end to the start of that span.
 
-Each row (joint) of each window is routed: left out (flagged, or a velocity reversal under the
-stack policy); *held* while a detected excavation of a link it carries is under way (when the
-end is found, the held rows of windows starting after the dated end become the new segment's
-first data); else *pending*, committed after :attr:`TrackerSettings.pending_s` (an alarm
-drops the pending rows of the link's joints: the start of its dig). Blocks of rows carry the
-segment variables current when their windows were taken. Readings use the committed data
-and the pending rows older than the alarm's latency.
+Each row (joint) of each window is left out (flagged, or a velocity reversal under the stack
+policy), *held* while a detected excavation of a link it carries is under way (at its end,
+the held rows after the dated end become the new segment's first data; an alarm drops the
+pending rows of the link's joints), or *pending*, committed after
+:attr:`TrackerSettings.pending_s`. Readings also use the pending rows older than the alarm's
+latency.
 
-Uncertainty: Cov(z) = n σ_T² H⁺, σ_T² = RSS / rows the residual variance of 𝒯 and n the
-number of periods per window (windows overlap n-fold). Trips: :mod:`rassor_pin.estimation.ledger`.
+Cov(z) = n σ_T² H⁺ (σ_T² = RSS / rows; windows overlap n-fold). Trips:
+:mod:`rassor_pin.estimation.ledger`.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -52,8 +51,8 @@ from ..dynamics.regressor import Regressor
 from ..model.robot import RobotModel
 from .detection import CHUNK_S, DetectorSettings, Event, RoughnessDetector
 from .ledger import Segment, Trip, drum_capacity, trips_from_segments
-from .payload_model import PayloadBasis, PayloadModel
-from .prior import urdf_prior
+from .payload_model import PayloadModel
+from .prior import per_kg, urdf_prior
 from .tracker_state import Information, Solution
 
 __all__ = ["MassReading", "MassTracker", "TrackerSettings"]
@@ -63,7 +62,6 @@ HOLD_MARGIN_S = 0.3
 DETECT_STD_KG = 0.1
 """The detector's fit takes a payload's newest mass known to this σ [kg] (a first estimate
 from a few windows can be wild)."""
-
 
 
 @dataclass(frozen=True)
@@ -143,6 +141,10 @@ class _Block:
     rows: np.ndarray  # (N,) windows per row
     vars: tuple[int, ...]
 
+    def sums(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(S, b, tss) summed over the rows."""
+        return self.S.sum(0), self.b.sum(0), float(self.tss.sum())
+
     def split(self, mask: np.ndarray) -> _Block:
         """The rows in ``mask`` as a block of their own, taken out of this one."""
         out = _Block(self.t0, self.t1, self.S * mask[:, None, None], self.b * mask[:, None],
@@ -214,7 +216,7 @@ class MassTracker:
         )  # fmt: skip
         self._rows_of = _affected_rows(robot, self.model)
         self._info = Information(self.model, self.n_extra, self.n)
-        self._prior = urdf_prior(robot, s.offsets, s.drift) if s.prior else None
+        self._prior = urdf_prior(self.model, s.offsets, s.drift) if s.prior else None
         floor = s.min_residual_Nm * self.m * self.h
         det = DetectorSettings(**{**s.detector.__dict__, "noise_floor": floor})
         self._detector = RoughnessDetector(self._rows_of, self.m * self.h, det)
@@ -295,7 +297,7 @@ class MassTracker:
         self._held.clear()
         self._detector.restart()
         for k in links:
-            self._close(k, t)
+            self.segments[k][-1].t_end = t
             self._new_segment(k, t)
             self._excavating[k] = False
 
@@ -313,16 +315,10 @@ class MassTracker:
         out = []
         for k in ks:
             out += trips_from_segments(
-                self.segments[k], self.settings.min_trip_kg, self.links[k], self._capacity(k)
+                self.segments[k], self.settings.min_trip_kg, self.links[k], self.capacity[k]
             )
         out.sort(key=lambda tr: tr.t_dump_s)
-        return [
-            Trip(i + 1, tr.t_dump_s, tr.dumped_kg, tr.std_kg, tr.link, tr.status, tr.reason)
-            for i, tr in enumerate(out)
-        ]
-
-    def _capacity(self, k: int) -> float | None:
-        return self.capacity[k]
+        return [replace(tr, trip=i + 1) for i, tr in enumerate(out)]
 
     # --- processing --------------------------------------------------------------------------
 
@@ -342,10 +338,12 @@ class MassTracker:
         """Every window ending in [first, used): events, routing, commits, a reading."""
         b = self._buf
         t = b.t[:used]
-        if b.rows_given:
-            P, Y4 = b.mom[:used], b.y4[:used]
-        else:
-            P, Y4 = self.regressor.momentum_y4_batch(b.q[:used], b.dq[:used])
+        if not b.rows_given:  # the carried samples' regressors are kept from the last block
+            c = b.carry
+            b.mom[c:used], b.y4[c:used] = self.regressor.momentum_y4_batch(
+                b.q[c:used], b.dq[c:used]
+            )
+        P, Y4 = b.mom[:used], b.y4[:used]
         cols = self.param.coulomb_columns
         calY, calT, rev = window_batch(
             P, Y4, b.dq[:used], b.tau[1:used], self.n, self.h, first, cols
@@ -474,7 +472,7 @@ class MassTracker:
         pending rows of its joints) or ends (a new segment, fed the held rows after it)."""
         k, rows = ev.link, self._rows_of[ev.link]
         if ev.start:
-            self._close(k, ev.t)
+            self.segments[k][-1].t_end = ev.t
             self._excavating[k] = True
             if not self._flags_given:
                 for blk in self._pending:
@@ -499,8 +497,7 @@ class MassTracker:
         while self._pending and self._pending[0].t1 <= t_limit:
             blk = self._pending.popleft()
             if all(v in self._info.vars for v in blk.vars) and blk.rows.any():
-                self._info.add(blk.S.sum(0), blk.b.sum(0), float(blk.tss.sum()),
-                               int(blk.rows.sum()), blk.vars)  # fmt: skip
+                self._info.add(*blk.sums(), int(blk.rows.sum()), blk.vars)
             self._cache = None
 
     # --- segments ----------------------------------------------------------------------------
@@ -518,7 +515,7 @@ class MassTracker:
         z = np.zeros(self.model.n_unknowns)
         for k, (segs, basis) in enumerate(zip(self.segments, self.model.bases, strict=True)):
             kg = next((s.kg for s in reversed(segs) if s.std_kg <= DETECT_STD_KG), 0.0)
-            z[self.model.payload_slice(k)] = basis.coordinates(_per_kg(basis) * kg)
+            z[self.model.payload_slice(k)] = basis.coordinates(per_kg(basis) * kg)
         shared = sol.z[self._info.shared_start :]
         z[self.model.n_payload :] = shared[: 2 * self.N]
         return np.concatenate([self.model.theta(z), shared[2 * self.N :]])
@@ -535,9 +532,6 @@ class MassTracker:
             self._info.marginalize(live[0].var)
             live[0].var = -1
 
-    def _close(self, k: int, t: float) -> None:
-        self.segments[k][-1].t_end = t
-
     def _solve(self) -> list[MassReading]:
         """The joint fit (committed and settled pending rows); each link's current segment's
         payload if the data identify it."""
@@ -548,8 +542,7 @@ class MassTracker:
         guard = t_now - self.settings.detector.on_span_s - self.settings.chunk_s
         settled = [blk for blk in self._pending if blk.t1 <= guard or self._flags_given]
         extra = tuple(
-            (*self._info.increments(blk.S.sum(0), blk.b.sum(0), float(blk.tss.sum()),
-                                    blk.vars), int(blk.rows.sum()))  # fmt: skip
+            (*self._info.increments(*blk.sums(), blk.vars), int(blk.rows.sum()))
             for blk in settled
             if blk.rows.any() and all(v in self._info.vars for v in blk.vars)
         )
@@ -579,12 +572,6 @@ class MassTracker:
             t_now, cur.kg if ident else math.nan, cur.std_kg if ident else math.nan, ident,
             t_now - cur.t_start, len(segs) - 1, why, self.links[k], bool(self._excavating[k]),
         )  # fmt: skip
-
-
-def _per_kg(basis: PayloadBasis) -> np.ndarray:
-    """A payload link's 10 parameters per kg, its URDF shape kept (a massless link: a point
-    at its frame's origin)."""
-    return basis.nominal / basis.nominal[0] if basis.nominal[0] > 0 else np.eye(10)[0]
 
 
 def _affected_rows(robot: RobotModel, model: PayloadModel) -> list[np.ndarray]:

@@ -12,14 +12,12 @@ paper's θ), so the least excited entries of θ no longer decide the mass. When 
 separate the nuisance columns (a run of a few seconds), the drift columns, then all of them,
 are dropped (``details["nuisance_columns"]``).
 
-Uncertainty. When the stack carries its :class:`~rassor_pin.estimation.crb.StackNoise` (the
-windows' overlap structure, residual batches, per-period Fisher information and rate-noise
-moment), Cov(z*) is the sandwich H⁻¹ Aᵀ (Σ_i Λ_i Ω_i) A H⁻¹ with the joints' noise levels Λ_i
-from the fit's own residuals, the rate noise's errors-in-variables moment is removed from S
-first, and the Cramér–Rao bound of each mass is reported beside its σ (``crb_std_kg``; the
-derivations are in :mod:`~rassor_pin.estimation.crb`). A bare stack gets s² (Aᵀ S A)⁻¹ with
-s² the larger of the constraint violation of the unconstrained solution in the S metric,
-(θ_LS − θ*)ᵀ S (θ_LS − θ*) / (p − unknowns), and overlap · RSS / (rows − unknowns).
+Uncertainty. A stack with its :class:`~rassor_pin.estimation.crb.StackNoise` gets the sandwich
+H⁻¹ Aᵀ (Σ_i Λ_i Ω_i) A H⁻¹ (Λ_i from the fit's residuals; the rate noise's errors-in-variables
+moment removed from S first) and each mass's Cramér–Rao bound (``crb_std_kg``), as derived in
+:mod:`~rassor_pin.estimation.crb`. A bare stack gets s² (Aᵀ S A)⁻¹, s² the larger of the
+constraint violation (θ_LS − θ*)ᵀ S (θ_LS − θ*) / (p − unknowns) and overlap · RSS / (rows −
+unknowns).
 """
 
 from __future__ import annotations
@@ -179,20 +177,12 @@ def _sandwich(
 
 def sub_stack(stack: StackData, extra_cols: Sequence[int]) -> StackData:
     """The stack with only the given nuisance columns (indices into ``stack.extra``)."""
-    p = stack.n_theta
-    idx = list(range(p)) + [p + i for i in extra_cols]
+    idx = list(range(stack.n_theta)) + [stack.n_theta + i for i in extra_cols]
     noise = getattr(stack, "noise", None)
-    return NoisyStack(
-        stack.S[np.ix_(idx, idx)].copy(),
-        stack.b[idx].copy(),
-        stack.points,
-        tuple(stack.extra[i] for i in extra_cols),
-        stack.tss,
-        stack.weight,
-        stack.overlap,
-        stack.rows,
-        None if noise is None else noise.columns(np.array(idx)),
-    )
+    sq, extra = np.ix_(idx, idx), tuple(stack.extra[i] for i in extra_cols)
+    kept = (stack.S[sq].copy(), stack.b[idx].copy(), stack.points, extra, stack.tss)
+    noise = None if noise is None else noise.columns(np.array(idx))
+    return NoisyStack(*kept, stack.weight, stack.overlap, stack.rows, noise)
 
 
 def fit_separable(model: PayloadModel, stack: StackData) -> tuple[PhysicalFit | None, StackData]:

@@ -13,7 +13,8 @@ const ← const − g_cᵀ H_cc⁺ g_c: exact for the quadratic.
 
 A Gaussian prior on the shared parameters (:mod:`rassor_pin.estimation.prior`, precision Λ,
 mean μ) enters the solve as n σ_T² Λ added to their block of H and n σ_T² Λ μ to g (the data's
-information is H / (n σ_T²)), σ_T² the data's residual variance of the previous solve.
+information is H / (n σ_T²)), σ_T² the data's residual variance of the previous solve; each live
+segment's shape prior likewise to its block (a marginalized segment's is not kept).
 """
 
 from __future__ import annotations
@@ -205,6 +206,9 @@ class Information:
             H, g = H.copy(), g.copy()
             H[s:, s:] += np.diag(w * prior.precision)
             g[s:] += w * prior.precision * prior.mean
+            for v in self.vars.values():
+                sl = slice(v.start, v.start + self.model.bases[v.link].r)
+                H[sl, sl] += w * prior.payload[v.link]
         return self._solve(H, g, const, rows, (Hd, gd, const))
 
     def _solve(

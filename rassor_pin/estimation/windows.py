@@ -10,10 +10,6 @@ controller's window) and the run's stack policy, and returns the augmented norma
 as a :class:`~rassor_pin.control.icl.StackData`. Its θ block equals the controller's S, b (same
 points, same weights; to rounding).
 
-The replay evaluates the regressors with
-:meth:`~rassor_pin.dynamics.regressor.Regressor.momentum_y4_batch` (the controller's momentum
-and Y4, sample by sample), the rest in numpy; any robot, any parameterization.
-
 **Logs without a rate sensor** (an encoder's quantized angles, q̇ differentiated) are replayed
 with a velocity-free formulation instead (:func:`weighted_window_data`): each window is
 weighted by a Hann window w(σ) that vanishes at both ends and integrated by parts,
@@ -46,26 +42,23 @@ from ..control.icl import StackData, StackPolicy, is_excited, window_batch
 from ..dynamics.regressor import Regressor
 from ..model.robot import RobotModel
 from . import crb, smoothing
+from .payload_model import PayloadModel
 
 __all__ = [
-    "VELOCITY_MODES",
-    "LogSegment",
-    "MeasuredRun",
     "drift_columns",
-    "hann_kernels",
+    "efficient_stack",
     "is_quantized",
+    "least_variance",
     "log_stack",
     "offset_columns",
     "rebuild_stack",
-    "torque_jitter",
     "weighted_window_data",
     "window_data",
 ]
 
 VELOCITY_MODES = ("auto", "measured", "integrated")
-"""How :func:`rebuild_stack` uses the rates: the logged q̇ in the boundary formulation
-(``"measured"``), the velocity-free formulation (``"integrated"``), or the latter when q_meas
-is quantized or there is no q̇ (``"auto"``)."""
+"""Rates in :func:`rebuild_stack`: the logged q̇ (``"measured"``), velocity-free
+(``"integrated"``), the latter when q_meas is quantized or there is no q̇ (``"auto"``)."""
 HANN_WINDOW_S = 0.4
 """Length of the Hann-weighted windows of the velocity-free formulation [s]."""
 DEADBAND_K = 1.5
@@ -113,26 +106,25 @@ def drift_columns(n: int) -> tuple[str, ...]:
 
 
 def _regressor(run: Any) -> Regressor:
-    """The run's regressor in its controller's parameterization."""
+    """The run's regressor: its own, or in its controller's parameterization."""
     reg = getattr(run, "regressor", None)
-    if isinstance(reg, Regressor):
-        return reg
-    return Regressor(run.robot, getattr(run, "param", None))
+    return reg if isinstance(reg, Regressor) else Regressor(run.robot, getattr(run, "param", None))
 
 
 def window_data(
-    result: MeasuredRun, regressor: Regressor | None = None
+    result: MeasuredRun, regressor: Regressor | None = None, window_s: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every ICL data point (𝒴_k, 𝒯_k) of a run's measured log, as the controller formed it.
 
     Returns:
         (k, calY, calT, reversals): sample indices (m,), 𝒴 (m, N, p), 𝒯 (m, N) [N·m·s] and,
         per joint, the number of periods in each window with a velocity sign change (m, N),
-        for every sample k > n_window (t_k > Δt, eq. 19; before any policy selection).
+        for every sample k > n_window (t_k > Δt, eq. 19; before any policy selection), Δt
+        being ``window_s`` (default: the controller's).
     """
     reg = regressor or _regressor(result)
     h = 1.0 / float(result.rate)
-    nw = round(result.gains.window / h)
+    nw = max(1, round((window_s or result.gains.window) / h))
     q = np.asarray(result.q_meas, dtype=float)
     v = np.asarray(result.dq_meas, dtype=float)
     tau = np.asarray(result.tau_meas, dtype=float).copy()
@@ -146,6 +138,53 @@ def window_data(
     return ks, calY, calT, rev
 
 
+def _unseen_crossings(dq: np.ndarray, ks: np.ndarray, n: int) -> np.ndarray:
+    """Per joint, the periods of each window ending at ``ks`` whose rate may cross 0 between
+    samples unseen (the Coulomb sign then flips inside the period and its integral is wrong):
+    |q̇| at either end below the largest adjacent |Δq̇| (at the local acceleration q̇ could
+    reach 0 within one period: a stop, or friction chatter at rest), shape (m, N)."""
+    a = np.abs(dq)
+    d = np.abs(np.diff(dq, axis=0))
+    near = np.zeros_like(a)
+    near[1:] = d
+    near[:-1] = np.maximum(near[:-1], d)
+    s = a < near
+    c = np.concatenate([np.zeros((1, a.shape[1])), np.cumsum(s[:-1] | s[1:], axis=0)])
+    return c[ks] - c[ks - n]
+
+
+def _integrated(result: MeasuredRun, velocity: str) -> bool:
+    """Whether :func:`rebuild_stack` uses the velocity-free formulation."""
+    if velocity not in VELOCITY_MODES:
+        raise ValueError(f"velocity = {velocity!r} must be one of {VELOCITY_MODES}")
+    dq = getattr(result, "dq_meas", None)
+    if velocity == "measured" and dq is None:
+        raise ValueError("velocity = 'measured' needs the log's rates (dq_meas is None)")
+    return velocity == "integrated" or (
+        velocity == "auto" and (dq is None or is_quantized(result.q_meas))
+    )
+
+
+def least_variance(model: PayloadModel, stacks: list[StackData]) -> StackData:
+    """The stack whose masses have the smallest total variance (the first if none is finite)."""
+    from .physical import physical_masses
+
+    var = [[e.std_kg**2 for e in physical_masses(model, st).values()] for st in stacks]
+    return stacks[int(np.argmin([sum(v) if np.isfinite(v).all() else math.inf for v in var]))]
+
+
+def efficient_stack(
+    result: MeasuredRun, model: PayloadModel, velocity: str = "auto", **kwargs: Any
+) -> StackData:
+    """:func:`rebuild_stack` (its keywords; stops skipped) on the controller's windows or, with
+    measured rates, on one-period windows, by :func:`least_variance`: one period keeps what
+    fast transients tell when the rates are exact; noisy rates make its boundary momenta the
+    larger error."""
+    windows = (None,) if _integrated(result, velocity) else (None, 1 / result.rate)
+    kw = {"velocity": velocity, "skip_stops": True, **kwargs}
+    return least_variance(model, [rebuild_stack(result, window_s=w, **kw) for w in windows])
+
+
 def rebuild_stack(
     result: MeasuredRun,
     *,
@@ -154,20 +193,23 @@ def rebuild_stack(
     velocity: str = "auto",
     online: bool = False,
     regressor: Regressor | None = None,
+    window_s: float | None = None,
+    skip_stops: bool = False,
 ) -> StackData:
     """The history stack of a run, rebuilt from its measured log, with nuisance columns.
 
     Args:
-        result: A :class:`~rassor_pin.sim.simulation.SimulationResult` (or anything with ``robot``,
-            ``gains``, ``rate``, ``t``, ``q_meas``, ``dq_meas``, ``tau_meas``; ``dq_meas`` may
-            be ``None`` for a log without rates).
-        offsets: Append a constant torque-offset column per joint [N·m].
-        drift: Append a linear torque-drift column per joint [N·m/s].
+        result: A :class:`MeasuredRun` (``dq_meas`` ``None`` for a log without rates).
+        offsets, drift: Append a torque-offset [N·m], drift [N·m/s] column per joint.
         velocity: One of :data:`VELOCITY_MODES`.
-        online: Velocity-free formulation only: leave out the windows whose smoothed state
-            needs samples after the end of the log (what an online estimator with the lag of
-            :class:`~rassor_pin.estimation.smoothing.FixedLagSmoother` has at that time).
+        online: Velocity-free only: leave out the windows whose smoothed state needs samples
+            after the log's end (what a :class:`~rassor_pin.estimation.smoothing.FixedLagSmoother`
+            has then).
         regressor: The regressor to replay with (default: the run's parameterization).
+        window_s: The windows' length [s] (default: the controller's Δt with measured rates,
+            :data:`HANN_WINDOW_S` in the velocity-free formulation).
+        skip_stops: With measured rates, also leave out rows over an unsampled stop
+            (:func:`_unseen_crossings`; the controller keeps them).
 
     Returns:
         S, b over p + k columns; ``extra`` names the k nuisance columns.
@@ -175,27 +217,25 @@ def rebuild_stack(
     Raises:
         ValueError: an unknown ``velocity``, or ``"measured"`` without rates.
     """
-    if velocity not in VELOCITY_MODES:
-        raise ValueError(f"velocity = {velocity!r} must be one of {VELOCITY_MODES}")
     dq = getattr(result, "dq_meas", None)
-    if velocity == "measured" and dq is None:
-        raise ValueError("velocity = 'measured' needs the log's rates (dq_meas is None)")
-    integrated = velocity == "integrated" or (
-        velocity == "auto" and (dq is None or is_quantized(result.q_meas))
-    )
+    integrated = _integrated(result, velocity)
     policy = result.gains.policy
     h = 1.0 / float(result.rate)
     reg = regressor or _regressor(result)
+    length = window_s or (HANN_WINDOW_S if integrated else result.gains.window)
+    n_window = max(4 if integrated else 1, round(length / h))
     if integrated:
         ks, calY, calT, rows, wsum, tint = weighted_window_data(
-            result, online=online, regressor=reg
+            result, window_s=length, online=online, regressor=reg
         )
     else:
-        nw = round(result.gains.window / h)
-        ks, calY, calT, rev = window_data(result, reg)
+        nw = n_window
+        ks, calY, calT, rev = window_data(result, reg, length)
         rows = np.ones((ks.size, reg.n), dtype=bool)
         if policy.skips_reversals:
             rows = rev == 0
+            if skip_stops:
+                rows &= _unseen_crossings(np.asarray(dq, dtype=float), ks, nw) == 0
         wsum = np.full(ks.size, nw * h)
         t = np.asarray(result.t, dtype=float)
         ct = np.concatenate([[0.0], np.cumsum(t)])
@@ -212,8 +252,7 @@ def rebuild_stack(
             ks, calY, calT, rows, wsum, tint = (
                 x[: last + 1] for x in (ks, calY, calT, rows, wsum, tint)
             )
-    n_window = round((HANN_WINDOW_S if integrated else result.gains.window) / h)
-    kernel = hann_kernels(max(4, n_window), h)[0] if integrated else np.full(n_window, h)
+    kernel = hann_kernels(n_window, h)[0] if integrated else np.full(n_window, h)
     st, Ya = _stack(calY, calT, rows, wsum, tint, weight, offsets, drift)
     if not ks.size:
         return dataclasses.replace(st, overlap=float(n_window), rows=0)
@@ -403,7 +442,7 @@ def _freeze_index(calY: np.ndarray, weight: float, stop: float) -> int | None:
 
 @dataclass(frozen=True, eq=False)
 class LogSegment:
-    """One contiguous segment of a recorded log as a :class:`MeasuredRun` (no rates)."""
+    """One contiguous segment of a recorded log as a :class:`MeasuredRun`."""
 
     robot: RobotModel
     gains: _StackGains
@@ -415,6 +454,15 @@ class LogSegment:
     regressor: Regressor | None = None
 
 
+def _add(a: StackData, b: StackData) -> StackData:
+    """The stack of two independent pieces of data (log segments)."""
+    rows = (a.rows or 0) + (b.rows or 0)
+    tss = (a.tss or 0.0) + (b.tss or 0.0)
+    noise = crb.merge(getattr(a, "noise", None), getattr(b, "noise", None))
+    sums = (a.S + b.S, a.b + b.b, a.points + b.points, b.extra, tss, b.weight, b.overlap, rows)
+    return crb.NoisyStack(*sums, noise)
+
+
 def log_stack(
     log: Any,
     robot: RobotModel,
@@ -423,17 +471,21 @@ def log_stack(
     offsets: bool = True,
     drift: bool = False,
     regressor: Regressor | None = None,
+    velocity: str = "integrated",
+    window_s: float | None = None,
 ) -> StackData:
-    """The velocity-free stack (:func:`weighted_window_data`) of a recorded log, summed over
-    its segments; the log's rate columns, if any, are not used.
+    """The stack of a recorded log, summed over its segments: velocity-free
+    (:func:`weighted_window_data`; the log's rate columns, if any, not used) or, with
+    ``velocity="measured"``, on the log's rates.
 
     Args:
-        log: A :class:`rassor_pin.io.datalog.RobotLog` (``t``, ``q``, ``tau`` applied over
-            [t_k, t_{k+1}), ``dt``, ``segments``).
+        log: A :class:`rassor_pin.io.log_format.RobotLog` (``t``, ``q``, ``dq``, ``tau``
+            applied over [t_k, t_{k+1}), ``dt``, ``segments``).
         robot: The robot's model.
         gains: The ICL window and stack policy (e.g. :class:`rassor_pin.control.gains.Gains`).
         offsets, drift: Nuisance columns, as :func:`rebuild_stack`.
         regressor: The regressor (default: the robot's default parameterization).
+        velocity, window_s: As :func:`rebuild_stack`.
 
     Raises:
         ValueError: no segment is longer than one window.
@@ -452,23 +504,11 @@ def log_stack(
             np.asarray(log.t[a:b], dtype=float),
             np.asarray(log.q[a:b], dtype=float),
             np.concatenate([np.zeros((1, tau.shape[1])), tau[:-1]]),  # over [t_{k−1}, t_k]
-            regressor=reg,
+            None if velocity == "integrated" else np.asarray(log.dq[a:b], dtype=float),
+            reg,
         )
-        st = rebuild_stack(seg, offsets=offsets, drift=drift, velocity="integrated")
-        if total is None:
-            total = st
-        else:
-            total = crb.NoisyStack(
-                total.S + st.S,
-                total.b + st.b,
-                total.points + st.points,
-                st.extra,
-                (total.tss or 0.0) + (st.tss or 0.0),
-                st.weight,
-                st.overlap,
-                (total.rows or 0) + (st.rows or 0),
-                crb.merge(getattr(total, "noise", None), getattr(st, "noise", None)),
-            )
+        st = rebuild_stack(seg, offsets=offsets, drift=drift, velocity=velocity, window_s=window_s)
+        total = st if total is None else _add(total, st)
     if total is None:
         raise ValueError(f"no segment of the log is longer than {n_min} samples")
     return total

@@ -22,18 +22,8 @@ import numpy as np
 
 from ..exceptions import LogError
 
-__all__ = [
-    "BOOL",
-    "FLOAT64_ARRAY",
-    "JOINT_STATE",
-    "MAX_LAYOUTS",
-    "Decoded",
-    "MessageKind",
-    "decode",
-    "encode",
-    "joint_order",
-    "stamp_text",
-]
+__all__ = ["BOOL", "FLOAT64_ARRAY", "JOINT_STATE", "MAX_LAYOUTS", "Decoded", "MessageKind"]
+__all__ += ["decode", "encode", "joint_order", "stamp_text"]
 
 MAX_LAYOUTS = 64
 """Shapes per message length and batch read as views; further ones are deserialized singly."""
@@ -44,15 +34,11 @@ Region = tuple[int, int, str]
 
 @dataclass(frozen=True)
 class MessageKind:
-    """A message type: how to walk its bytes and how to read rosbags' deserialized object.
-
-    Attributes:
-        type: The ROS 2 type name.
-        fields: Names of its array fields (JointState: position, velocity, effort).
-        stamped: Whether it has ``header.stamp`` (bytes 4–12 in both serializations).
-        walk: Names and array regions of one message, from a :class:`_Cursor`.
-        read: (stamp [ns] or None, names, arrays) of a deserialized message.
-    """
+    """A message type: its ROS 2 ``type`` name, its array ``fields`` (JointState: position,
+    velocity, effort), whether it is ``stamped`` (``header.stamp``: bytes 4–12 in both
+    serializations), ``walk`` (names and array regions of one message, from a
+    :class:`_Cursor`) and ``read`` ((stamp [ns] or None, names, arrays) of a message
+    deserialized by rosbags)."""
 
     type: str
     fields: tuple[str, ...]
@@ -63,14 +49,9 @@ class MessageKind:
 
 @dataclass(frozen=True)
 class Decoded:
-    """Messages of one shape in a batch.
-
-    Attributes:
-        rows: Their indices in the batch, (m,).
-        stamp_ns: Their ``header.stamp`` [ns] (m,), or ``None`` for an unstamped type.
-        names: JointState's ``name`` (``()`` for other types).
-        arrays: One (m, count) array per field of the kind.
-    """
+    """Messages of one shape in a batch: their ``rows`` (indices in the batch, (m,)),
+    ``stamp_ns`` ((m,), ``None`` for an unstamped type), JointState's ``names`` (``()`` for
+    other types), and one (m, count) array per field of the kind."""
 
     rows: np.ndarray
     stamp_ns: np.ndarray | None

@@ -1,39 +1,10 @@
 """Bags for Foxglove, PlotJuggler and ``ros2 bag play``: a simulated run
-(:func:`write_run_bag`) and an estimate (:func:`write_estimate_bag`), each one MCAP file
-(rosbag2's MCAP storage, ROS 2 Humble types), written under a temporary name in the target's
-folder and renamed onto it when complete.
-
-A run (``simulate --out DIR --bag`` → ``DIR/run.mcap``), stamps on the simulation's clock:
-
-================================  ================================  ===========================
-topic                             type                              content
-================================  ================================  ===========================
-``/joint_states``                 ``sensor_msgs/msg/JointState``    measured q, q̇; effort: the
-                                                                    torque measured over
-                                                                    [t_k, t_k+1) (held, the
-                                                                    CSV log's rows)
-``/desired_joint_states``         ``sensor_msgs/msg/JointState``    q_d, q̇_d (no effort)
-``/effort_controller/commands``   ``std_msgs/msg/Float64MultiArray``  the controller's torques
-                                                                    (before saturation),
-                                                                    received 1 µs after the
-                                                                    state they answer
-``/excavating/<link>``            ``std_msgs/msg/Bool``             per payload link: at the
-                                                                    start and at each change
-================================  ================================  ===========================
-
-An estimate (``estimate … --out DIR`` → ``DIR/estimate.mcap``), on the input's clock (a bag's
-stamps; a CSV log's t), per payload link (frame_id: the link; topic names with characters
-other than letters, digits and ``_`` replaced by ``_``):
-
-* ``/rassor_pin/<link>/inertia`` (``geometry_msgs/msg/InertiaStamped``): the mass, with the
-  URDF's centre of mass and its inertia about it scaled to that mass (only the mass is
-  estimated), in the link's frame: the final estimate at the log's last sample, or, tracked
-  (``--track``), each reading (10 Hz);
-* ``/rassor_pin/<link>/mass_std`` and, where computed, ``/rassor_pin/<link>/mass_crb_std``
-  (``std_msgs/msg/Float64``): its σ and the Cramér–Rao σ [kg];
-* ``/rassor_pin/<link>/mass_history`` (InertiaStamped): the batch estimate as the log went on;
-* tracked: ``/rassor_pin/<link>/trip`` (InertiaStamped: the mass dumped, at the dump) and
-  ``/rassor_pin/trips`` (``std_msgs/msg/String``: each trip as JSON).
+(:func:`write_run_bag`: joint states, desired joint states, commands, excavation flags, on the
+simulation's clock) and an estimate or a track (:func:`write_estimate_bag`: per payload link
+``geometry_msgs/msg/InertiaStamped`` of the mass with the URDF's centre of mass and its inertia
+scaled to that mass, its σ, the Cramér–Rao σ where computed, the history and the trips, on the
+input's clock). Topics and contents: docs/ros2.md. Each is one MCAP file (ROS 2 Humble types)
+written under a temporary name in the target's folder and renamed onto it when complete.
 """
 
 from __future__ import annotations
@@ -55,16 +26,10 @@ from ..model.inertia import inertia_from_parameters
 from ..model.robot import RobotModel
 from .bag_decoding import FLOAT64_ARRAY, JOINT_STATE, MessageKind, encode
 from .bag_reading import EXCAVATING_TOPIC, JOINT_STATES_TOPIC
-from .jsonio import jsonable
+from .jsonio import jsonable, write_error
 
-__all__ = [
-    "COMMANDS_TOPIC",
-    "DESIRED_TOPIC",
-    "ESTIMATE_PREFIX",
-    "write_estimate_bag",
-    "write_joint_states",
-    "write_run_bag",
-]
+__all__ = ["COMMANDS_TOPIC", "DESIRED_TOPIC", "ESTIMATE_PREFIX", "write_estimate_bag"]
+__all__ += ["write_joint_states", "write_run_bag"]
 
 DESIRED_TOPIC = "/desired_joint_states"
 COMMANDS_TOPIC = "/effort_controller/commands"
@@ -87,162 +52,142 @@ class _Bag:
             self.conns[topic] = self.writer.add_connection(topic, msgtype, typestore=self.ts)
         return self.conns[topic]
 
-    def put(self, topic: str, ns: int, msg: Any) -> None:
-        conn = self._conn(topic, msg.__msgtype__)
-        self.writer.write(conn, int(ns), self.ts.serialize_cdr(msg, msg.__msgtype__))
+    def put(self, topic: str, ns: int, msgtype: str, *args: Any, **kwargs: Any) -> None:
+        msg = self.msg(msgtype, *args, **kwargs)
+        self.writer.write(self._conn(topic, msgtype), int(ns), self.ts.serialize_cdr(msg, msgtype))
 
-    def rows(
-        self,
-        topic: str,
-        kind: MessageKind,
-        recv: np.ndarray,
-        arrays: Sequence[np.ndarray],
-        template: Any,
-        stamps: np.ndarray | None = None,
-    ) -> None:
-        """Many messages shaped as ``template`` (encoded at once) with these arrays."""
-        raw = self.ts.serialize_cdr(template, kind.type)
+    def rows(self, topic: str, kind: MessageKind, recv: Any, arrays: Any, template: Any) -> None:
+        """Many messages shaped as ``template`` (encoded at once) with these arrays; a stamped
+        kind is stamped with its receive times."""
+        raw = bytes(self.ts.serialize_cdr(template, kind.type))
         des = partial(self.ts.deserialize_cdr, typename=kind.type)
-        buf = encode(bytes(raw), kind, stamps, arrays, des)
+        buf = encode(raw, kind, recv if kind.stamped else None, arrays, des)
         conn = self._conn(topic, kind.type)
         for ns, row in zip(recv.tolist(), buf, strict=True):
             self.writer.write(conn, ns, row.tobytes())
 
+    def joint_states(self, topic: str, ns: Any, names: Sequence[str], arrays: Any) -> None:
+        zeros = [np.zeros(np.shape(a)[1]) for a in arrays]
+        self.rows(
+            topic,
+            JOINT_STATE,
+            ns,
+            arrays,
+            self.msg(JOINT_STATE.type, self.header(0), list(names), *zeros),
+        )
+
     def header(self, ns: int, frame_id: str = "") -> Any:
         sec, nsec = divmod(int(ns), 1_000_000_000)
-        t = self.ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
-        return self.ts.types["std_msgs/msg/Header"](stamp=t, frame_id=frame_id)
-
-    def joint_state(self, names: Sequence[str], widths: Sequence[int]) -> Any:
-        arrays = [np.zeros(w) for w in widths]
-        return self.msg(JOINT_STATE.type, self.header(0), list(names), *arrays)
+        t = self.msg("builtin_interfaces/msg/Time", sec=sec, nanosec=nsec)
+        return self.msg("std_msgs/msg/Header", stamp=t, frame_id=frame_id)
 
     def msg(self, msgtype: str, *args: Any, **kwargs: Any) -> Any:
         return self.ts.types[msgtype](*args, **kwargs)
 
 
 @contextlib.contextmanager
-def _mcap(path: Path) -> Iterator[_Bag]:
+def _mcap(path: str | Path) -> Iterator[_Bag]:
     """A :class:`_Bag` whose MCAP file replaces ``path`` when the block succeeds."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
     try:
         with Writer(tmp / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
             yield _Bag(writer)
         os.replace(tmp / "bag" / "bag.mcap", path)
+    except OSError as exc:
+        raise write_error(path, exc) from exc
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+def _ns(t: Any, origin: int = 0) -> np.ndarray:
+    return origin + np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+
+
 def write_joint_states(
-    path: str | Path,
-    t: np.ndarray,
-    q: np.ndarray,
-    tau: np.ndarray,
-    dq: np.ndarray | None = None,
-    *,
-    joints: Sequence[str],
+    path: str | Path, t: Any, q: Any, tau: Any, dq: Any = None, *, joints: Sequence[str],
     origin_ns: int = 0,
-) -> Path:
-    """A log's rows as the ``/joint_states`` of a bag: stamps origin + t, effort the torque
-    held over each period (read back with ``effort="held"``, the default).
-
-    Args:
-        path: The ``.mcap`` file (replaced if it exists).
-        t, q, tau, dq: As :func:`~rassor_pin.io.log_writing.write_log_arrays`'s ((n,), (n, N)).
-        joints: The joints' names (the URDF's).
-        origin_ns: The bag time of t = 0 [ns].
-    """
-    path = Path(path)
-    ns = origin_ns + np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+) -> Path:  # fmt: skip
+    """A log's rows (as :func:`~rassor_pin.io.log_writing.write_log_arrays` takes them) as
+    the ``/joint_states`` of the ``.mcap`` file ``path`` (replaced): stamps ``origin_ns`` + t,
+    effort the torque held over each period (``effort="held"``), names ``joints``."""
+    ns = _ns(t, origin_ns)
     with _mcap(path) as bag:
-        _joint_states(
-            bag,
-            JOINT_STATES_TOPIC,
-            ns,
-            joints,
-            (q, np.zeros((len(ns), 0)) if dq is None else dq, tau),
+        bag.joint_states(
+            JOINT_STATES_TOPIC, ns, joints, (q, np.zeros((len(ns), 0)) if dq is None else dq, tau)
         )
-    return path
-
-
-def _joint_states(
-    bag: _Bag, topic: str, ns: np.ndarray, joints: Sequence[str], arrays: Sequence[np.ndarray]
-) -> None:
-    widths = [np.asarray(a).shape[1] for a in arrays]
-    bag.rows(topic, JOINT_STATE, ns, arrays, bag.joint_state(joints, widths), ns)
+    return Path(path)
 
 
 def write_run_bag(result: Any, path: str | Path) -> Path:
-    """A simulation's signals as a bag (module docstring): the rows of
-    :func:`~rassor_pin.io.log_writing.write_log` as joint states, with the desired
-    trajectory, the commands and the excavation flags.
-
-    Args:
-        result: A :class:`~rassor_pin.sim.simulation.SimulationResult` (``t``, ``q_meas``,
-            ``dq_meas``, ``tau_meas``, ``qd``, ``dqd``, ``tau_cmd``, ``excavating``,
-            ``robot``).
-        path: The ``.mcap`` file (replaced if it exists).
-    """
-    path, n = Path(path), len(result.t)
+    """A :class:`~rassor_pin.sim.simulation.SimulationResult` as the ``.mcap`` file ``path``
+    (replaced): the rows of :func:`~rassor_pin.io.log_writing.write_log` as joint states, the
+    desired trajectory, the commands and the excavation flags (at the start and each change)."""
+    n = len(result.t)
     if n < 2:
         raise ValueError("the simulation has fewer than two samples")
-    m, robot = n - 1, result.robot
-    names, N = list(robot.joint_names), robot.nv
-    ns = np.round(np.asarray(result.t[:m]) * 1e9).astype(np.int64)
+    m, robot, ns = n - 1, result.robot, _ns(result.t[: n - 1])
+    names = robot.joint_names
     with _mcap(path) as bag:
-        measured = (result.q_meas[:m], result.dq_meas[:m], result.tau_meas[1:n])
-        _joint_states(bag, JOINT_STATES_TOPIC, ns, names, measured)
-        _joint_states(
-            bag, DESIRED_TOPIC, ns, names, (result.qd[:m], result.dqd[:m], np.zeros((m, 0)))
+        bag.joint_states(
+            JOINT_STATES_TOPIC,
+            ns,
+            names,
+            (result.q_meas[:m], result.dq_meas[:m], result.tau_meas[1:]),
+        )
+        bag.joint_states(
+            DESIRED_TOPIC, ns, names, (result.qd[:m], result.dqd[:m], np.zeros((m, 0)))
         )
         layout = bag.msg("std_msgs/msg/MultiArrayLayout", dim=[], data_offset=0)
-        command = bag.msg(FLOAT64_ARRAY.type, layout=layout, data=np.zeros(N))
-        recv = ns + COMMAND_LATENCY_NS
-        bag.rows(COMMANDS_TOPIC, FLOAT64_ARRAY, recv, (result.tau_cmd[:m],), command)
-        flags = getattr(result, "excavating", None)
+        command = bag.msg(FLOAT64_ARRAY.type, layout=layout, data=np.zeros(robot.nv))
+        bag.rows(
+            COMMANDS_TOPIC, FLOAT64_ARRAY, ns + COMMAND_LATENCY_NS, (result.tau_cmd[:m],), command
+        )
+        flags = result.excavating
         for k, link in enumerate(robot.payload_links if flags is not None else ()):
             f = np.asarray(flags)[:m, k].astype(bool)
             for i in np.flatnonzero(np.diff(f, prepend=~f[:1])).tolist():
-                msg = bag.msg("std_msgs/msg/Bool", data=bool(f[i]))
-                bag.put(f"{EXCAVATING_TOPIC}/{link}", ns[i], msg)
-    return path
+                bag.put(f"{EXCAVATING_TOPIC}/{link}", ns[i], "std_msgs/msg/Bool", data=bool(f[i]))
+    return Path(path)
 
 
 def write_estimate_bag(path: str | Path, result: Any, log: Any, robot: RobotModel) -> Path:
-    """An estimate (:class:`~rassor_pin.estimation.log_estimate.LogEstimate`) or a track
-    (:class:`~rassor_pin.estimation.track.MassTrack`) of a log as a bag on the log's clock
-    (module docstring).
-
-    Args:
-        path: The ``.mcap`` file (replaced if it exists).
-        result: What :func:`estimate_log` or :func:`track_log` returned.
-        log: The log estimated: ``t`` [s], and ``origin_ns`` (a bag's clock at t = 0) if any.
-        robot: The robot (its payload links' centre of mass and inertia).
-    """
+    """What :func:`~rassor_pin.estimation.log.estimate_log` or
+    :func:`~rassor_pin.estimation.track.track_log` returned for ``log`` as the ``.mcap`` file
+    ``path`` (replaced), on the log's clock (``log.origin_ns`` + t: a bag's; t for a CSV log)."""
     from ..estimation.track import MassTrack
 
-    path = Path(path)
     origin = int(getattr(log, "origin_ns", 0))
-
-    def clock(t: Any) -> np.ndarray:
-        return origin + np.round(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
-
     with _mcap(path) as bag:
         if isinstance(result, MassTrack):
-            _track(bag, result, robot, clock)
-        else:
-            _estimate(bag, result, robot, clock, float(log.t[-1]))
-    return path
+            ns = _ns(result.t, origin)
+            for k, link in enumerate(result.links):
+                _inertias(bag, robot, link, "inertia", ns, result.kg[:, k])
+                _floats(bag, link, "mass_std", ns, result.std_kg[:, k])
+            for trip in result.trips:
+                t = _ns(trip.t_dump_s, origin)
+                _inertias(bag, robot, trip.link, "trip", t, trip.dumped_kg)
+                text = json.dumps(jsonable(trip.to_dict()))
+                bag.put(f"{ESTIMATE_PREFIX}/trips", int(t), "std_msgs/msg/String", data=text)
+            return Path(path)
+        end, hist = _ns(log.t[-1], origin), _ns(result.history["t"], origin)
+        for k, (link, m) in enumerate(result.payloads.items()):
+            if m.identifiable:
+                _inertias(bag, robot, link, "inertia", end, m.kg)
+                _floats(bag, link, "mass_std", end, m.std_kg)
+                _floats(bag, link, "mass_crb_std", end, m.crb_std_kg)
+            _inertias(bag, robot, link, "mass_history", hist, result.history["m_ls"][:, k])
+    return Path(path)
 
 
 def _topic(link: str, leaf: str) -> str:
     return f"{ESTIMATE_PREFIX}/{re.sub(r'[^A-Za-z0-9_]', '_', link)}/{leaf}"
 
 
-def _inertias(bag: _Bag, robot: RobotModel, link: str, topic: str, ns: Any, kg: Any) -> None:
+def _inertias(bag: _Bag, robot: RobotModel, link: str, leaf: str, ns: Any, kg: Any) -> None:
     """InertiaStamped messages of a link at masses ``kg`` (non-finite ones skipped)."""
     pl = robot.payload(link)
     unit = inertia_from_parameters(pl.nominal / pl.mass) if pl.mass > 0 else None
@@ -250,40 +195,22 @@ def _inertias(bag: _Bag, robot: RobotModel, link: str, topic: str, ns: Any, kg: 
     J1 = np.zeros((3, 3)) if unit is None else np.asarray(unit.inertia)
     vec = bag.ts.types["geometry_msgs/msg/Vector3"]
     for t, m in zip(np.atleast_1d(ns).tolist(), np.atleast_1d(kg).tolist(), strict=True):
-        if not np.isfinite(m):
-            continue
-        J = m * J1
-        inertia = bag.msg(
-            "geometry_msgs/msg/Inertia", m=m, com=vec(*com), ixx=J[0, 0], ixy=J[0, 1],
-            ixz=J[0, 2], iyy=J[1, 1], iyz=J[1, 2], izz=J[2, 2],
-        )  # fmt: skip
-        bag.put(topic, t, bag.msg("geometry_msgs/msg/InertiaStamped", bag.header(t, link), inertia))
+        if np.isfinite(m):
+            J = m * J1
+            inertia = bag.msg(
+                "geometry_msgs/msg/Inertia", m=m, com=vec(*com), ixx=J[0, 0], ixy=J[0, 1],
+                ixz=J[0, 2], iyy=J[1, 1], iyz=J[1, 2], izz=J[2, 2],
+            )  # fmt: skip
+            bag.put(
+                _topic(link, leaf),
+                t,
+                "geometry_msgs/msg/InertiaStamped",
+                bag.header(t, link),
+                inertia,
+            )
 
 
-def _floats(bag: _Bag, topic: str, ns: Any, values: Any) -> None:
+def _floats(bag: _Bag, link: str, leaf: str, ns: Any, values: Any) -> None:
     for t, v in zip(np.atleast_1d(ns).tolist(), np.atleast_1d(values).tolist(), strict=True):
-        if v is not None and np.isfinite(v):
-            bag.put(topic, t, bag.msg("std_msgs/msg/Float64", data=float(v)))
-
-
-def _estimate(bag: _Bag, est: Any, robot: RobotModel, clock: Any, t_end: float) -> None:
-    end, hist_ns = clock(t_end), clock(est.history["t"])
-    for k, (link, m) in enumerate(est.payloads.items()):
-        if m.identifiable:
-            _inertias(bag, robot, link, _topic(link, "inertia"), end, m.kg)
-            _floats(bag, _topic(link, "mass_std"), end, m.std_kg)
-            _floats(bag, _topic(link, "mass_crb_std"), end, getattr(m, "crb_std_kg", None))
-        hist = est.history["m_ls"][:, k]
-        _inertias(bag, robot, link, _topic(link, "mass_history"), hist_ns, hist)
-
-
-def _track(bag: _Bag, track: Any, robot: RobotModel, clock: Any) -> None:
-    ns = clock(track.t)
-    for k, link in enumerate(track.links):
-        _inertias(bag, robot, link, _topic(link, "inertia"), ns, track.kg[:, k])
-        _floats(bag, _topic(link, "mass_std"), ns, track.std_kg[:, k])
-    for trip in track.trips:
-        t = clock(trip.t_dump_s)
-        _inertias(bag, robot, trip.link, _topic(trip.link, "trip"), t, trip.dumped_kg)
-        text = json.dumps(jsonable(trip.to_dict()))
-        bag.put(f"{ESTIMATE_PREFIX}/trips", int(t), bag.msg("std_msgs/msg/String", data=text))
+        if np.isfinite(v):
+            bag.put(_topic(link, leaf), t, "std_msgs/msg/Float64", data=float(v))

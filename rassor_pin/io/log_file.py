@@ -1,10 +1,11 @@
-"""The input file of a log: checked before it is parsed, decompressed if it is gzip, read as
-UTF-8 text in blocks of whole lines, with a progress bar for large files.
+"""The input file of a log, only ever opened for reading: checked before it is parsed,
+decompressed if it is gzip (recognised by its first two bytes, :data:`GZIP_MAGIC`, whatever
+its name), read as UTF-8 text in blocks of whole lines, with a progress bar (bytes, with the
+file's size as total) for large files.
 
-The file is only ever opened for reading. A folder, FIFO or device is refused before it is
-opened (opening a FIFO would block); a binary file (NUL bytes in its first
-:data:`BINARY_SNIFF_BYTES`, or an archive other than gzip) is refused before it is parsed.
-A gzip file is recognised by its first two bytes (:data:`GZIP_MAGIC`), whatever its name.
+A folder, FIFO, socket or device is refused before it is opened (opening a FIFO would block,
+a device never ends); a binary file (NUL bytes in its first :data:`BINARY_SNIFF_BYTES`, or an
+archive other than gzip) before it is parsed.
 """
 
 from __future__ import annotations
@@ -20,21 +21,13 @@ from typing import Any
 
 from ..exceptions import LogError, input_file_problem
 
-__all__ = [
-    "BINARY_SNIFF_BYTES",
-    "BLOCK_BYTES",
-    "GZIP_MAGIC",
-    "PROGRESS_MIN_BYTES",
-    "LogSource",
-    "TextBlock",
-    "file_lines",
-]
-
 BINARY_SNIFF_BYTES = 65536
 """Bytes read (after decompression) to tell a binary file from text."""
 BLOCK_BYTES = 1 << 22
 """Bytes of text parsed at a time (4 MiB, about 35 000 rows of a 3-joint log: the text's
 copies while a block is parsed stay small next to the table)."""
+MAX_LINE_BYTES = 1 << 20
+"""A longer line (1 MiB: 40 000 columns of 25 characters) is refused, not held in memory."""
 PROGRESS_MIN_BYTES = 20 * 2**20
 """Files larger than this (20 MiB, on disk) are read with a progress bar on stderr."""
 GZIP_MAGIC = b"\x1f\x8b"
@@ -52,13 +45,8 @@ _GZIP_ERRORS = (gzip.BadGzipFile, EOFError, zlib.error)
 
 @dataclass(frozen=True)
 class TextBlock:
-    """Whole lines of the file's text.
-
-    Attributes:
-        text: The lines, each ending in a newline (the file's last line may not).
-        first_line: 1-based file line of the first of them.
-        n_lines: How many lines it holds.
-    """
+    """``n_lines`` whole lines of the file's text (each ending in a newline, but the file's
+    last), the first at 1-based file line ``first_line``."""
 
     text: str
     first_line: int
@@ -67,11 +55,8 @@ class TextBlock:
 
 class LogSource:
     """A log file opened for reading (a context manager): the header line, then the rest in
-    :class:`TextBlock` s.
-
-    Raises (on opening or reading) :class:`~rassor_pin.exceptions.LogError` for a path that
-    is not a regular file, a binary file, a corrupt gzip file, or text that is not UTF-8.
-    """
+    :class:`TextBlock` s; LogError for a path that is not a regular file, a binary file, a
+    corrupt gzip file, or text that is not UTF-8."""
 
     def __init__(self, path: Path, *, progress: bool = True, header_hint: str = "") -> None:
         self.path = path
@@ -79,10 +64,10 @@ class LogSource:
         problem = input_file_problem(path)
         if problem is not None:
             raise LogError(f"{problem}; give the path of a CSV log (see docs/hardware.md)", path)
-        self.size = _file_size(path)
+        self.size = path.stat().st_size
         self.compressed = self._sniff()
         self._raw: BufferedIOBase = self._open_raw()
-        self._stream: BufferedIOBase = self._decompressed(self._raw)
+        self._stream = gzip.GzipFile(fileobj=self._raw) if self.compressed else self._raw
         self._line = 0
         self._bar: Any = _progress_bar(path, self.size) if progress else None
         self._shown = 0
@@ -100,16 +85,11 @@ class LogSource:
         self._stream.close()
         self._raw.close()
 
-    # --- opening --------------------------------------------------------------------------
-
     def _open_raw(self) -> BufferedIOBase:
         try:
             return open(self.path, "rb")
         except OSError as exc:
             raise LogError(f"cannot be opened ({exc.strerror or exc})", self.path) from exc
-
-    def _decompressed(self, raw: BufferedIOBase) -> BufferedIOBase:
-        return gzip.GzipFile(fileobj=raw, mode="rb") if self.compressed else raw
 
     def _sniff(self) -> bool:
         """Whether the file is gzip; refuse a binary file (NUL bytes, another archive)."""
@@ -118,7 +98,7 @@ class LogSource:
             compressed = head[:2] == GZIP_MAGIC
             if compressed:
                 raw.seek(0)
-                with gzip.GzipFile(fileobj=raw, mode="rb") as gz:
+                with gzip.GzipFile(fileobj=raw) as gz:
                     head = self._read(gz, BINARY_SNIFF_BYTES)
         what = next((w for magic, w in _ARCHIVES if head.startswith(magic)), None)
         if what is not None or b"\x00" in head:
@@ -132,7 +112,7 @@ class LogSource:
 
     def _read(self, stream: BufferedIOBase, n: int = -1, line: bool = False) -> bytes:
         try:
-            return stream.readline() if line else stream.read(n)
+            return stream.readline(MAX_LINE_BYTES + 1) if line else stream.read(n)
         except _GZIP_ERRORS as exc:
             raise LogError(
                 f"is a gzip file that cannot be decompressed ({exc}): truncated or corrupt; "
@@ -142,14 +122,8 @@ class LogSource:
         except OSError as exc:
             raise LogError(f"cannot be read ({exc.strerror or exc})", self.path) from exc
 
-    # --- reading --------------------------------------------------------------------------
-
     def header(self) -> tuple[int, str]:
-        """The header's 1-based line number and text (blank and ``#`` lines skipped).
-
-        Raises:
-            LogError: no header line, or a header that is not UTF-8.
-        """
+        """The header's 1-based line number and text (blank and ``#`` lines skipped)."""
         while True:
             raw = self._read(self._stream, line=True)
             if not raw:
@@ -160,6 +134,7 @@ class LogSource:
             if self._line == 0 and raw.startswith(BOM):
                 raw = raw[len(BOM) :]
             self._line += 1
+            self._check_length(raw, self._line)
             text = self._decode(raw, self._line)
             if text.strip() and not text.strip().startswith("#"):
                 return self._line, text
@@ -177,9 +152,15 @@ class LogSource:
             cut = chunk.rfind(b"\n") + 1
             if cut == 0:  # a line longer than a block
                 tail += chunk
+                self._check_length(tail, self._line + 1)
                 continue
             yield self._block(b"".join((tail, memoryview(chunk)[:cut])))
             tail = chunk[cut:]
+
+    def _check_length(self, line: bytes, lineno: int) -> None:
+        if len(line) > MAX_LINE_BYTES and not line.endswith(b"\n"):
+            msg = f"line {lineno} is longer than {MAX_LINE_BYTES} bytes: not a CSV log"
+            raise LogError(msg + "; give a CSV file with one row per line", self.path)
 
     def _block(self, data: bytes) -> TextBlock:
         n = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
@@ -209,18 +190,11 @@ def file_lines(path: Path, compressed: bool) -> Iterator[tuple[int, str]]:
     """Every line of a log from the start, with its 1-based number (a second pass over the
     file, for the messages that name lines; the file was checked by :class:`LogSource`)."""
     with open(path, "rb") as raw:
-        stream: BufferedIOBase = gzip.GzipFile(fileobj=raw, mode="rb") if compressed else raw
+        stream: BufferedIOBase = gzip.GzipFile(fileobj=raw) if compressed else raw
         with stream:
             for lineno, line in enumerate(stream, start=1):
                 text = line.decode("utf-8", errors="replace")
                 yield lineno, text.removeprefix("\ufeff") if lineno == 1 else text
-
-
-def _file_size(path: Path) -> int:
-    try:
-        return int(path.stat().st_size)
-    except OSError:
-        return 0
 
 
 def _progress_bar(path: Path, size: int) -> Any:
@@ -229,13 +203,5 @@ def _progress_bar(path: Path, size: int) -> Any:
         return None
     from tqdm import tqdm
 
-    return tqdm(
-        total=size,
-        unit="B",
-        unit_scale=True,
-        unit_divisor=1024,
-        desc=f"reading {path.name}",
-        file=sys.stderr,
-        leave=False,
-        dynamic_ncols=True,
-    )
+    return tqdm(total=size, unit="B", unit_scale=True, unit_divisor=1024, leave=False,
+                desc=f"reading {path.name}", file=sys.stderr, dynamic_ncols=True)  # fmt: skip

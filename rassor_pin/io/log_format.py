@@ -32,68 +32,28 @@ On the paper's arm q1 is the arm angle (0 = arm horizontal, + lifts) and q2 the 
 relative to the arm (0 = the drum's centre of mass on the arm's line, pointing away from the
 pivot); its payload link is ``regolith``.
 
-The torque convention is a zero-order hold: the torque in row k is the one applied over
-[t_k, t_{k+1}) (what a controller commands after reading the sample at t_k), so the torque
-of the last row is not used. Columns may come in any order; other columns are ignored (and
-reported); lines starting with ``#`` and blank lines are skipped. Without the rate columns
-q̇ is estimated from q by a Savitzky–Golay filter (``scipy.signal.savgol_filter`` with
-``deriv=1``), and the choice is reported. The angle of a ``continuous`` joint may be logged
-wrapped to (−π, π]: it is unwrapped (``np.unwrap`` within each segment, with a note) before
-anything is interpolated or differentiated.
+The torque in row k is the one applied over [t_k, t_{k+1}) (a zero-order hold: what a
+controller commands after reading the sample at t_k), so the last row's torque is not used.
+Columns may come in any order; other columns are ignored (and reported); ``#`` lines and
+blank lines are skipped. The joint count and units come from the robot the log is read for
+(:func:`~rassor_pin.io.log_reading.read_log` with a robot, or ``n_joints`` / ``joint_units``;
+by default the paper's two revolute joints); a log with columns for another number of joints,
+or another unit, is refused naming the columns expected and found.
 
-The joint count and units come from the robot the log is read for
-(:func:`~rassor_pin.io.log_reading.read_log` with a
-:class:`~rassor_pin.model.robot.RobotModel`, or ``n_joints`` / ``joint_units``); without
-either a log is the paper's two revolute joints. A log with columns for another number of
-joints, or another unit, is refused naming the columns expected and found.
-
-What :func:`~rassor_pin.io.log_reading.read_log` does with imperfect logs (every action is
-reported in :attr:`RobotLog.notes` or :attr:`RobotLog.warnings`, nothing is done silently):
-
-* a missing or misnamed column, a non-numeric or empty cell, a row with the wrong number of
-  fields, a NaN or infinite value, time going backwards, two rows with the same time stamp
-  but different values, or a flag that is not 0 or 1: :class:`~rassor_pin.exceptions.LogError`
-  naming the file, column, 1-based data row (and file line), the value, and what to do.
-  NaN/inf rows can instead be cut out with ``nonfinite="split"`` (the log is split around
-  them); see :mod:`~rassor_pin.io.log_cleaning`;
-* rows repeated exactly (same time stamp, same values): the copies are dropped (a note);
-* outliers (a spike in a coordinate, rate or torque: further from the running median of
-  :data:`~rassor_pin.io.log_cleaning.OUTLIER_WINDOW` samples than
-  :data:`~rassor_pin.io.log_cleaning.OUTLIER_SIGMAS` robust σ and the signal's 10–90 %
-  spread): those rows are dropped and the log is split there, with a warning naming them
-  (``outliers="keep"`` turns the test off); more than
-  :data:`~rassor_pin.io.log_cleaning.MAX_OUTLIER_FRACTION` of the rows:
-  :class:`~rassor_pin.exceptions.LogError`;
-* torques beyond :data:`~rassor_pin.io.log_units.MAX_TORQUE_NM` (forces beyond
-  :data:`~rassor_pin.io.log_units.MAX_FORCE_N`; no excavator joint produces them: a scale or
-  unit error), or a Savitzky–Golay window longer than the log's longest stretch:
-  :class:`~rassor_pin.exceptions.LogError` with the numbers;
-  :func:`~rassor_pin.io.log_units.check_torque_scale` (which the estimator calls with the
-  URDF's numbers) compares the torques with the effort limits and the gravity torque
-  (mN·m, kN·m);
-* a folder, FIFO or device given as the log, or a binary file (other than gzip):
-  :class:`~rassor_pin.exceptions.LogError` saying so;
-* gaps longer than ``max_gap_s`` (default 0.2 s, the paper's window): the log is split there
-  into segments; an integral window never spans a gap (segments shorter than needed are
-  dropped, with a note); see :mod:`~rassor_pin.io.log_segments`;
-* irregular sampling (period jitter above 1e-6 relative): each segment is resampled onto a
-  uniform grid at the median period: q and q̇ by linear interpolation, τ by averaging the
-  zero-order-hold torque exactly over each new period (so ∫τ dt is conserved exactly), the
-  excavation flags as a zero-order hold;
-* angles that look like degrees (|q| above 1.5 turns, or rates above 100 rad/s),
-  displacements that look like millimetres, logged rates that are not the derivative of
-  the coordinates (a unit factor such as 57.3 or a flipped sign), or a period longer than
-  50 ms (milliseconds in ``t_s``?): a warning with the factor (``angles="deg"`` converts the
-  angles of a log in degrees; ``strict=True`` turns warnings into errors); see
-  :mod:`~rassor_pin.io.log_units`. A Python :class:`LogWarning` is also issued for each
-  warning.
-
-Whether a log excites the robot enough to identify a mass is decided by the estimator,
-which reports "not identifiable" with advice instead of a number.
-
-:func:`~rassor_pin.io.log_writing.write_log` writes the measured signals of a simulation in
-this format (gzip-compressed when the name ends in ``.gz``). The input file of ``read_log``
-is only ever opened for reading, and read as a stream (memory bounded by the arrays read).
+Every check and action of :func:`~rassor_pin.io.log_reading.read_log` is reported in
+:attr:`RobotLog.notes` or :attr:`RobotLog.warnings` (each warning also issued as a
+:class:`LogWarning`; ``strict=True`` makes them errors); a bad log is a
+:class:`~rassor_pin.exceptions.LogError` naming the file, column, 1-based data row (and file
+line), the value and what to do. In the order they are applied: the input file (a folder,
+FIFO, socket or device, a binary file; :mod:`~rassor_pin.io.log_file`), the header
+(:mod:`~rassor_pin.io.log_header`), the cells (:mod:`~rassor_pin.io.log_table`), NaN/inf,
+flags, time order, repeated rows and outliers (:mod:`~rassor_pin.io.log_cleaning`), torque
+magnitude and units (:mod:`~rassor_pin.io.log_units`), gaps longer than ``max_gap_s`` split
+into segments, irregular sampling resampled and ``continuous`` angles unwrapped
+(:mod:`~rassor_pin.io.log_segments`), q̇ from the rate columns or a Savitzky–Golay derivative
+of q (:mod:`~rassor_pin.io.log_rates`). Whether a log excites the robot enough to identify a
+mass is decided by the estimator. :func:`~rassor_pin.io.log_writing.write_log` writes this
+format. The input is only read, as a stream (memory bounded by the arrays read).
 """
 
 from __future__ import annotations
@@ -112,23 +72,6 @@ from ..params import EFFORT_UNITS, JOINT_UNITS, RATE_UNITS, effort_column
 if TYPE_CHECKING:
     from ..model.robot import RobotModel
 
-__all__ = [
-    "COLUMNS",
-    "DEG",
-    "EXCAVATING_COLUMN",
-    "EXCAVATING_PREFIX",
-    "OPTIONAL_COLUMNS",
-    "PAPER_JOINTS",
-    "REQUIRED_COLUMNS",
-    "TIME_COLUMN",
-    "LogColumns",
-    "LogWarning",
-    "ReadReport",
-    "RobotLog",
-    "joint_column_index",
-    "log_columns",
-    "span",
-]
 
 TIME_COLUMN = "t_s"
 """The sample-time column [s]."""
@@ -150,7 +93,7 @@ class LogWarning(UserWarning):
 
 @dataclass(frozen=True)
 class LogColumns:
-    """The columns of a log for one robot (its joints' types and its payload links).
+    """The columns of a log for one robot.
 
     Attributes:
         joint_types: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
@@ -185,32 +128,26 @@ class LogColumns:
 
     @property
     def joint_units(self) -> tuple[str, ...]:
-        """``"rad"`` or ``"m"`` per joint."""
         return tuple(JOINT_UNITS[t] for t in self.joint_types)
 
     @property
     def q(self) -> tuple[str, ...]:
-        """``q{i}_rad`` / ``q{i}_m`` per joint."""
         return tuple(f"q{i}_{u}" for i, u in enumerate(self.joint_units, start=1))
 
     @property
     def dq(self) -> tuple[str, ...]:
-        """``dq{i}_rad_s`` / ``dq{i}_m_s`` per joint."""
         return tuple(f"dq{i}_{u}_s" for i, u in enumerate(self.joint_units, start=1))
 
     @property
     def tau(self) -> tuple[str, ...]:
-        """``tau{i}_Nm`` / ``tau{i}_N`` per joint."""
         return tuple(effort_column(j, u) for j, u in enumerate(self.joint_units))
 
     @property
     def required(self) -> tuple[str, ...]:
-        """The columns every log of this robot has."""
         return (TIME_COLUMN, *self.q, *self.tau)
 
     @property
     def link_flags(self) -> tuple[str, ...]:
-        """``excavating_<link>`` per payload link."""
         return tuple(EXCAVATING_PREFIX + link for link in self.payload_links)
 
     @property
@@ -220,7 +157,6 @@ class LogColumns:
 
     @property
     def continuous(self) -> tuple[int, ...]:
-        """Indices of the continuous joints."""
         return tuple(j for j, t in enumerate(self.joint_types) if t == "continuous")
 
     @property
@@ -238,21 +174,16 @@ class LogColumns:
             return "s"
         if name == EXCAVATING_COLUMN or name in self.link_flags:
             return "0/1"
-        for names, units in (
-            (self.q, self.joint_units),
-            (self.dq, [RATE_UNITS[u] for u in self.joint_units]),
-            (self.tau, [EFFORT_UNITS[u] for u in self.joint_units]),
-        ):
+        for names, units in ((self.q, None), (self.dq, RATE_UNITS), (self.tau, EFFORT_UNITS)):
             if name in names:
-                return units[names.index(name)]
+                u = self.joint_units[names.index(name)]
+                return u if units is None else units[u]
         return ""
 
     def effort_unit(self, j: int) -> str:
-        """``"N·m"`` or ``"N"`` for joint index j."""
         return EFFORT_UNITS[self.joint_units[j]]
 
     def rate_unit(self, j: int) -> str:
-        """``"rad/s"`` or ``"m/s"`` for joint index j."""
         return RATE_UNITS[self.joint_units[j]]
 
     def robot(self) -> str:
@@ -283,15 +214,9 @@ def log_columns(
     joint_types: Sequence[str] | None = None,
     payload_links: Sequence[str] = (),
 ) -> LogColumns:
-    """The columns of a log for a robot, or for joints given explicitly.
-
-    Args:
-        robot: The robot (its joint types, payload links and name); or ``None``.
-        n_joints: N without a robot (default: the paper's 2).
-        joint_units: ``"rad"`` or ``"m"`` per joint without a robot (default all ``"rad"``).
-        joint_types: Instead of the units: each joint's type (``"continuous"`` angles are
-            unwrapped).
-        payload_links: The payload links' names (default: the robot's).
+    """The columns of a log for a robot (its joint types, payload links and name), or for
+    joints given by count (default the paper's 2), units (``"rad"``/``"m"``) or types; the
+    payload links default to the robot's.
 
     Raises:
         ValueError: counts or units that disagree with each other or with the robot.
@@ -299,22 +224,16 @@ def log_columns(
     links = tuple(payload_links)
     if robot is not None:
         types = tuple(robot.joint_types)
-        for given, what in ((joint_types, "joint_types"), (joint_units, "joint_units")):
-            theirs = types if what == "joint_types" else tuple(robot.joint_units)
+        for given, what, theirs in (
+            (joint_types, "joint_types", types),
+            (joint_units, "joint_units", tuple(robot.joint_units)),
+        ):
             if given is not None and tuple(given) != theirs:
                 raise ValueError(f"{what} = {list(given)} disagree with the robot's {theirs}")
         if n_joints is not None and n_joints != len(types):
             raise ValueError(f"n_joints = {n_joints} but the robot has {len(types)} joints")
         name = getattr(robot, "name", "") or ""
         return LogColumns(types, links or tuple(robot.payload_links), str(name))
-    types = _types_from(n_joints, joint_units, joint_types)
-    return LogColumns(types, links)
-
-
-def _types_from(
-    n_joints: int | None, joint_units: Sequence[str] | None, joint_types: Sequence[str] | None
-) -> tuple[str, ...]:
-    """Joint types from explicit arguments (the paper's two revolute joints by default)."""
     if joint_types is not None:
         types = tuple(joint_types)
         if joint_units is not None and tuple(JOINT_UNITS.get(t, "") for t in types) != tuple(
@@ -322,17 +241,14 @@ def _types_from(
         ):
             raise ValueError(f"joint_units {list(joint_units)} disagree with {list(types)}")
     elif joint_units is not None:
-        bad = [u for u in joint_units if u not in _TYPE_OF_UNIT]
-        if bad:
-            raise ValueError(f"joint units {bad} must be 'rad' or 'm'")
-        types = tuple(_TYPE_OF_UNIT[u] for u in joint_units)
+        types = LogColumns.from_units(joint_units).joint_types
     else:
         if n_joints is not None and (isinstance(n_joints, bool) or n_joints < 1):
             raise ValueError(f"n_joints = {n_joints!r} must be a positive integer")
         types = PAPER_JOINTS if n_joints is None else ("revolute",) * int(n_joints)
     if n_joints is not None and len(types) != n_joints:
         raise ValueError(f"n_joints = {n_joints} but {len(types)} joints are described")
-    return types
+    return LogColumns(types, links)
 
 
 PAPER = LogColumns()
@@ -347,30 +263,14 @@ COLUMNS: tuple[str, ...] = PAPER.columns(rates=True)
 
 @dataclass(frozen=True, eq=False)
 class RobotLog:
-    """A log read by :func:`~rassor_pin.io.log_reading.read_log`: uniformly sampled segments
-    in SI units, N joints.
-
-    Attributes:
-        path: The file read (``None`` if built from arrays).
-        t: Sample times t_k [s], shape (n,); uniform with period ``dt`` inside each segment.
-        q: Joint coordinates [rad or m], shape (n, N).
-        dq: Joint rates [rad/s or m/s], shape (n, N) (logged, or estimated:
-            ``velocity_source``).
-        tau: Joint torques [N·m] (forces [N]) applied over [t_k, t_{k+1}), shape (n, N).
-        dt: Sampling period h [s].
-        segments: [start, stop) row ranges of the contiguous pieces (split at gaps).
-        velocity_source: ``"log"`` (the rate columns) or ``"savgol"`` (estimated from q).
-        resampled: Whether any segment was resampled onto a uniform grid.
-        rows_read: Data rows in the file.
-        joint_units: ``"rad"`` or ``"m"`` per joint.
-        joint_types: ``"revolute"``, ``"continuous"`` or ``"prismatic"`` per joint.
-        payload_links: The payload links the flags are for (in ``excavating``'s column order).
-        excavating: Whether each payload link digs or dumps, bool (n, P), or ``None`` when the
-            file has no flag column (a single ``excavating`` column read without payload
-            links gives one column).
-        notes: What was done (informational).
-        warnings: What looks wrong (also issued as :class:`LogWarning`).
-    """
+    """A log read by :func:`~rassor_pin.io.log_reading.read_log`, in SI units (read-only
+    arrays): t (n,) [s], uniform with period ``dt`` inside each of the ``segments`` ([start,
+    stop) rows, split at gaps); q, dq (logged or estimated: ``velocity_source`` ``"log"`` or
+    ``"savgol"``) and tau (applied over [t_k, t_{k+1})), (n, N) [rad or m, N·m or N];
+    ``excavating`` bool (n, P) per ``payload_links`` (one column for a single ``excavating``
+    column read without payload links), or ``None`` without flag columns; ``rows_read`` data
+    rows in the file (``path``, ``None`` if built from arrays); ``notes`` what was done,
+    ``warnings`` what looks wrong (also issued as :class:`LogWarning`)."""
 
     path: Path | None
     t: np.ndarray
@@ -403,7 +303,6 @@ class RobotLog:
 
     @property
     def n_joints(self) -> int:
-        """N."""
         return len(self.joint_units)
 
     @property
@@ -422,11 +321,8 @@ class RobotLog:
         return 1.0 / self.dt
 
     def excavating_of(self, link: str) -> np.ndarray | None:
-        """The flags of one payload link, bool (n,), or ``None`` without flag columns.
-
-        Raises:
-            KeyError: ``link`` is not one of :attr:`payload_links`.
-        """
+        """The flags of one payload link, bool (n,), or ``None`` without flag columns
+        (KeyError if ``link`` is not one of :attr:`payload_links`)."""
         if self.excavating is None:
             return None
         if link not in self.payload_links:

@@ -27,20 +27,12 @@ from .log_format import (
     span,
 )
 
-__all__ = ["LogLayout", "check_header", "parse_header", "report_unknown_columns", "suggest"]
-
 
 @dataclass(frozen=True)
 class LogLayout:
-    """Which of the robot's columns a log's header has, and where.
-
-    Attributes:
-        columns: The robot's columns.
-        header: The header's names, in file order.
-        has_rates: Whether the log has every joint's rate column.
-        flags: The flag columns read: ``()``, ``("excavating",)`` or one per payload link
-            (in the robot's order).
-    """
+    """Which of the robot's ``columns`` a log's ``header`` (names in file order) has: every
+    joint's rate (``has_rates``) or none, and the flag columns read (``()``,
+    ``("excavating",)`` or one per payload link, in the robot's order)."""
 
     columns: LogColumns
     header: tuple[str, ...]
@@ -50,12 +42,7 @@ class LogLayout:
     @property
     def wanted(self) -> tuple[str, ...]:
         """The columns read, in the order of the table's columns."""
-        c = self.columns
-        return (*c.columns(rates=self.has_rates), *self.flags)
-
-    def index(self, name: str) -> int:
-        """The 0-based field of a column in each row."""
-        return self.header.index(name)
+        return (*self.columns.columns(rates=self.has_rates), *self.flags)
 
 
 def parse_header(line: str, path: Path, cols: LogColumns) -> list[str]:
@@ -64,46 +51,33 @@ def parse_header(line: str, path: Path, cols: LogColumns) -> list[str]:
     if len(names) == 1:
         for sep, label in ((";", "semicolons"), ("\t", "tabs")):
             if sep in line:
-                raise LogError(
+                msg = (
                     f"the header is separated by {label}, not commas; save the log as "
-                    f"comma-separated values with the header {','.join(cols.columns())}",
-                    path,
-                    row=0,
-                    value=line.strip(),
+                    f"comma-separated values with the header {','.join(cols.columns())}"
                 )
+                raise LogError(msg, path, row=0, value=line.strip())
     return names
 
 
 def check_header(
     header: Sequence[str], path: Path, cols: LogColumns, velocity: str = "auto"
 ) -> LogLayout:
-    """The layout of a header (see the module docstring for what is refused).
-
-    Raises:
-        LogError: naming the column, what is expected and what to do.
-    """
-    _check_duplicates(header, path)
+    """The layout of a header (LogError for what the module docstring lists)."""
+    twice = next((h for k, h in enumerate(header) if h in header[:k]), None)
+    if twice is not None:
+        msg = f"the header names column {twice!r} twice; rename or remove one"
+        raise LogError(msg, path, column=twice)
     _check_missing(header, path, cols)
     _check_extra_joints(header, path, cols)
     has_rates = _check_rates(header, path, cols)
     if velocity == "log" and not has_rates:
-        raise LogError(
-            "has no rate columns but velocity='log' was asked for; add "
-            f"{_with_units(cols, cols.dq)} or let q̇ be estimated (velocity='auto')",
-            path,
-            column=cols.dq[0],
+        units = sorted({cols.unit(n) for n in cols.dq})
+        msg = (
+            f"has no rate columns but velocity='log' was asked for; add {span(cols.dq)} "
+            f"[{', '.join(units)}] or let q̇ be estimated (velocity='auto')"
         )
+        raise LogError(msg, path, column=cols.dq[0])
     return LogLayout(cols, tuple(header), has_rates, _check_flags(header, path, cols))
-
-
-def _check_duplicates(header: Sequence[str], path: Path) -> None:
-    seen: set[str] = set()
-    for h in header:
-        if h in seen:
-            raise LogError(
-                f"the header names column {h!r} twice; rename or remove one", path, column=h
-            )
-        seen.add(h)
 
 
 def _check_missing(header: Sequence[str], path: Path, cols: LogColumns) -> None:
@@ -113,24 +87,14 @@ def _check_missing(header: Sequence[str], path: Path, cols: LogColumns) -> None:
     c = missing[0]
     near = suggest(c, [h for h in header if h not in cols.known])
     hint = f"; did you mean {near!r}? Rename it to {c!r}" if near else ""
-    raise LogError(
+    robot = cols.robot()
+    msg = (
         f"column {c!r} [{cols.unit(c)}] is missing (missing: {', '.join(missing)}; the header "
         f"has {', '.join(repr(h) for h in header)}){hint}{unit_hint(near, c, cols)}. "
-        f"{_needs(cols)}; {_found(header, cols)}",
-        path,
-        column=c,
-        row=0,
-        value=near,
-    )
-
-
-def _needs(cols: LogColumns) -> str:
-    """``A 4-joint robot needs the columns t_s, q1_rad … q4_rad, …``."""
-    robot = cols.robot()
-    return (
         f"{robot[0].upper()}{robot[1:]} needs the columns t_s, {span(cols.q)}, "
-        f"{span(cols.tau)} (and optionally {span(cols.dq)})"
+        f"{span(cols.tau)} (and optionally {span(cols.dq)}); {_found(header, cols)}"
     )
+    raise LogError(msg, path, column=c, row=0, value=near)
 
 
 def _found(header: Sequence[str], cols: LogColumns) -> str:
@@ -150,22 +114,19 @@ def _found(header: Sequence[str], cols: LogColumns) -> str:
 
 def _joint_of(name: str) -> int:
     """The 1-based joint of a name shaped like a joint column, else 0."""
-    found = joint_column_index(name)
-    return found[1] if found else 0
+    return (joint_column_index(name) or ("", 0))[1]
 
 
 def _check_extra_joints(header: Sequence[str], path: Path, cols: LogColumns) -> None:
     extra = [h for h in header if _joint_of(h) > cols.n_joints]
     if extra:
         n = max(_joint_of(h) for h in extra)
-        raise LogError(
+        msg = (
             f"has columns of joints that {cols.robot()} does not have: "
             f"{', '.join(repr(h) for h in extra)} (the log of a {n}-joint robot?); read it "
-            "with the robot it was recorded on (robot=…, --urdf), or remove those columns",
-            path,
-            column=extra[0],
-            row=0,
+            "with the robot it was recorded on (robot=…, --urdf), or remove those columns"
         )
+        raise LogError(msg, path, column=extra[0], row=0)
 
 
 def _check_rates(header: Sequence[str], path: Path, cols: LogColumns) -> bool:
@@ -181,13 +142,11 @@ def _check_rates(header: Sequence[str], path: Path, cols: LogColumns) -> bool:
         if cols.n_joints == 2
         else f"give all {cols.n_joints} joint rates or none"
     )
-    raise LogError(
+    msg = (
         f"{_are(present, 'there')} but {_are(absent, 'missing')}{hint}; {both} (then q̇ is "
-        "estimated from q)",
-        path,
-        column=absent[0],
-        row=0,
+        "estimated from q)"
     )
+    raise LogError(msg, path, column=absent[0], row=0)
 
 
 def _check_flags(header: Sequence[str], path: Path, cols: LogColumns) -> tuple[str, ...]:
@@ -195,40 +154,27 @@ def _check_flags(header: Sequence[str], path: Path, cols: LogColumns) -> tuple[s
     per_link = [c for c in cols.link_flags if c in header]
     single = EXCAVATING_COLUMN in header
     if single and per_link:
-        raise LogError(
+        msg = (
             f"has both the column {EXCAVATING_COLUMN!r} and per-link flags "
             f"({', '.join(repr(c) for c in per_link)}); give one {EXCAVATING_COLUMN!r} column "
-            "for every payload link, or one column per link",
-            path,
-            column=EXCAVATING_COLUMN,
-            row=0,
+            "for every payload link, or one column per link"
         )
+        raise LogError(msg, path, column=EXCAVATING_COLUMN, row=0)
     if per_link and len(per_link) < len(cols.link_flags):
         absent = [c for c in cols.link_flags if c not in header]
-        raise LogError(
+        msg = (
             f"{_are(per_link, 'there')} but {_are(absent, 'missing')}; give a flag column for "
             f"every payload link ({', '.join(cols.payload_links)}; 0 where a link never digs), "
-            f"or one {EXCAVATING_COLUMN!r} column for all",
-            path,
-            column=absent[0],
-            row=0,
+            f"or one {EXCAVATING_COLUMN!r} column for all"
         )
-    if per_link:
-        return cols.link_flags
-    return (EXCAVATING_COLUMN,) if single else ()
+        raise LogError(msg, path, column=absent[0], row=0)
+    return cols.link_flags if per_link else (EXCAVATING_COLUMN,) * single
 
 
 def _are(names: Sequence[str], what: str) -> str:
     """``column 'a' is there`` / ``columns 'a', 'b' are there``."""
     listed = ", ".join(repr(n) for n in names)
     return f"column {listed} is {what}" if len(names) == 1 else f"columns {listed} are {what}"
-
-
-def _with_units(cols: LogColumns, names: Sequence[str]) -> str:
-    units = [cols.unit(n) for n in names]
-    if len(set(units)) == 1:
-        return f"{', '.join(names) if len(names) <= 3 else span(names)} [{units[0]}]"
-    return ", ".join(f"{n} [{u}]" for n, u in zip(names, units, strict=True))
 
 
 def report_unknown_columns(header: Sequence[str], cols: LogColumns, rep: ReadReport) -> None:

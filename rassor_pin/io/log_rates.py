@@ -23,37 +23,20 @@ from .log_format import LogColumns, ReadReport, span
 from .log_segments import Segment
 from .log_units import check_rates
 
-__all__ = [
-    "RATE_CHECK_ABS",
-    "RATE_CHECK_FLOOR",
-    "RATE_CHECK_SIGMAS",
-    "RateOptions",
-    "joint_rates",
-    "savgol_window",
-    "unreliable",
-]
-
 RATE_CHECK_SIGMAS = 10.0
-"""A Savitzky–Golay q̇ is cut out where it differs from a half-length filter's by more than
-this many robust standard deviations of that difference ..."""
+"""Robust σ of the difference to the half-window filter beyond which q̇ is cut out ..."""
 RATE_CHECK_FLOOR = 1e-3
-"""... and by more than this fraction of the segment's rms q̇ ..."""
+"""... and the fraction of the segment's rms q̇ ..."""
 RATE_CHECK_ABS = 1e-6
-"""... and by more than this [rad/s or m/s] (rounding errors of a robot at rest)."""
+"""... and the difference [rad/s or m/s] (rounding errors of a robot at rest)."""
 
 
 @dataclass(frozen=True)
 class RateOptions:
-    """How the rates are found.
-
-    Attributes:
-        from_log: Use the logged rate columns (else a Savitzky–Golay derivative).
-        logged: Whether the log has rate columns (for the note).
-        window_s: Savitzky–Golay window [s].
-        polyorder: Its polynomial order.
-        cut_unreliable: Cut out the samples where the derivative fails its check.
-        min_rows: Shortest segment kept after a cut.
-    """
+    """How the rates are found: the logged columns (``from_log``) or a Savitzky–Golay
+    derivative (``window_s`` [s], ``polyorder``), its failed samples cut out
+    (``cut_unreliable``) leaving pieces of ``min_rows`` or more; ``logged``: the log has
+    rate columns."""
 
     from_log: bool
     logged: bool
@@ -63,10 +46,15 @@ class RateOptions:
     min_rows: int
 
 
+def _shortest(polyorder: int) -> int:
+    """The shortest odd window of at least ``polyorder + 2`` samples."""
+    return polyorder + 2 + (polyorder + 1) % 2
+
+
 def savgol_window(window_s: float, h: float, polyorder: int) -> int:
-    """The window in samples: odd, at least ``polyorder + 2`` (rounded up to odd)."""
+    """The window in samples: odd (rounded up), at least :func:`_shortest`."""
     L = int(round(window_s / h))
-    return max(L + (1 - L % 2), polyorder + 2 + (polyorder + 1) % 2)
+    return max(L + (1 - L % 2), _shortest(polyorder))
 
 
 def joint_rates(
@@ -77,20 +65,18 @@ def joint_rates(
     path: Path,
     rep: ReadReport,
 ) -> list[Segment]:
-    """The segments with q̇: the logged rates (checked against the derivative of q), or a
-    Savitzky–Golay derivative (its unreliable stretches cut out, splitting segments)."""
+    """The segments with q̇ (see the module docstring)."""
     L_want = savgol_window(opt.window_s, h, opt.polyorder)
     longest = max(s.n for s in segs)
     if not opt.from_log and L_want > longest:
-        raise LogError(
+        msg = (
             f"the Savitzky–Golay window for q̇, {opt.window_s:g} s ({L_want} samples), is "
             f"longer than the log's longest stretch without gaps ({longest} samples, "
             f"{(longest - 1) * h:.4g} s): q̇ would be a polynomial fit over the whole log. Give "
             f"a window of at most {(longest - 1) * h / 4:.3g} s (--savgol-window), or log the "
-            f"joint rates ({span(cols.dq)})",
-            path,
-            value=opt.window_s,
+            f"joint rates ({span(cols.dq)})"
         )
+        raise LogError(msg, path, value=opt.window_s)
     estimated, window_len = _savgol_rates(segs, h, L_want, opt.polyorder)
     if opt.from_log:
         rep.notes.append(f"q̇ from the log's columns {span(cols.dq)}")
@@ -119,28 +105,23 @@ def joint_rates(
 
 
 def _masked(parts: list[np.ndarray], masks: list[np.ndarray]) -> np.ndarray:
-    """The rows of the parts where their masks hold, as one array (no copy for one part
-    with every row)."""
+    """The parts' rows where their masks hold, as one array."""
     if len(parts) == 1 and masks[0].all():
         return parts[0]
     return np.concatenate([p[m] for p, m in zip(parts, masks, strict=True)])
 
 
-def _odd_at_most(n: int) -> int:
-    return n if n % 2 == 1 else n - 1
-
-
 def _savgol_rates(
     segs: list[Segment], h: float, L_want: int, polyorder: int
 ) -> tuple[list[np.ndarray], int]:
-    """Savitzky–Golay derivatives of each segment's q (window ``L_want``, shortened to the
-    segment; central differences for very short segments) and the longest window used."""
+    """Each segment's Savitzky–Golay q̇ (window ``L_want``, shortened to the segment; central
+    differences for very short segments) and the longest window used."""
     from scipy.signal import savgol_filter
 
     out: list[np.ndarray] = []
     window_len = 0
     for seg in segs:
-        L = min(L_want, _odd_at_most(seg.n))
+        L = min(L_want, seg.n - 1 + seg.n % 2)  # odd
         if L <= polyorder:  # a very short segment: central differences
             out.append(np.gradient(seg.q, h, axis=0))
             continue
@@ -150,14 +131,13 @@ def _savgol_rates(
 
 
 def _short_window(L: int, polyorder: int) -> int:
-    """The check's window: about half of L, odd, at least ``polyorder + 2``."""
-    return max(polyorder + 2 + (polyorder + 1) % 2, (L // 2) | 1)
+    """The check's window: about half of L, odd, at least :func:`_shortest`."""
+    return max(_shortest(polyorder), (L // 2) | 1)
 
 
 def unreliable(qs: np.ndarray, dqs: np.ndarray, h: float, L: int, polyorder: int) -> np.ndarray:
-    """Samples where the Savitzky–Golay q̇ ``dqs`` (window L) disagrees with a filter of about
-    half the window by more than RATE_CHECK_SIGMAS robust σ (and RATE_CHECK_FLOOR × rms q̇),
-    widened by half a window; all False for segments shorter than L."""
+    """Samples where ``dqs`` (window L) fails the module docstring's check, widened by half a
+    window; all False for segments shorter than L."""
     from scipy.signal import savgol_filter
 
     S = _short_window(L, polyorder)
@@ -179,12 +159,9 @@ def unreliable(qs: np.ndarray, dqs: np.ndarray, h: float, L: int, polyorder: int
 def _cut_unreliable(
     segs: list[Segment], h: float, L: int, polyorder: int, min_rows: int, rep: ReadReport
 ) -> list[Segment]:
-    """The segments without the samples where the Savitzky–Golay q̇ of window L disagrees
-    with one of about half the window (a consistency check that needs no noise model);
-    pieces shorter than ``min_rows`` are dropped. A note says what was cut."""
+    """The segments without their :func:`unreliable` samples (pieces shorter than
+    ``min_rows`` dropped; a note)."""
     S = _short_window(L, polyorder)
-    if S >= L:
-        return segs
     out: list[Segment] = []
     n_cut = n_runs = 0
     first = math.nan

@@ -23,18 +23,6 @@ from ..exceptions import LogError
 from .log_format import DEG, TIME_COLUMN, LogColumns, ReadReport
 from .log_table import LogTable
 
-__all__ = [
-    "INTERPOLATION_WARN_PERIODS",
-    "MAX_PERIOD_S",
-    "UNIFORM_RTOL",
-    "Segment",
-    "Signals",
-    "split_at_gaps",
-    "take_signals",
-    "uniform_segments",
-    "unwrap_continuous",
-]
-
 UNIFORM_RTOL = 1e-6
 """Largest |Δt_k − h| / h of a log treated as uniformly sampled (no resampling)."""
 MAX_PERIOD_S = 0.05
@@ -44,25 +32,10 @@ INTERPOLATION_WARN_PERIODS = 5
 
 
 @dataclass
-class Signals:
-    """The kept rows in SI units (rates and flags ``None`` if the log has none).
-
-    Attributes:
-        t: Sample times [s], (n,).
-        q, dq, tau: Coordinates, rates and torques, (n, N).
-        flags: The flag columns, bool (n, F).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray | None
-    tau: np.ndarray
-    flags: np.ndarray | None
-
-
-@dataclass
 class Segment:
-    """One uniformly sampled stretch of the log (arrays as in :class:`Signals`)."""
+    """Samples of the log in SI units: t (n,) [s], q, τ (and q̇) (n, N), the flag columns
+    bool (n, F); rates and flags ``None`` if the log has none. The kept rows as one segment
+    (:func:`take_signals`), then each uniformly sampled stretch."""
 
     t: np.ndarray
     q: np.ndarray
@@ -76,16 +49,11 @@ class Segment:
 
     def piece(self, a: int, b: int) -> Segment:
         """Samples [a, b) (views)."""
-        return Segment(
-            self.t[a:b],
-            self.q[a:b],
-            self.tau[a:b],
-            None if self.dq is None else self.dq[a:b],
-            None if self.flags is None else self.flags[a:b],
-        )
+        dq, flags = (None if x is None else x[a:b] for x in (self.dq, self.flags))
+        return Segment(self.t[a:b], self.q[a:b], self.tau[a:b], dq, flags)
 
 
-def take_signals(table: LogTable, keep: np.ndarray, angles: str, rep: ReadReport) -> Signals:
+def take_signals(table: LogTable, keep: np.ndarray, angles: str, rep: ReadReport) -> Segment:
     """The kept rows' t, q, q̇ (if logged), τ and flags; angles in radians. The table's
     arrays become the signals' (copied only when rows were dropped)."""
     cols = table.columns
@@ -93,7 +61,7 @@ def take_signals(table: LogTable, keep: np.ndarray, angles: str, rep: ReadReport
     flags = a["flags"].astype(bool) if "flags" in a else None
     if angles == "deg":
         _degrees_to_radians(a["q"], a.get("dq"), cols, rep)
-    return Signals(a["t"], a["q"], a.get("dq"), a["tau"], flags)
+    return Segment(a["t"], a["q"], a["tau"], a.get("dq"), flags)
 
 
 def _degrees_to_radians(
@@ -115,7 +83,7 @@ def _degrees_to_radians(
 
 
 def split_at_gaps(
-    raw: Signals, max_gap_s: float, forced: set[int], path: Path, rep: ReadReport
+    raw: Segment, max_gap_s: float, forced: set[int], path: Path, rep: ReadReport
 ) -> tuple[float, list[tuple[int, int]], np.ndarray]:
     """The median period h, the [start, stop) row ranges between gaps (and ``forced``
     breaks, indices into Δt), and which Δt lie inside a segment."""
@@ -123,14 +91,12 @@ def split_at_gaps(
     dts = np.diff(t)
     h = float(np.median(dts))
     if h > max_gap_s:
-        raise LogError(
+        msg = (
             f"column 't_s': the median sampling period is {h:g} s, longer than the largest "
             f"allowed gap {max_gap_s:g} s (the window Δt): is t_s in milliseconds (divide by "
-            "1000)? The integral windows need many samples each",
-            path,
-            column=TIME_COLUMN,
-            value=h,
+            "1000)? The integral windows need many samples each"
         )
+        raise LogError(msg, path, column=TIME_COLUMN, value=h)
     if h > MAX_PERIOD_S:
         rep.warns.append(
             f"column 't_s': the median sampling period is {h:g} s ({1 / h:.3g} Hz), slow for "
@@ -160,7 +126,7 @@ def split_at_gaps(
 
 
 def unwrap_continuous(
-    raw: Signals, raw_segments: list[tuple[int, int]], cols: LogColumns, rep: ReadReport
+    raw: Segment, raw_segments: list[tuple[int, int]], cols: LogColumns, rep: ReadReport
 ) -> None:
     """Unwrap the angles of the continuous joints within each segment (in place; a note
     when an angle was wrapped)."""
@@ -179,7 +145,7 @@ def unwrap_continuous(
 
 
 def uniform_segments(
-    raw: Signals,
+    raw: Segment,
     h: float,
     raw_segments: list[tuple[int, int]],
     inside: np.ndarray,
@@ -196,11 +162,10 @@ def uniform_segments(
         _, a_l, b_l = max((b - a, a, b) for a, b in raw_segments)
         if b_l - a_l > 1:
             h = float((raw.t[b_l - 1] - raw.t[a_l]) / (b_l - a_l - 1))
-    whole = Segment(raw.t, raw.q, raw.tau, raw.dq, raw.flags)
     segs: list[Segment] = []
     dropped: list[str] = []
     for a, b in raw_segments:
-        seg = whole.piece(a, b)
+        seg = raw.piece(a, b)
         if resampled:
             seg = resample(seg, h)
         if seg.n < min_rows:

@@ -1,13 +1,12 @@
 """The cells of a log: the columns the robot uses, parsed block by block.
 
 Each block of whole lines (:class:`~rassor_pin.io.log_file.TextBlock`) is parsed by numpy's
-C parser (``np.loadtxt``), every column at once so that every row is checked to have the
-header's field count, and its used columns appended to one array per signal (t, q, q̇, τ,
-flags) that grows in place: memory is bounded by the arrays read, not by the file, and no
-Python object is made per row or cell. Only when a block does not parse are its lines
-checked one by one, to name the bad cell (column, 1-based data row, file line, value) in a
-:class:`~rassor_pin.exceptions.LogError`; if the bad cells are all text in ignored columns,
-only the used columns are read from then on (a note).
+C parser (``np.loadtxt``, every column, so every row's field count is checked) and its used
+columns appended to one array per signal (t, q, q̇, τ, flags) grown in place: memory is
+bounded by the arrays read, with no Python object per row or cell. Only a block that does
+not parse is checked line by line, to name the bad cell (column, 1-based data row, file
+line, value) in a :class:`~rassor_pin.exceptions.LogError`; if the bad cells are all text in
+ignored columns, only the used columns are read from then on (a note).
 """
 
 from __future__ import annotations
@@ -27,18 +26,18 @@ from .log_file import LogSource, TextBlock, file_lines
 from .log_format import TIME_COLUMN, LogColumns, ReadReport
 from .log_header import LogLayout, check_header, parse_header, report_unknown_columns
 
-__all__ = ["MIN_ROWS", "LogTable", "read_table", "signal_groups"]
-
 MIN_ROWS = 3
 """Fewest data rows a log may have."""
 GROWTH = 1.5
-"""Factor by which the table's array grows when a block does not fit."""
+"""Factor by which the table's arrays grow when a block does not fit."""
+CAPACITY_MARGIN = 1.02
+"""Rows allocated for a plain file: its size over the first block's bytes per row, times
+this (trimmed at the end, grown if the rows are shorter further on)."""
 
 
 @dataclass(frozen=True)
 class BlockSpan:
-    """Where one block's data rows lie in the file: rows [row0, row0 + n_rows) on lines
-    [line0, line0 + n_lines) (one row per line when ``n_rows == n_lines``)."""
+    """A block's data rows [row0, row0 + n_rows) on file lines [line0, line0 + n_lines)."""
 
     row0: int
     n_rows: int
@@ -48,19 +47,9 @@ class BlockSpan:
 
 @dataclass(eq=False)
 class LogTable:
-    """The used columns of a log as read, before any row is dropped: one array per signal
-    (the arrays that become the log's when no row is dropped).
-
-    Attributes:
-        path: The file.
-        layout: Its header's layout.
-        arrays: ``"t"`` (rows_read,), ``"q"``, ``"tau"`` (rows_read, N), and ``"dq"`` (rows_read, N)
-            and ``"flags"`` (rows_read, F) when the log has them.
-        header_line: 1-based file line of the header.
-        compressed: Whether the file is gzip.
-        spans: Where each parsed block's rows are in the file (for line numbers).
-        rows_read: Data rows in the file.
-    """
+    """The used columns of a log as read, before any row is dropped: ``arrays`` ``"t"``
+    (rows_read,), ``"q"``, ``"tau"`` (and ``"dq"``) (rows_read, N), ``"flags"`` (rows_read, F)
+    (they become the log's when no row is dropped); ``spans`` locate the rows in the file."""
 
     path: Path
     layout: LogLayout
@@ -74,16 +63,8 @@ class LogTable:
     def columns(self) -> LogColumns:
         return self.layout.columns
 
-    @property
-    def wanted(self) -> tuple[str, ...]:
-        return self.layout.wanted
-
-    @property
-    def has_rates(self) -> bool:
-        return self.layout.has_rates
-
     def column(self, name: str) -> np.ndarray:
-        """One used column, (rows_read,) (a view)."""
+        """One used column (a view)."""
         for group, names in signal_groups(self.layout):
             if name in names:
                 a = self.arrays[group]
@@ -91,7 +72,7 @@ class LogTable:
         raise KeyError(name)
 
     def nonfinite_rows(self) -> np.ndarray:
-        """Rows with a NaN or infinite cell, bool (rows_read,)."""
+        """Rows with a NaN or infinite cell."""
         bad = np.zeros(self.rows_read, dtype=bool)
         for a in self.arrays.values():
             bad |= ~np.isfinite(a).reshape(self.rows_read, -1).all(axis=1)
@@ -105,8 +86,7 @@ class LogTable:
         return same
 
     def take(self, keep: np.ndarray) -> dict[str, np.ndarray]:
-        """The arrays of the kept rows, and the table's references to them dropped (the
-        arrays themselves when every row is kept: no copy)."""
+        """The kept rows' arrays (no copy when all are kept); the table lets go of them."""
         arrays = self.arrays if keep.all() else {k: a[keep] for k, a in self.arrays.items()}
         self.arrays = {}
         return arrays
@@ -131,13 +111,15 @@ class LogTable:
 def signal_groups(layout: LogLayout) -> list[tuple[str, tuple[str, ...]]]:
     """The table's arrays and their columns, in the order of ``layout.wanted``."""
     c = layout.columns
-    groups = [("t", (TIME_COLUMN,)), ("q", c.q)]
-    if layout.has_rates:
-        groups.append(("dq", c.dq))
-    groups.append(("tau", c.tau))
-    if layout.flags:
-        groups.append(("flags", layout.flags))
-    return groups
+    dq = c.dq if layout.has_rates else ()
+    groups = [
+        ("t", (TIME_COLUMN,)),
+        ("q", c.q),
+        ("dq", dq),
+        ("tau", c.tau),
+        ("flags", layout.flags),
+    ]
+    return [(g, names) for g, names in groups if names]
 
 
 def _scan_lines(path: Path, compressed: bool, header_line: int, rows: list[int]) -> dict[int, int]:
@@ -165,11 +147,8 @@ def _skipped(line: str) -> bool:
 def read_table(
     path: Path, cols: LogColumns, velocity: str, rep: ReadReport, progress: bool = True
 ) -> LogTable:
-    """The header checked and the used columns of every data row read as numbers.
-
-    Raises:
-        LogError: an unreadable file, a bad header or cell, or fewer than MIN_ROWS rows.
-    """
+    """The header checked and the used columns of every data row read as numbers (LogError
+    for an unreadable file, a bad header or cell, or fewer than MIN_ROWS rows)."""
     with LogSource(path, progress=progress, header_hint=",".join(cols.columns())) as src:
         header_line, text = src.header()
         header = parse_header(text, path, cols)
@@ -196,18 +175,12 @@ def read_table(
     arrays["t"] = arrays["t"].reshape(-1)
     table = LogTable(path, layout, arrays, header_line, compressed, spans, n)
     if table.rows_read < MIN_ROWS:
-        raise LogError(
+        msg = (
             f"has {table.rows_read} data row(s); a log needs at least {MIN_ROWS} (and, to "
-            "identify anything, many windows Δt of motion)",
-            path,
-            row=table.rows_read,
+            "identify anything, many windows Δt of motion)"
         )
+        raise LogError(msg, path, row=table.rows_read)
     return table
-
-
-CAPACITY_MARGIN = 1.02
-"""Rows allocated for a plain file: its size over the first block's bytes per row, times
-this (the array is trimmed at the end, and grows if the rows are shorter further on)."""
 
 
 def _capacity(size: int, compressed: bool, first: TextBlock, rows: int) -> int:
@@ -218,8 +191,7 @@ def _capacity(size: int, compressed: bool, first: TextBlock, rows: int) -> int:
 
 
 class _Rows:
-    """A (rows, k) float array filled block by block, grown in place (``ndarray.resize``
-    reallocates without a second copy where the allocator can)."""
+    """A (rows, k) array filled block by block, grown in place (``ndarray.resize``)."""
 
     def __init__(self, k: int) -> None:
         self.k = k
@@ -243,8 +215,7 @@ class _Rows:
 
 
 def _is_number(cell: str) -> bool:
-    """Whether numpy's parser reads the cell as a float (Python's ``float`` also takes
-    ``1_000`` and non-ASCII digits; numpy does not)."""
+    """Whether numpy reads the cell as a float (Python's ``float`` also takes ``1_000``)."""
     if not cell.isascii() or "_" in cell:
         return False
     try:
@@ -262,7 +233,7 @@ class _BlockParser:
         self.layout = layout
         self.rep = rep
         self.n_fields = len(layout.header)
-        self.used = [layout.index(c) for c in layout.wanted]
+        self.used = [layout.header.index(c) for c in layout.wanted]
         self.only_used = False  # after text was found in an ignored column
 
     def parse(self, block: TextBlock, rows_before: int) -> np.ndarray:
@@ -287,8 +258,7 @@ class _BlockParser:
             raise self._locate_by_line(block, rows_before, exc) from None
 
     def _fast(self, text: str) -> np.ndarray:
-        """numpy's parse of the text; ValueError if it does not parse or a row's field count
-        is not the header's."""
+        """numpy's parse; ValueError for a bad cell or a row's field count."""
         usecols = self.used if self.only_used else None
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", "loadtxt: input contained no data")
@@ -319,8 +289,7 @@ class _BlockParser:
             yield row, block.first_line + k, line.split("#", 1)[0]
 
     def _locate(self, block: TextBlock, rows_before: int) -> LogError | None:
-        """The error of the block's first row with a wrong field count or a bad cell in a
-        used column; ``None`` if there is none (the bad cells are all in ignored columns)."""
+        """The error of the first row with a wrong field count or a bad used cell, or None."""
         for row, lineno, line in self._rows(block, rows_before):
             fields = next(csv.reader([line]))
             if len(fields) != self.n_fields and (
@@ -335,43 +304,35 @@ class _BlockParser:
 
     def _field_count_error(self, row: int, lineno: int, line: str, n: int) -> LogError:
         hint = " (a decimal comma? use '.' as the decimal separator)" if n > self.n_fields else ""
-        return LogError(
+        msg = (
             f"data row {row} (line {lineno}) has {n} fields, the header has "
-            f"{self.n_fields}{hint}; fix or delete that row",
-            self.path,
-            row=row,
-            value=line.strip(),
+            f"{self.n_fields}{hint}; fix or delete that row"
         )
+        return LogError(msg, self.path, row=row, value=line.strip())
 
     def _cell_error(self, name: str, row: int, lineno: int, cell: str) -> LogError:
         what = "is empty" if cell == "" else f"is {cell!r}, not a number"
         unit = self.layout.columns.unit(name)
         must = "0 or 1" if unit == "0/1" else f"a number in {unit}"
-        return LogError(
+        msg = (
             f"column {name!r}, data row {row} (line {lineno}) {what}; every cell of "
             f"{name!r} must be {must} (fill the cell or delete the row; missing samples are "
-            "not guessed)",
-            self.path,
-            column=name,
-            row=row,
-            value=cell,
+            "not guessed)"
         )
+        return LogError(msg, self.path, column=name, row=row, value=cell)
 
     def _locate_by_line(self, block: TextBlock, rows_before: int, exc: ValueError) -> LogError:
-        """The first line numpy cannot parse on its own (cells Python reads but numpy does
-        not, e.g. ``1_000``)."""
+        """The first line numpy cannot parse on its own."""
         usecols = self.used if self.only_used else None
         for row, lineno, line in self._rows(block, rows_before):
             try:
                 np.loadtxt([line], delimiter=",", quotechar='"', usecols=usecols, ndmin=2)
             except ValueError as err:
-                return LogError(
+                msg = (
                     f"data row {row} (line {lineno}) cannot be read as numbers ({err}); write "
-                    "plain decimal numbers",
-                    self.path,
-                    row=row,
-                    value=line.strip(),
+                    "plain decimal numbers"
                 )
+                return LogError(msg, self.path, row=row, value=line.strip())
         return LogError(
             f"lines {block.first_line}–{block.first_line + block.n_lines - 1} cannot be read "
             f"as numbers ({exc})",

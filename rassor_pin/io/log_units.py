@@ -21,19 +21,6 @@ import numpy as np
 from ..exceptions import LogError
 from .log_format import DEG, LogColumns, ReadReport
 
-__all__ = [
-    "ANGLE_LIMIT_RAD",
-    "MAX_FORCE_N",
-    "MAX_TORQUE_NM",
-    "POSITION_LIMIT_M",
-    "RATE_LIMIT_M_S",
-    "RATE_LIMIT_RAD_S",
-    "RATE_RATIO_TOL",
-    "check_effort_magnitude",
-    "check_rates",
-    "unit_warnings",
-]
-
 ANGLE_LIMIT_RAD = 1.5 * 2 * math.pi
 """|q| beyond which a log's angles are suspected to be in degrees [rad] (1.5 turns; not
 tested for continuous joints, whose angle is unbounded)."""
@@ -56,6 +43,10 @@ MAX_FORCE_N = 1e8
 """Largest plausible |f| [N] of any prismatic excavator joint (the boom cylinders of a 100 t
 excavator push ~2e6 N)."""
 _MAX_EFFORT = {"rad": MAX_TORQUE_NM, "m": MAX_FORCE_N}
+_RATE_SUSPECT = {  # joint unit: rate limit, the likely unit, its factor to SI (text, value)
+    "rad": (RATE_LIMIT_RAD_S, "degrees/s", "π/180", DEG),
+    "m": (RATE_LIMIT_M_S, "mm/s", "0.001", 1e-3),
+}
 
 
 def check_effort_magnitude(t: np.ndarray, tau: np.ndarray, cols: LogColumns, path: Path) -> None:
@@ -66,15 +57,13 @@ def check_effort_magnitude(t: np.ndarray, tau: np.ndarray, cols: LogColumns, pat
         unit, limit = cols.effort_unit(j), _MAX_EFFORT[cols.joint_units[j]]
         if peak > limit:
             what = "torques" if unit == "N·m" else "forces"
-            raise LogError(
+            msg = (
                 f"column {cols.tau[j]!r} reaches |τ{j + 1}| = {peak:.4g} {unit} (at t = "
                 f"{float(t[k]):g} s), more than any excavator joint produces ({limit:g} "
                 f"{unit}); the {what} must be in {unit}: is the column scaled (m{unit}: divide "
-                "by 1000) or corrupt?",
-                path,
-                column=cols.tau[j],
-                value=peak,
+                "by 1000) or corrupt?"
             )
+            raise LogError(msg, path, column=cols.tau[j], value=peak)
 
 
 def unit_warnings(
@@ -85,29 +74,24 @@ def unit_warnings(
         qmax = float(np.max(np.abs(q[:, j])))
         rmax = float(np.max(np.abs(dq[:, j])))
         src = f"column {cols.dq[j]!r}" if rates_from_log else f"the derivative of q{j + 1}"
-        if cols.joint_units[j] == "m":
-            if qmax > POSITION_LIMIT_M:
-                rep.warns.append(
-                    f"column {cols.q[j]!r} reaches |q{j + 1}| = {qmax:.4g} m, more than "
-                    f"{POSITION_LIMIT_M:g} m: is it in millimetres? × 0.001 gives "
-                    f"{qmax / 1000:.4g} m"
-                )
-            if rmax > RATE_LIMIT_M_S:
-                rep.warns.append(
-                    f"{src} reaches {rmax:.4g} m/s (> {RATE_LIMIT_M_S:g} m/s): mm/s? × 0.001 "
-                    f"gives {rmax / 1000:.4g} m/s; or a time column in ms (× 1000)?"
-                )
-            continue
-        if qmax > ANGLE_LIMIT_RAD and cols.joint_types[j] != "continuous":
+        linear, ru = cols.joint_units[j] == "m", cols.rate_unit(j)
+        limit, what, text, factor = _RATE_SUSPECT[cols.joint_units[j]]
+        if linear and qmax > POSITION_LIMIT_M:
+            rep.warns.append(
+                f"column {cols.q[j]!r} reaches |q{j + 1}| = {qmax:.4g} m, more than "
+                f"{POSITION_LIMIT_M:g} m: is it in millimetres? × 0.001 gives "
+                f"{qmax / 1000:.4g} m"
+            )
+        elif not linear and qmax > ANGLE_LIMIT_RAD and cols.joint_types[j] != "continuous":
             rep.warns.append(
                 f"column {cols.q[j]!r} reaches |q{j + 1}| = {qmax:.4g}, more than 1.5 turns "
                 f"({ANGLE_LIMIT_RAD:.4g} rad): is it in degrees? Multiply by π/180 = 0.0174533 "
                 f"(→ {qmax * DEG:.4g} rad), or read with angles='deg' (--angles deg)"
             )
-        if rmax > RATE_LIMIT_RAD_S:
+        if rmax > limit:
             rep.warns.append(
-                f"{src} reaches {rmax:.4g} rad/s (> {RATE_LIMIT_RAD_S:g} rad/s): degrees/s? "
-                f"× π/180 gives {rmax * DEG:.4g} rad/s; or a time column in ms (× 1000)?"
+                f"{src} reaches {rmax:.4g} {ru} (> {limit:g} {ru}): {what}? × {text} gives "
+                f"{rmax * factor:.4g} {ru}; or a time column in ms (× 1000)?"
             )
 
 

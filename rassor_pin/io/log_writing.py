@@ -1,54 +1,23 @@
-"""Writing logs in the format of :mod:`~rassor_pin.io.log_format`, atomically.
-
-A log is written under a temporary name in the target's folder and renamed onto the target
-(``os.replace``) when complete, so a failure or Ctrl-C never leaves a truncated log. A name
-ending in ``.gz`` is written gzip-compressed.
+"""Writing logs in the format of :mod:`~rassor_pin.io.log_format`, atomically
+(:func:`~rassor_pin.io.jsonio.atomic_open`); a name ending in ``.gz`` is written gzip-compressed.
 """
 
 from __future__ import annotations
 
-import contextlib
 import gzip
-import io
-import os
-import secrets
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
+from .jsonio import atomic_open
 from .log_format import EXCAVATING_COLUMN, EXCAVATING_PREFIX, LogColumns
-
-__all__ = ["GZIP_LEVEL", "atomic_binary", "write_log", "write_log_arrays"]
 
 GZIP_LEVEL = 6
 """zlib compression level of a ``.gz`` log (9 is 3 × slower for 3 % smaller logs)."""
 ROWS_PER_WRITE = 20000
 """Rows formatted at a time."""
-
-
-@contextlib.contextmanager
-def atomic_binary(path: Path) -> Iterator[io.BufferedIOBase]:
-    """A binary file written under a temporary name in ``path``'s folder and renamed onto
-    ``path`` when the block ends without an exception (removed otherwise). The file gets the
-    permissions of a newly created file (the umask's)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    while True:
-        tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-            break
-        except FileExistsError:
-            continue
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            yield fh
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def write_log_arrays(
@@ -63,23 +32,11 @@ def write_log_arrays(
     payload_links: Sequence[str] = (),
     digits: int = 17,
 ) -> Path:
-    """Write arrays as a log (format: :mod:`~rassor_pin.io.log_format`).
-
-    Args:
-        path: The file to write (replaced if it exists; its folder is created); gzip when
-            the name ends in ``.gz``.
-        t: Sample times [s], shape (n,).
-        q: Joint coordinates [rad or m], shape (n, N).
-        tau: Torques [N·m] (forces [N]) applied over [t_k, t_{k+1}), shape (n, N).
-        dq: Joint rates [rad/s or m/s], shape (n, N), or ``None`` to leave them out.
-        joint_units: ``"rad"`` or ``"m"`` per joint (the column names; default all rad).
-        excavating: Optional 0/1 flags: shape (n,) or (n, 1) for one ``excavating`` column,
-            (n, P) for one ``excavating_<link>`` column per payload link.
-        payload_links: The P links' names (needed when P > 1).
-        digits: Significant digits (17 round-trips doubles exactly).
-
-    Returns:
-        The path written.
+    """Write arrays as a log and return its path (replaced if it exists, its folder created;
+    gzip when the name ends in ``.gz``): t (n,) [s], q, τ (applied over [t_k, t_{k+1})) and
+    optionally q̇, (n, N) in SI units; ``joint_units`` ``"rad"``/``"m"`` per joint (default
+    all rad); ``excavating`` 0/1, (n,) or (n, 1) for one ``excavating`` column, (n, P) for one
+    column per ``payload_links``; ``digits`` significant (17 round-trips doubles).
 
     Raises:
         ValueError: arrays whose shapes disagree, or flags without their links' names.
@@ -98,7 +55,7 @@ def write_log_arrays(
         flags, flag_names = _flag_columns(excavating, t.size, payload_links)
         parts.append(flags)
         names += flag_names
-    with atomic_binary(path) as raw:
+    with atomic_open(path, "wb", parents=True) as raw:
         _write_text(raw, path.name.endswith(".gz"), ",".join(names), np.hstack(parts), digits)
     return path
 
@@ -131,16 +88,12 @@ def _flag_columns(
     return f.astype(bool).astype(float), [EXCAVATING_PREFIX + link for link in payload_links]
 
 
-def _write_text(
-    raw: io.BufferedIOBase, compress: bool, header: str, data: np.ndarray, digits: int
-) -> None:
+def _write_text(raw: IO[bytes], compress: bool, header: str, data: np.ndarray, digits: int) -> None:
     """The header and the rows as ``%.{digits}g`` cells (ROWS_PER_WRITE at a time), gzip if
     ``compress`` (reproducibly: no name or time in the gzip header)."""
-    stream: io.BufferedIOBase = (
-        gzip.GzipFile(filename="", fileobj=raw, mode="wb", compresslevel=GZIP_LEVEL, mtime=0)
-        if compress
-        else raw
-    )
+    stream: Any = raw
+    if compress:
+        stream = gzip.GzipFile("", "wb", GZIP_LEVEL, raw, mtime=0)
     stream.write((header + "\n").encode("utf-8"))
     row = ",".join([f"%.{digits}g"] * data.shape[1]) + "\n"
     for a in range(0, data.shape[0], ROWS_PER_WRITE):
@@ -151,22 +104,14 @@ def _write_text(
 
 
 def write_log(result: Any, path: str | Path, *, velocity: bool = True, digits: int = 17) -> Path:
-    """Write the measured signals of a simulation as a log.
+    """Write the measured signals of a simulation (``t``, ``q_meas``, ``dq_meas`` unless not
+    ``velocity``, ``tau_meas``, optionally ``excavating`` and ``robot``'s joint units and
+    payload links) as a log, as :func:`write_log_arrays`.
 
-    Row k holds t_k, the measured q(t_k) and q̇(t_k), and the torque measured over
-    [t_k, t_{k+1}), which is ``result.tau_meas[k + 1]`` (``tau_meas[k]`` of a simulation is
-    the torque measured over the *previous* period). The simulation's last sample has no
-    measured torque after it, so the log has one row fewer than the result; replaying the
-    log gives exactly the integral data (𝒴ᵢ, 𝒯ᵢ) that the simulated controller's ICL saw at
-    samples 0 … n − 2.
-
-    Args:
-        result: An object with ``t`` (n,) and ``q_meas``, ``dq_meas``, ``tau_meas`` (n, N);
-            optionally ``excavating`` (n, P) and ``robot`` (its ``joint_units`` name the
-            columns, its ``payload_links`` the flag columns).
-        path: The file to write (replaced if it exists; gzip if it ends in ``.gz``).
-        velocity: Also write the measured rates (otherwise a reader estimates them from q).
-        digits: Significant digits.
+    Row k holds t_k, q(t_k), q̇(t_k) and the torque measured over [t_k, t_{k+1}), which is
+    ``tau_meas[k + 1]`` (``tau_meas[k]`` is over the previous period), so the log has one row
+    fewer than the result; replaying it gives exactly the integral data (𝒴ᵢ, 𝒯ᵢ) that the
+    simulated controller's ICL saw at samples 0 … n − 2.
     """
     n = len(result.t)
     if n < 2:

@@ -1,9 +1,6 @@
-"""Result files: JSON and CSV written atomically (a temporary name in the same folder, then
-renamed), so a failure or Ctrl-C never leaves a truncated file behind.
-
-* :func:`jsonable` turns numpy values into plain JSON types (every JSON output goes through it).
-* :func:`write_timeseries` writes a simulation's signals, units in the column names.
-* :func:`write_estimate` writes ``estimate``'s ``estimate.json`` and figures.
+"""Result files, written atomically (:func:`~rassor_pin.io.jsonio.atomic_open`): a
+simulation's signals (:func:`write_timeseries`, units in the column names), ``estimate``'s
+``estimate.json`` and figures (:func:`write_estimate`) and its track (:func:`write_track`).
 """
 
 from __future__ import annotations
@@ -19,18 +16,7 @@ import numpy as np
 from ..params import EFFORT_COLUMN_SUFFIX, column_unit
 from ..sim.simulation import SimulationResult
 from ..sim.summary import mass_history
-from .jsonio import atomic_open, jsonable, write_json
-
-__all__ = [
-    "atomic_open",
-    "jsonable",
-    "signal_columns",
-    "write_csv",
-    "write_estimate",
-    "write_json",
-    "write_timeseries",
-    "write_track",
-]
+from .jsonio import atomic_open, write_json
 
 
 def write_csv(path: str | Path, header: Sequence[str], data: np.ndarray) -> None:
@@ -68,22 +54,17 @@ def signal_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
 def _payload_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     """Per payload link: m_<link>_true_kg, m_<link>_hat_kg, m_<link>_std_kg (the tracker's),
     excavating_<link>; a robot with one payload link also gets the paper route's m_reg_*."""
-    links = result.robot.payload_links
-    m_hat = mass_history(result)
-    m_true = result.masses_true()
-    cols: list[tuple[str, np.ndarray]] = []
-    for k, link in enumerate(links):
-        cols += [(f"m_{link}_true_kg", m_true[:, k]), (f"m_{link}_hat_kg", m_hat[:, k])]
-        if result.m_std_online is not None:
-            cols.append((f"m_{link}_std_kg", result.m_std_online[:, k]))
-        if result.excavating is not None:
-            cols.append((f"excavating_{link}", result.excavating[:, k].astype(float)))
+    links = list(enumerate(result.robot.payload_links))
+    names = [(k, f"m_{link}", f"excavating_{link}") for k, link in links]
     if len(links) == 1:
-        cols += [("m_reg_true_kg", m_true[:, 0]), ("m_reg_hat_kg", m_hat[:, 0])]
-        if result.m_std_online is not None:
-            cols.append(("m_reg_std_kg", result.m_std_online[:, 0]))
-        if result.excavating is not None:
-            cols.append(("excavating", result.excavating[:, 0].astype(float)))
+        names.append((0, "m_reg", "excavating"))
+    std, exc = result.m_std_online, result.excavating
+    m_hat, m_true = mass_history(result), result.masses_true()
+    cols: list[tuple[str, np.ndarray]] = []
+    for k, m, flag in names:
+        cols += [(f"{m}_true_kg", m_true[:, k]), (f"{m}_hat_kg", m_hat[:, k])]
+        cols += [(f"{m}_std_kg", std[:, k])] if std is not None else []
+        cols += [(flag, exc[:, k].astype(float))] if exc is not None else []
     return cols
 
 
@@ -99,15 +80,11 @@ def write_timeseries(result: SimulationResult, path: str | Path) -> None:
     cols = signal_columns(result)
     param = result.param
     for k, (name, unit) in enumerate(zip(param.names, param.units, strict=True)):
-        cols.append((f"theta_hat_{_safe(name)}_{column_unit(unit)}", result.theta_hat[:, k]))
+        safe = name.replace("@", "_").replace(",", "_").replace(" ", "_")  # arm.Iyy@g: arm.Iyy_g
+        cols.append((f"theta_hat_{safe}_{column_unit(unit)}", result.theta_hat[:, k]))
     cols.append(("lambda_min", lam))
     cols += _payload_columns(result)
     write_csv(path, [c[0] for c in cols], np.column_stack([c[1] for c in cols]))
-
-
-def _safe(name: str) -> str:
-    """A parameter name as a column name part (``arm.Iyy@g`` → ``arm.Iyy_g``)."""
-    return name.replace("@", "_").replace(",", "_").replace(" ", "_")
 
 
 def write_estimate(
@@ -128,8 +105,8 @@ def write_estimate(
 
 def write_track(track: Any, out_dir: str | Path) -> list[Path]:
     """``mass_track.csv`` (t_s, then per link m_<link>_hat_kg, m_<link>_std_kg, change_<link>)
-    and ``trips.csv`` (trip, link, t_dump_s, dumped_kg, std_kg, status) of ``estimate --track``
-    in ``out_dir``, atomically."""
+    and ``trips.csv`` (trip, link, t_dump_s, dumped_kg, std_kg, status, reason) of
+    ``estimate --track`` in ``out_dir``, atomically."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     track_path, trips_path = out / "mass_track.csv", out / "trips.csv"
@@ -140,17 +117,9 @@ def write_track(track: Any, out_dir: str | Path) -> list[Path]:
     write_csv(track_path, header, np.column_stack(cols))
     with atomic_open(trips_path, newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["trip", "link", "t_dump_s", "dumped_kg", "std_kg", "status"])
-        for tr in track.trips:
-            d = tr.to_dict()
-            writer.writerow(
-                [
-                    d["trip"],
-                    d["link"],
-                    f"{d['t_dump_s']:.10g}",
-                    f"{d['dumped_kg']:.10g}",
-                    f"{d['std_kg']:.10g}",
-                    d.get("status", "ok"),
-                ]
-            )
+        writer.writerow(["trip", "link", "t_dump_s", "dumped_kg", "std_kg", "status", "reason"])
+        for d in (tr.to_dict() for tr in track.trips):
+            numbers = [f"{d[k]:.10g}" for k in ("t_dump_s", "dumped_kg", "std_kg")]
+            status = [d.get("status", "ok"), d.get("reason", "")]
+            writer.writerow([d["trip"], d["link"], *numbers, *status])
     return [track_path, trips_path]

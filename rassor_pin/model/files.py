@@ -14,18 +14,15 @@ DEFAULT_URDF = "rassor.urdf"
 
 
 def urdf_dir() -> Path:
-    """The folder of the URDFs shipped with rassor-pin: the top-level ``urdf/`` folder of a
-    source checkout, or ``<prefix>/share/rassor-pin/urdf`` of an installed package."""
-    here = Path(__file__).resolve().parents[2] / "urdf"
-    candidates = [here, Path(sys.prefix) / "share" / "rassor-pin" / "urdf"]
-    for candidate in candidates:
-        if (candidate / DEFAULT_URDF).is_file():
-            return candidate
+    """The folder of the shipped URDFs: ``urdf/`` of a source checkout, or
+    ``<prefix>/share/rassor-pin/urdf`` of an installed package."""
+    candidates = [Path(__file__).resolve().parents[2] / "urdf"]
+    candidates.append(Path(sys.prefix) / "share" / "rassor-pin" / "urdf")
+    if found := [c for c in candidates if (c / DEFAULT_URDF).is_file()]:
+        return found[0]
     looked = ", ".join(str(c) for c in candidates)
-    raise UrdfParseError(
-        f"the shipped URDFs were not found (looked in {looked}); reinstall rassor-pin with "
-        "`pip install .`"
-    )
+    msg = f"the shipped URDFs were not found (looked in {looked}); reinstall: `pip install .`"
+    raise UrdfParseError(msg)
 
 
 def urdf_path(name: str = DEFAULT_URDF) -> Path:
@@ -39,10 +36,8 @@ def resolve_urdf(value: str | Path | None) -> Path:
     if value is None:
         return urdf_path()
     path = Path(value)
-    if not path.exists() and path.name == str(value):
-        shipped = urdf_path(str(value))
-        if shipped.is_file():
-            return shipped
+    if not path.exists() and path.name == str(value) and urdf_path(str(value)).is_file():
+        return urdf_path(str(value))
     return path.resolve()
 
 
@@ -54,11 +49,9 @@ def example_robot_data_dir() -> Path:
         msg = "example-robot-data is not installed; `pip install example-robot-data`"
         raise UrdfParseError(msg) from exc
     for f in files:
-        parts = Path(str(f)).parts
-        if "example-robot-data" in parts and "robots" in parts:
+        if {"example-robot-data", "robots"} <= set(Path(str(f)).parts):
             full = Path(str(f.locate()))
-            i = full.parts.index("example-robot-data")
-            return Path(*full.parts[:i])
+            return Path(*full.parts[: full.parts.index("example-robot-data")])
     raise UrdfParseError("example-robot-data is installed but ships no robots/ folder")
 
 
@@ -73,8 +66,7 @@ def example_robot_urdf(relative: str) -> Path:
 def read_urdf_file(path: Path, hint: str = "give the path of a .urdf file") -> str:
     """The text of a URDF file: refuses a missing path, a folder, a FIFO or device, a binary
     file and text that is not UTF-8 (a byte-order mark is skipped)."""
-    problem = input_file_problem(path)
-    if problem is not None:
+    if (problem := input_file_problem(path)) is not None:
         raise UrdfParseError(f"{problem}; {hint}", path)
     try:
         data = path.read_bytes()
@@ -85,7 +77,5 @@ def read_urdf_file(path: Path, hint: str = "give the path of a .urdf file") -> s
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise UrdfParseError(
-            f"cannot be read as UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8",
-            path,
-        ) from exc
+        msg = f"cannot be read as UTF-8 text (byte {exc.start}: {exc.reason}); save it as UTF-8"
+        raise UrdfParseError(msg, path) from exc

@@ -33,8 +33,10 @@ from .gravity import (
 from .robot import JointInfo, RobotModel, payload_links_from
 from .validation import (
     FileJoint,
+    axis_notes,
     check_model_matches_file,
     check_xml_structure,
+    fix_joints,
     ignored_elements,
     parse_xml,
     parser_hint,
@@ -67,6 +69,7 @@ def load_model(
     urdf_string: str | None = None,
     with_geometry: bool = True,
     package_dirs: Sequence[str | Path] = (),
+    fixed_joints: Sequence[str] = (),
 ) -> RobotModel:
     """Load and check a fixed-base URDF.
 
@@ -77,7 +80,8 @@ def load_model(
         payload_links: Fixed links whose mass changes or is estimated (default: the module doc).
         q_offset: q = q_urdf + q_offset per joint [rad or m] (default zeros).
         with_geometry: Also load visual and collision geometry (for meshcat), ``package://``
-            meshes found in ``package_dirs`` (and :func:`package_dirs_for`'s folders).
+            and relative meshes found in ``package_dirs`` (and :func:`package_dirs_for`'s).
+        fixed_joints: Joints held fixed at q = 0 (a gripper's fingers, a ``mimic`` joint).
 
     Raises:
         UrdfParseError: missing, unreadable or malformed file.
@@ -92,7 +96,9 @@ def load_model(
     hint = "give the path of a .urdf file (or omit it for the shipped model)"
     text = str(urdf_string) if path is None else read_urdf_file(path, hint)
     root = parse_xml(text, path)
+    notes = fix_joints(root, fixed_joints, path)
     file_joints, inertials = check_xml_structure(root, path)
+    notes += axis_notes(file_joints)
     clean = strip_ignored(root)
     model, said, exc = _capture_stderr(lambda: pin.buildModelFromXML(clean))
     if exc is not None or model is None:
@@ -105,13 +111,14 @@ def load_model(
     model.gravity = pin.Motion(np.array([0.0, 0.0, -float(gravity)]), np.zeros(3))
     joints = _joints(model, file_joints)
     _check_mass_matrix(model, joints, path)
-    notes: list[str] = []
-    geometry = _load_geometry(model, clean, path, package_dirs, notes) if with_geometry else None
+    visual, collision = (
+        _load_geometry(model, clean, path, package_dirs, notes) if with_geometry else (None, None)
+    )
     links = default_payload_links(root) if payload_links is None else tuple(payload_links)
     return RobotModel(
         model=model,
-        visual_model=None if geometry is None else geometry[0],
-        collision_model=None if geometry is None else geometry[1],
+        visual_model=visual,
+        collision_model=collision,
         urdf_path=path,
         urdf_text=text,
         gravity=float(gravity),
@@ -120,17 +127,13 @@ def load_model(
         payloads=payload_links_from(model, links, path),
         ignored=ignored_elements(root),
         notes=tuple(notes),
+        fixed_joints=tuple(fixed_joints),
     )
 
 
 def default_payload_links(root: ET.Element) -> tuple[str, ...]:
     """The fixed links named as payloads (see the module doc), in file order."""
-    joints = root.findall("joint")
-    fixed = {
-        c.get("link", "")
-        for j in joints
-        if j.get("type") == "fixed" and (c := j.find("child")) is not None
-    }
+    fixed = {c.get("link") for c in root.findall("joint[@type='fixed']/child")}
     names = (link.get("name", "") for link in root.findall("link"))
     return tuple(n for n in names if n in fixed and _PAYLOAD_NAME.search(n))
 
@@ -148,9 +151,8 @@ def _joints(model: pin.Model, file: dict[str, FileJoint]) -> tuple[JointInfo, ..
     out = []
     for jid in range(1, model.njoints):
         name, jm = str(model.names[jid]), model.joints[jid]
-        fj = file.get(name)
-        jtype, child = ("revolute", name) if fj is None else (fj.type, fj.child)
-        out.append(JointInfo(name, jtype, jid, int(jm.idx_q), int(jm.idx_v), child))
+        fj = file[name]
+        out.append(JointInfo(name, fj.type, jid, int(jm.idx_q), int(jm.idx_v), fj.child))
     return tuple(out)
 
 
@@ -171,9 +173,8 @@ def _check_mass_matrix(model: pin.Model, joints: tuple[JointInfo, ...], path: Pa
 
 
 def _capture_stderr(build: Callable[[], Any]) -> tuple[Any, str, Exception | None]:
-    """Run ``build`` with the process's stderr (file descriptor 2) captured, where Pinocchio's
-    parser (urdfdom) prints its complaints; returns its result (or ``None``), what was printed
-    and the exception raised (or ``None``)."""
+    """(result or ``None``, what was printed, exception or ``None``) of ``build`` run with the
+    process's stderr (file descriptor 2, where urdfdom complains) captured."""
     try:
         sys.stderr.flush()
         saved = os.dup(2)
@@ -197,9 +198,9 @@ def _capture_stderr(build: Callable[[], Any]) -> tuple[Any, str, Exception | Non
 
 
 def package_dirs_for(path: Path | None, extra: Sequence[str | Path] = ()) -> list[str]:
-    """Folders searched for ``package://`` meshes: ``extra``, ``ROS_PACKAGE_PATH``, the
-    ``share`` folders of ``AMENT_PREFIX_PATH``, the URDF's folder and its parents up to the
-    package root, and example-robot-data's."""
+    """Folders searched for ``package://`` and relative meshes: ``extra``, ``ROS_PACKAGE_PATH``,
+    ``AMENT_PREFIX_PATH``'s ``share`` folders, the URDF's folder and two parents (a package
+    root), example-robot-data's."""
     env = os.environ.get
     dirs = [str(d) for d in extra]
     dirs += [d for d in env("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
@@ -213,9 +214,9 @@ def package_dirs_for(path: Path | None, extra: Sequence[str | Path] = ()) -> lis
 
 def _load_geometry(
     model: pin.Model, text: str, path: Path | None, extra: Sequence[str | Path], notes: list[str]
-) -> tuple[pin.GeometryModel, pin.GeometryModel] | None:
-    """Visual and collision geometry, or ``None`` with a note when a mesh cannot be found
-    (the dynamics do not need it)."""
+) -> tuple[Any, Any]:
+    """Visual and collision geometry, or ``(None, None)`` with a note when a mesh cannot be
+    found (the dynamics do not need it)."""
     dirs = package_dirs_for(path, extra)
     out = []
     for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
@@ -227,6 +228,6 @@ def _load_geometry(
                 f"geometry skipped: {first} (give the meshes' folder with package_dirs=... or "
                 "ROS_PACKAGE_PATH; the dynamics do not need them)"
             )
-            return None
+            return None, None
         out.append(geom)
     return out[0], out[1]

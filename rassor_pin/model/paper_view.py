@@ -1,10 +1,11 @@
 """The paper's 9-parameter θ as a view of a robot of the paper's structure.
 
-The paper's model (eqs 1–6) holds for any two-link chain of parallel revolute joints whose
-plane of motion is vertical, with (Fig. 1) the arm horizontal at q1 = 0 and lifted by a positive
-q1, and the arm's and the drum's centres of mass (at q2 = 0) on the arm's line, the drum's
-pointing away from the pivot. :func:`paper_view` checks every condition and refuses clearly
-otherwise (such a robot uses its base parameters, :mod:`rassor_pin.dynamics.parameterization`).
+The paper's model (eqs 1–6) holds for any two-link chain of parallel revolute (or continuous)
+joints whose plane of motion is vertical, with (Fig. 1) the arm horizontal at q1 = 0 and lifted
+by a positive q1, and the arm's and the drum's centres of mass (at q2 = 0) on the arm's line, the
+drum's pointing away from the pivot. :func:`paper_view` checks every condition and refuses
+clearly otherwise (such a robot uses its base parameters,
+:mod:`rassor_pin.dynamics.parameterization`).
 
 θ's rigid part is read off Pinocchio's joint-torque regressor: ``K`` (5 × 20) maps the bodies'
 20 parameters π to (p1, p2, p3, G1, G2) and ``B`` (20 × 5, canonical bodies) turns Pinocchio's
@@ -34,8 +35,8 @@ from ..params import THETA_NAMES, THETA_UNITS, KnownConstants, unit_text
 from .inertia import parameters_from_inertia, rotational_inertia
 
 TOL_AXIS = 1e-4
-"""Tolerance on axis parallelism and on gravity lying in the plane (|cos|, dimensionless);
-``rpy="1.5708 0 0"`` (π/2 rounded) leaves 3.7e-6, well inside."""
+"""Tolerance on axis parallelism and on gravity lying in the plane (|cos|); ``rpy="1.5708 0 0"``
+(π/2 rounded) leaves 3.7e-6, well inside."""
 TOL_ANGLE = 1e-4
 """Largest accepted angle of a centre of mass off the arm's line, or of the arm off horizontal
 at q = 0 [rad]; beyond it the sin terms that θ cannot express are refused."""
@@ -45,7 +46,8 @@ behind the geometric checks, of the order of TOL_ANGLE."""
 
 
 class RobotLike(Protocol):
-    """What the view needs of a robot (:class:`rassor_pin.model.robot.RobotModel` is one)."""
+    """What the view reads of a robot (:class:`rassor_pin.model.robot.RobotModel`, which
+    imports this module: a protocol keeps the import one way)."""
 
     @property
     def model(self) -> pin.Model: ...
@@ -60,18 +62,21 @@ class RobotLike(Protocol):
     @property
     def payloads(self) -> tuple[Any, ...]: ...
     @property
+    def joint_names(self) -> tuple[str, ...]: ...
+    @property
+    def body_links(self) -> tuple[str, ...]: ...
+    @property
     def pi(self) -> np.ndarray: ...
     def require_paper(self) -> PaperView: ...
 
 
 @dataclass(frozen=True, eq=False)
 class PaperView:
-    """θ of a robot of the paper's structure: the (arm, drum) ``joint_names`` and
-    ``link_names``, the payload link on the drum (``regolith_link``, ``None`` if none), the
-    paper's known ``constants`` (the empty drum's), the regolith mass ``m_reg`` [kg], ``K``
-    (π (20,) → (p1, p2, p3, G1, G2), (5, 20)), ``B`` (canonical bodies (20, 5): K[:3] B[:, :3] =
-    I, K[3:] B[:, 3:] = I), the true ``theta`` (9,) and ``structure_residual`` (max relative
-    |τ_Pinocchio − Y θ| / |τ| over random states)."""
+    """θ of a robot of the paper's structure: (arm, drum) ``joint_names`` and ``link_names``,
+    the payload link on the drum (``regolith_link``, or ``None``), the known ``constants`` (the
+    empty drum's), the regolith mass ``m_reg`` [kg], ``K`` (5, 20) and ``B`` (20, 5) (module
+    doc; K[:3] B[:, :3] = I, K[3:] B[:, 3:] = I), the true ``theta`` (9,) and the
+    ``structure_residual`` (max relative |τ_Pinocchio − Y θ| / |τ| over random states)."""
 
     joint_names: tuple[str, str]
     link_names: tuple[str, str]
@@ -85,11 +90,9 @@ class PaperView:
 
     @property
     def m2(self) -> float:
-        """Drum + regolith mass [kg]."""
-        return self.constants.m_ex + self.m_reg
+        return self.constants.m_ex + self.m_reg  # drum + regolith [kg]
 
     def theta_dict(self) -> dict[str, float]:
-        """θ keyed by name."""
         return {n: float(v) for n, v in zip(THETA_NAMES, self.theta, strict=True)}
 
 
@@ -111,10 +114,10 @@ class _ArmFrame:
 
 
 def paper_view(robot: RobotLike, tol_angle: float = TOL_ANGLE) -> PaperView:
-    """The θ view of ``robot``; refuses a robot of another structure, saying what differs:
+    """The θ view of ``robot``; refuses another structure, saying what differs:
     JointStructureError (not two revolute joints in one chain), AxisError (axes not parallel,
-    or a positive q1 lowers the arm), GravityPlaneError (gravity not in the plane of motion, or
-    the arm not horizontal at q = 0: the message gives the ``q_offset`` that fixes it),
+    or a positive q1 lowers the arm), GravityPlaneError (gravity not in the plane, or the arm
+    not horizontal at q = 0: the message gives the ``q_offset`` that fixes it),
     OffAxisMassError (a centre of mass off the arm's line), NonPhysicalParameterError (a
     massless drum)."""
     model, path, q_offset = robot.model, robot.urdf_path, robot.q_offset
@@ -124,8 +127,8 @@ def paper_view(robot: RobotLike, tol_angle: float = TOL_ANGLE) -> PaperView:
         msg = f"the drum body {link_names[1]!r} has no mass; the paper's m2 must be > 0"
         raise NonPhysicalParameterError(msg, f"{link_names[1]}.mass", model.inertias[2].mass)
     data = model.createData()
-    frame = _arm_frame(model, data, q_offset, names, path, tol_angle)
-    h1, h2 = _check_masses_on_line(model, data, frame, names, link_names, q_offset, path, tol_angle)
+    frame = _arm_frame(robot, data, names, tol_angle)
+    h1, h2 = _check_masses_on_line(robot, data, frame, names, tol_angle)
     pi = robot.pi
     K = rigid_parameter_map(model, q_offset)
     B = _canonical_basis(K, frame)
@@ -153,19 +156,20 @@ def paper_view(robot: RobotLike, tol_angle: float = TOL_ANGLE) -> PaperView:
 
 
 def _check_chain(robot: RobotLike) -> tuple[str, str]:
-    """The two joints' names; refuses anything but two revolute joints in one chain."""
-    path, names = robot.urdf_path, tuple(j.name for j in robot.joints)
+    """The two joints' names; refuses anything but two revolute (or continuous) joints in one
+    chain."""
+    path, names = robot.urdf_path, robot.joint_names
     if len(names) != 2:
         msg = (
             f"found {len(names)} actuated joints {list(names)}; the paper's θ needs exactly two "
-            "revolute joints in one chain (arm joint, then drum joint)"
+            "revolute joints in one chain (arm joint, then drum joint; continuous joints count)"
         )
         raise JointStructureError(msg, path, names)
     for j in robot.joints:
-        if j.type != "revolute":
+        if j.type not in ("revolute", "continuous"):
             msg = (
                 f"joint {j.name!r} is {j.type!r}; the paper's θ needs two revolute joints (arm, "
-                "drum)"
+                "drum; revolute or continuous)"
             )
             raise JointStructureError(msg, path, (j.name,))
     if robot.model.parents[2] != 1:
@@ -177,20 +181,22 @@ def _check_chain(robot: RobotLike) -> tuple[str, str]:
     return names[0], names[1]
 
 
+def _config(model: pin.Model, q_urdf: np.ndarray) -> np.ndarray:
+    """Pinocchio's configuration of URDF joint angles (a continuous joint's (cos, sin))."""
+    return pin.integrate(model, pin.neutral(model), np.asarray(q_urdf, dtype=float))
+
+
 def rigid_parameter_map(model: pin.Model, q_offset: np.ndarray) -> np.ndarray:
-    """The 5×20 map K from Pinocchio's π to (p1, p2, p3, G1, G2), read off its regressor.
-
-    With Y_π(q, v, a) Pinocchio's joint-torque regressor (τ = Y_π π) in paper angles:
-
-    * p2 = M22 → row 2 of Y_π(0, 0, e2) − Y_π(0, 0, 0);
-    * p1 ± 2 p3 = M11 at q2 = 0 and q2 = π → row 1 of Y_π(q, 0, e1) − Y_π(q, 0, 0);
-    * G2 = G_2(0), G1 = G_1(0) − G_2(0) → Y_π(0, 0, 0) (eq. 4 at q = 0).
-    """
+    """The 5×20 map K from Pinocchio's π to (p1, p2, p3, G1, G2), read off its regressor
+    Y_π(q, v, a) (τ = Y_π π) in paper angles: p2 = M22 (row 2 of Y_π(0, 0, e2) − Y_π(0, 0, 0));
+    p1 ± 2 p3 = M11 at q2 = 0 and π (row 1 of Y_π(q, 0, e1) − Y_π(q, 0, 0)); G2 = G_2(0),
+    G1 = G_1(0) − G_2(0) (Y_π(0, 0, 0), eq. 4 at q = 0)."""
     data = model.createData()
     z = np.zeros(2)
 
     def Y(q_paper: np.ndarray, a: np.ndarray) -> np.ndarray:
-        return np.array(pin.computeJointTorqueRegressor(model, data, q_paper - q_offset, z, a))
+        c = _config(model, q_paper - q_offset)
+        return np.array(pin.computeJointTorqueRegressor(model, data, c, z, a))
 
     e1, e2 = np.eye(2)
     q0, qpi = np.zeros(2), np.array([0.0, np.pi])
@@ -202,16 +208,12 @@ def rigid_parameter_map(model: pin.Model, q_offset: np.ndarray) -> np.ndarray:
 
 
 def _arm_frame(
-    model: pin.Model,
-    data: pin.Data,
-    q_offset: np.ndarray,
-    names: tuple[str, str],
-    path: Path | None,
-    tol_angle: float,
+    robot: RobotLike, data: pin.Data, names: tuple[str, str], tol_angle: float
 ) -> _ArmFrame:
-    """The plane of motion at the paper's q = 0; refuses axes that are not parallel and
-    horizontal, and an arm that is not horizontal-and-lifted-by-positive-q1."""
-    q0 = -q_offset  # the paper's q = 0 in URDF angles
+    """The plane of motion at the paper's q = 0; refuses axes not parallel and horizontal, and
+    an arm not horizontal-and-lifted-by-positive-q1."""
+    model, path, q_offset = robot.model, robot.urdf_path, robot.q_offset
+    q0 = _config(model, -q_offset)  # the paper's q = 0
     pin.computeJointJacobians(model, data, q0)
     w = [np.array(pin.getJointJacobian(model, data, j, pin.WORLD)[3:, j - 1]) for j in (1, 2)]
     u1, u2 = (x / np.linalg.norm(x) for x in w)
@@ -270,17 +272,12 @@ def _check_axes(u1: np.ndarray, u2: np.ndarray, names: tuple[str, str], path: Pa
 
 
 def _check_masses_on_line(
-    model: pin.Model,
-    data: pin.Data,
-    frame: _ArmFrame,
-    names: tuple[str, str],
-    link_names: tuple[str, str],
-    q_offset: np.ndarray,
-    path: Path | None,
-    tol_angle: float,
+    robot: RobotLike, data: pin.Data, frame: _ArmFrame, names: tuple[str, str], tol_angle: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The bodies' first moments about their joints, in the plane (world frame, paper q = 0);
+    """The bodies' first moments about their joints in the plane (world frame, paper q = 0);
     refuses a centre of mass off the arm's line."""
+    model, path, q_offset = robot.model, robot.urdf_path, robot.q_offset
+    link_names = robot.body_links
     moments = []
     for j, origin in ((1, frame.p1), (2, frame.p2)):
         inertia = model.inertias[j]
@@ -309,8 +306,7 @@ def _check_masses_on_line(
 
 
 def _canonical_basis(K: np.ndarray, frame: _ArmFrame) -> np.ndarray:
-    """B: five canonical bodies spanning the paper's structure, in each joint's local frame
-    (the inertial and the gravity parts mapped separately, see the module doc)."""
+    """B: five canonical bodies spanning the paper's structure, in each joint's frame."""
     z10 = np.zeros(10)
     u1l, u2l = frame.R1.T @ frame.u1, frame.R2.T @ frame.u2
     h1_body = np.concatenate([[0.0, *(frame.R1.T @ frame.x_hat)], np.zeros(6), z10])
@@ -331,7 +327,7 @@ def _canonical_basis(K: np.ndarray, frame: _ArmFrame) -> np.ndarray:
 def _known_constants(
     robot: RobotLike, frame: _ArmFrame, h1: np.ndarray, h2: np.ndarray, regolith: Any | None
 ) -> tuple[KnownConstants, float]:
-    """The known constants (the drum's without the regolith link) and the regolith mass."""
+    """The known constants (the drum's without the regolith link), the regolith mass."""
     model = robot.model
     u1l, u2l = frame.R1.T @ frame.u1, frame.R2.T @ frame.u2
     m_reg = h_reg = I_reg = 0.0
@@ -354,8 +350,7 @@ def _known_constants(
 
 
 def _origin_inertia(inertia: pin.Inertia) -> np.ndarray:
-    """Rotational inertia about the frame's origin [kg·m²] (parallel-axis theorem)."""
-    c = np.array(inertia.lever)
+    c = np.array(inertia.lever)  # about the frame's origin, by the parallel-axis theorem
     return np.array(inertia.inertia) + inertia.mass * (float(c @ c) * np.eye(3) - np.outer(c, c))
 
 
@@ -367,7 +362,7 @@ def _structure_residual(
     theta_r = K @ pi
     scale = float(np.abs(theta_r).max()) + 1e-12
     for _ in range(8):
-        q = rng.uniform(-np.pi, np.pi, 2) - q_offset
+        q = _config(model, rng.uniform(-np.pi, np.pi, 2) - q_offset)
         v, a = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
         Y = np.array(pin.computeJointTorqueRegressor(model, data, q, v, a))
         Yg = np.array(pin.computeJointTorqueRegressor(model, data, q, 0 * v, 0 * a))
@@ -379,8 +374,7 @@ def _structure_residual(
 
 
 def describe(robot: RobotLike) -> str:
-    """A human summary of a robot of the paper's structure (else UrdfError, saying why): its
-    known constants and θ."""
+    """Known constants and θ of a robot of the paper's structure (else UrdfError, saying why)."""
     view = robot.require_paper()
     c = view.constants
     lines = [

@@ -29,13 +29,15 @@ from .inertia import inertia_from_parameters, parameters_from_inertia, transform
 if TYPE_CHECKING:
     from .paper_view import PaperView
 
+MAX_LINK_MASS_KG = 1e5
+"""Largest accepted link or payload mass [kg]: ten times a large excavator's boom."""
+
 
 @dataclass(frozen=True)
 class JointInfo:
-    """One actuated joint: its URDF ``name`` and ``type`` (revolute, continuous, prismatic),
-    Pinocchio's joint id ``index`` (1 … N), ``idx_q`` (first index into Pinocchio's
-    configuration; 2 entries for ``continuous``), ``idx_v`` (index into q̇ and into this
-    library's q) and ``child_link`` (the link it moves: the body's name)."""
+    """One actuated joint: URDF ``name`` and ``type``, Pinocchio's joint id ``index`` (1 … N),
+    ``idx_q`` (into Pinocchio's configuration; 2 entries for ``continuous``), ``idx_v`` (into q̇
+    and this library's q) and ``child_link`` (the link it moves: the body's name)."""
 
     name: str
     type: str
@@ -46,17 +48,15 @@ class JointInfo:
 
     @property
     def unit(self) -> str:
-        """``"rad"`` or ``"m"``."""
-        return JOINT_UNITS[self.type]
+        return JOINT_UNITS[self.type]  # "rad" or "m"
 
 
 @dataclass(frozen=True, eq=False)
 class PayloadLink:
-    """A fixed link whose mass changes or is estimated: its ``name``, the Pinocchio joint id
-    ``body`` of the body that carries it, its frame in that joint's frame (``placement``), its
-    10 parameters in its own frame at its current mass (``nominal``) and per kilogram (``shape``,
-    default from ``nominal``: kept at mass 0 so that a later mass restores the same body; a point
-    at the frame's origin for a massless link)."""
+    """A fixed link whose mass changes or is estimated: ``name``, the joint id ``body`` of the
+    body carrying it, its frame in that joint's frame (``placement``), its 10 parameters in its
+    own frame (``nominal``) and per kilogram (``shape``, default from ``nominal``; kept at mass
+    0 so a later mass restores the same body; a point at the origin for a massless link)."""
 
     name: str
     body: int
@@ -71,26 +71,26 @@ class PayloadLink:
 
     @property
     def mass(self) -> float:
-        """The link's current mass [kg]."""
+        """Current mass [kg]."""
         return float(self.nominal[0])
 
     def per_kg(self) -> np.ndarray:
-        """Parameters per kilogram in the body's joint frame (linear in the mass)."""
+        """Parameters per kilogram in the body's joint frame."""
         return transform_parameters(self.placement, self.shape)
 
     def body_parameters(self, mass: float) -> np.ndarray:
-        """The link's parameters with ``mass`` kg, in the body's joint frame."""
+        """The link's parameters at ``mass`` kg, in the body's joint frame."""
         return mass * self.per_kg()
 
 
 @dataclass(frozen=True, eq=False)
 class RobotModel:
-    """A validated fixed-base robot in Pinocchio (any URDF; see the module doc): the Pinocchio
-    ``model`` (gravity (0, 0, −g)), its ``visual_model`` and ``collision_model`` (``None`` if
-    loaded without geometry), the ``urdf_path`` (``None`` for a string) and ``urdf_text``,
-    ``gravity`` g [m/s²], ``q_offset`` (N,), the actuated ``joints`` in Pinocchio's order, the
-    ``payloads``, the URDF elements that carry no dynamics and were ignored (``ignored``:
-    ``"tag name"`` strings) and ``notes`` on what loading did (geometry skipped, …)."""
+    """A validated fixed-base robot (module doc): Pinocchio's ``model`` (gravity (0, 0, −g)),
+    ``visual_model`` and ``collision_model`` (``None`` without geometry), ``urdf_path`` (``None``
+    for a string), ``urdf_text``, ``gravity`` g [m/s²], ``q_offset`` (N,), the actuated
+    ``joints`` in Pinocchio's order, the ``payloads``, the ``ignored`` URDF elements (no
+    dynamics; ``"tag name"``), ``notes`` on what loading did (geometry skipped, …) and the
+    ``fixed_joints`` it held fixed (load_model's argument, for a reload)."""
 
     model: pin.Model
     visual_model: pin.GeometryModel | None
@@ -103,15 +103,14 @@ class RobotModel:
     payloads: tuple[PayloadLink, ...] = ()
     ignored: tuple[str, ...] = ()
     notes: tuple[str, ...] = field(default=(), repr=False)
+    fixed_joints: tuple[str, ...] = ()
 
     @property
     def nv(self) -> int:
-        """Number of joint coordinates N."""
-        return int(self.model.nv)
+        return int(self.model.nv)  # N
 
     @property
     def name(self) -> str:
-        """The URDF file's name, or ``"<string>"``."""
         return self.urdf_path.name if self.urdf_path is not None else "<string>"
 
     @property
@@ -128,8 +127,7 @@ class RobotModel:
 
     @property
     def body_links(self) -> tuple[str, ...]:
-        """The child link of each joint (the name of its body's parameters)."""
-        return tuple(j.child_link for j in self.joints)
+        return tuple(j.child_link for j in self.joints)  # the names of the bodies
 
     @property
     def payload_links(self) -> tuple[str, ...]:
@@ -141,18 +139,15 @@ class RobotModel:
 
     @property
     def gravity_vector(self) -> np.ndarray:
-        """(0, 0, −g) [m/s²]."""
-        return np.array([0.0, 0.0, -self.gravity])
+        return np.array([0.0, 0.0, -self.gravity])  # [m/s²]
 
     @property
     def effort_limit(self) -> np.ndarray:
-        """``<limit effort>`` per joint [N·m or N], shape (N,)."""
-        return np.array(self.model.effortLimit, dtype=float)
+        return np.array(self.model.effortLimit, dtype=float)  # (N,) [N·m or N]
 
     @property
     def velocity_limit(self) -> np.ndarray:
-        """``<limit velocity>`` per joint [rad/s or m/s], shape (N,)."""
-        return np.array(self.model.velocityLimit, dtype=float)
+        return np.array(self.model.velocityLimit, dtype=float)  # (N,) [rad/s or m/s]
 
     @property
     def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
@@ -166,7 +161,7 @@ class RobotModel:
 
     @functools.cached_property
     def _config_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(idx_q of plain joints, their idx_v, (idx_q, idx_v) rows of continuous joints)."""
+        """(idx_q of the other joints, their idx_v, (idx_q, idx_v) of the continuous ones)."""
         m = self.config_map.astype(np.intp)
         plain, cont = m[m[:, 2] == 0], m[m[:, 2] == 1]
         return plain[:, 0], plain[:, 1], cont[:, :2]
@@ -207,8 +202,7 @@ class RobotModel:
         return q + self.q_offset
 
     def neutral(self) -> np.ndarray:
-        """q of Pinocchio's neutral configuration (zeros before the offset)."""
-        return self.q_offset.copy()
+        return self.q_offset.copy()  # q of Pinocchio's neutral configuration
 
     @property
     def pi(self) -> np.ndarray:
@@ -217,9 +211,8 @@ class RobotModel:
 
     def payload(self, link: str) -> PayloadLink:
         """The payload link called ``link``; PayloadLinkError (listing them) if none."""
-        for p in self.payloads:
-            if p.name == link:
-                return p
+        if (found := next((p for p in self.payloads if p.name == link), None)) is not None:
+            return found
         msg = (
             f"{link!r} is not a payload link of this robot (payload links: "
             f"{list(self.payload_links) or 'none'}); name it with --payload-link / "
@@ -228,8 +221,7 @@ class RobotModel:
         raise PayloadLinkError(msg, self.urdf_path, link)
 
     def payload_masses(self) -> dict[str, float]:
-        """Each payload link's mass in this model [kg]."""
-        return {p.name: p.mass for p in self.payloads}
+        return {p.name: p.mass for p in self.payloads}  # [kg]
 
     def empty_parameters(self) -> np.ndarray:
         """π with every payload link's mass set to 0, shape (10 N,)."""
@@ -246,8 +238,8 @@ class RobotModel:
         payloads = list(self.payloads)
         for link, m in masses.items():
             finite = not isinstance(m, bool) and isinstance(m, int | float) and math.isfinite(m)
-            if not finite or m < 0:
-                want = ">= 0" if finite else "a finite number"
+            if not finite or not 0 <= m <= MAX_LINK_MASS_KG:
+                want = f">= 0 and at most {MAX_LINK_MASS_KG:g}" if finite else "a finite number"
                 msg = f"payload mass of {link!r} = {m!r} kg must be {want}"
                 raise NonPhysicalParameterError(msg, link, m)
             p = self.payload(link)
@@ -276,9 +268,7 @@ class RobotModel:
 
     @property
     def paper(self) -> PaperView | None:
-        """The paper's 9-parameter θ view of this robot (known constants, θ's map), or
-        ``None`` when the robot does not have the paper's structure (two parallel revolute
-        joints in a vertical plane, centres of mass on the arm's line)."""
+        """The paper's θ view (:mod:`.paper_view`), or ``None`` for another structure."""
         return self._paper[0]
 
     def require_paper(self) -> PaperView:
@@ -293,8 +283,8 @@ class RobotModel:
 def payload_links_from(
     model: pin.Model, links: Sequence[str], path: Path | None
 ) -> tuple[PayloadLink, ...]:
-    """The payload links of a model, each a link fixed (directly or through fixed joints) to a
-    moving body; PayloadLinkError for an unknown link, one fixed to the world or one that moves."""
+    """The payload links, each fixed (maybe through fixed joints) to a moving body;
+    PayloadLinkError for an unknown link, one fixed to the world or one that moves."""
     out = []
     for link in links:
         if not model.existFrame(link, pin.FrameType.BODY):
@@ -322,8 +312,8 @@ def payload_links_from(
 
 
 def fixed_link_inertia(model: pin.Model, link: str) -> pin.Inertia:
-    """A fixed link's inertia in its body's joint frame (Pinocchio stores it on the link's body
-    frame and its fixed joint's frame)."""
+    """A fixed link's inertia in its body's joint frame (Pinocchio splits it between the link's
+    body frame and its fixed joint's frame)."""
     frame = model.frames[model.getFrameId(link, pin.FrameType.BODY)]
     parent = model.frames[frame.parentFrame]
     inertia = frame.placement.act(frame.inertia)

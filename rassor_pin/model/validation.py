@@ -1,7 +1,7 @@
-"""Checks of a URDF on its XML, where a message can name the link or joint to fix: joint types,
-every number finite, plausible and physical. Pinocchio's parser silently drops what it cannot
-read (a number with a trailing space, an XML entity), so :func:`check_model_matches_file` then
-compares every number the model uses with the file's."""
+"""Checks of a URDF on its XML, before Pinocchio sees it, where a message can name the link or
+joint to fix: joint types, every number finite, plausible and physical. Pinocchio's parser
+silently drops what it cannot read (a number with a trailing space, an XML entity), so
+:func:`check_model_matches_file` then compares every number the model uses with the file's."""
 
 from __future__ import annotations
 
@@ -20,18 +20,17 @@ from ..exceptions import (
     JointStructureError,
     MissingInertiaError,
     NonPhysicalParameterError,
+    UrdfError,
     UrdfMismatchError,
     UrdfParseError,
 )
 from .inertia import rotational_inertia
-from .robot import fixed_link_inertia
+from .robot import MAX_LINK_MASS_KG, fixed_link_inertia
 
 IGNORED_TAGS = ("transmission", "gazebo", "ros2_control")
 """Top-level elements that carry no dynamics (ROS control, simulator settings): ignored."""
 ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
 """Joint types of an actuated joint; ``fixed`` joints merge their child into the parent."""
-MAX_LINK_MASS_KG = 1e5
-"""Largest accepted link mass [kg]: ten times a large excavator's boom."""
 MAX_LENGTH_M = 100.0
 """Largest accepted |coordinate| of an ``<origin xyz>`` [m]."""
 MAX_INERTIA_KG_M2 = 1e6
@@ -41,6 +40,9 @@ MIN_AXIS_NORM = 1e-9
 TOL_INERTIA = 1e-9
 """Relative tolerance (to the largest principal moment) of the positivity and triangle
 inequality checks of a rotational inertia; CAD exports round to about 1e-12."""
+TOL_AXIS_NORM = 1e-6
+"""An ``<axis xyz>`` whose length differs from 1 by more than this is normalized with a note
+(CAD exports write 5–6 digits: |u| − 1 ≈ 1e-6)."""
 TOL_MATCH = 1e-9
 """Largest accepted relative difference between a number in the file and Pinocchio's."""
 _INERTIA_ATTRS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -73,6 +75,20 @@ def strip_ignored(root: ET.Element) -> str:
     return ET.tostring(clean, encoding="unicode")
 
 
+def fix_joints(root: ET.Element, names: Sequence[str], path: Path | None) -> list[str]:
+    """Make the named joints ``fixed`` at q = 0 (their ``<mimic>`` removed), in place; returns
+    a note per joint. UrdfError for a name that is no joint."""
+    joints = {j.get("name", "?"): j for j in root.findall("joint")}
+    for name in names:
+        if name not in joints:
+            raise UrdfError(f"fixed joint {name!r}: no such joint (joints: {list(joints)})", path)
+        joint = joints[name]
+        for mimic in joint.findall("mimic"):
+            joint.remove(mimic)
+        joint.set("type", "fixed")
+    return [f"joint {n!r} held fixed at q = 0 (as asked)" for n in names]
+
+
 def check_xml_structure(
     root: ET.Element, path: Path | None
 ) -> tuple[dict[str, FileJoint], dict[str, pin.Inertia | None]]:
@@ -86,7 +102,7 @@ def check_xml_structure(
             msg = (
                 f"joint {name!r} mimics joint {mimic.get('joint', '?')!r}: mimic joints (one "
                 "motor driving two joints) are not supported; make it an actuated joint of its "
-                "own, or fixed"
+                f"own, or fixed (--fix-joint {name}, load_model(fixed_joints=[{name!r}]))"
             )
             raise JointStructureError(msg, path, (name,))
         if jtype != "fixed" and jtype not in ACTUATED_TYPES:
@@ -103,13 +119,10 @@ def check_xml_structure(
         raise JointStructureError(msg, path, ())
     inertials = {link.get("name", "?"): file_inertial(link, path) for link in root.findall("link")}
     joints = {j.get("name", "?"): file_joint(j, path) for j in root.findall("joint")}
-    with_inertial = {
-        lk.get("name") for lk in root.findall("link") if lk.find("inertial") is not None
-    }
     for joint in moving:
         child = joint.find("child")
         child_name = child.get("link") if child is not None else None
-        if child_name not in with_inertial:
+        if inertials.get(str(child_name)) is None:
             msg = (
                 f"link {child_name!r} (child of joint {joint.get('name')!r}) has no <inertial>; "
                 "give it <inertial><mass .../><inertia .../></inertial> (a point mass has "
@@ -150,12 +163,11 @@ def numbers(
 
 
 def _number(element: ET.Element | None, attr: str, where: str, path: Path | None) -> float:
-    """One finite number of ``<element attr>``, 0 if absent."""
-    return float(numbers(element, attr, 1, where, path, (0.0,))[0])
+    return float(numbers(element, attr, 1, where, path, (0.0,))[0])  # 0 if absent
 
 
 def _origin(parent: ET.Element, where: str, path: Path | None) -> np.ndarray:
-    """The 4×4 transform of ``parent``'s ``<origin>`` (identity if absent)."""
+    """The 4×4 transform of ``parent``'s ``<origin>`` (identity if absent), plausible."""
     el = parent.find("origin")
     xyz = numbers(el, "xyz", 3, where, path, (0.0, 0.0, 0.0))
     rpy = numbers(el, "rpy", 3, where, path, (0.0, 0.0, 0.0))
@@ -173,8 +185,7 @@ def _origin(parent: ET.Element, where: str, path: Path | None) -> np.ndarray:
 
 
 def file_inertial(link: ET.Element, path: Path | None) -> pin.Inertia | None:
-    """The link's ``<inertial>`` as written (in the link frame), its numbers checked: finite,
-    plausible, physical."""
+    """The link's ``<inertial>`` (in the link frame), checked: finite, plausible, physical."""
     el = link.find("inertial")
     if el is None:
         return None
@@ -216,8 +227,8 @@ def _check_rotational_inertia(Ic: np.ndarray, link: str, path: Path | None) -> N
     scale = max(float(eig.max()), 0.0)
     if eig.min() < -TOL_INERTIA * max(1.0, scale):
         msg = (
-            f"link {link!r}: rotational inertia about its centre of mass has eigenvalue "
-            f"{eig.min():.3g} kg·m² < 0; fix ixx..izz"
+            f"{path or '<string>'}: link {link!r}: rotational inertia about its centre of mass "
+            f"has eigenvalue {eig.min():.3g} kg·m² < 0; fix ixx..izz"
         )
         raise NonPhysicalParameterError(msg, f"{link}.inertia", eig.tolist())
     if eig[0] + eig[1] < eig[2] - TOL_INERTIA * scale:
@@ -232,8 +243,9 @@ def _check_rotational_inertia(Ic: np.ndarray, link: str, path: Path | None) -> N
 
 @dataclass(frozen=True)
 class FileJoint:
-    """A joint as written: ``origin`` (4×4, in the parent link's frame), unit ``axis``,
-    ``limits`` (lower, upper, effort, velocity), ``dynamics`` (damping, friction)."""
+    """A joint as written: ``origin`` (4×4, in the parent link's frame), unit ``axis`` (the
+    file's length ``axis_norm``), ``limits`` (lower, upper, effort, velocity), ``dynamics``
+    (damping, friction)."""
 
     name: str
     type: str
@@ -243,6 +255,7 @@ class FileJoint:
     axis: np.ndarray
     limits: tuple[float, ...]
     dynamics: tuple[float, ...]
+    axis_norm: float = 1.0
 
 
 def file_joint(joint: ET.Element, path: Path | None) -> FileJoint:
@@ -275,7 +288,19 @@ def file_joint(joint: ET.Element, path: Path | None) -> FileJoint:
         axis=axis / norm if norm >= MIN_AXIS_NORM else axis,
         limits=limits,
         dynamics=tuple(_number(dyn, a, where, path) for a in ("damping", "friction")),
+        axis_norm=norm,
     )
+
+
+def axis_notes(joints: dict[str, FileJoint]) -> list[str]:
+    """A note per moving joint whose ``<axis>`` is not of unit length (Pinocchio, like the URDF
+    specification, normalizes it)."""
+    return [
+        f"joint {j.name!r}: <axis> of length {j.axis_norm:.6g} normalized to "
+        f"{np.round(j.axis, 6).tolist()}"
+        for j in joints.values()
+        if j.type != "fixed" and abs(j.axis_norm - 1.0) > TOL_AXIS_NORM
+    ]
 
 
 def parser_hint(said: str) -> str:
@@ -293,31 +318,17 @@ def check_model_matches_file(
 ) -> None:
     """Refuse any number of Pinocchio's model that differs from the file's (``joints``,
     ``inertials``: :func:`check_xml_structure`'s): each joint's placement, axis, limits,
-    damping and friction, each body's inertia (the sum of its links'), each fixed link's.
-    ``parser_said``: what Pinocchio's parser printed (quoted)."""
-    by_child = {j.child: j for j in joints.values()}
-    hint = parser_hint(parser_said)
+    damping and friction, each body's inertia (the sum of its links'), each fixed link's."""
+    check = _Comparison(
+        model, {j.child: j for j in joints.values()}, path, parser_hint(parser_said)
+    )
     data = model.createData()
     pin.computeJointJacobians(model, data, pin.neutral(model))
     for jid in range(1, model.njoints):
-        fj = joints.get(model.names[jid])
-        if fj is not None:
-            _compare_joint(model, data, jid, fj, _in_body_frame(fj.parent, by_child)[1], path, hint)
+        if (fj := joints.get(model.names[jid])) is not None:
+            check.joint(data, jid, fj)
     for jid in range(1, model.njoints):
-        _compare_body(model, jid, by_child, inertials, path, hint)
-
-
-def _in_body_frame(link: str, by_child: dict[str, FileJoint]) -> tuple[str | None, np.ndarray]:
-    """The moving joint that carries ``link`` (``None``: the root) and the link frame's
-    transform in that joint's frame, through the fixed joints above it."""
-    T = np.eye(4)
-    while link in by_child:  # a tree: Pinocchio has built it
-        j = by_child[link]
-        if j.type != "fixed":
-            return j.name, T
-        T = j.origin @ T
-        link = j.parent
-    return None, T
+        check.body(jid, inertials)
 
 
 def _close(a: Any, b: Any, scale: float = 1.0) -> bool:
@@ -325,81 +336,6 @@ def _close(a: Any, b: Any, scale: float = 1.0) -> bool:
     tol = TOL_MATCH * max(scale, float(np.abs(a[np.isfinite(a)]).max(initial=0.0)), 1e-300)
     with np.errstate(invalid="ignore"):  # inf − inf: equal infinities compare by ==
         return bool(np.all((a == b) | (np.abs(a - b) <= tol)))
-
-
-def _mismatch(
-    path: Path | None, element: str, attribute: str, file_value: Any, model_value: Any, hint: str
-) -> UrdfMismatchError:
-    fv = np.round(np.asarray(file_value, dtype=float), 12).tolist()
-    mv = np.round(np.asarray(model_value, dtype=float), 12).tolist()
-    msg = (
-        f"{element}: the file gives {attribute} = {fv}, but Pinocchio's URDF parser read "
-        f"{mv}{hint}; write every number of {element} plainly (no spaces inside the quotes, "
-        'no XML entities, e.g. value="5.0"), so that the model uses the numbers checked'
-    )
-    return UrdfMismatchError(msg, path, element, attribute, file_value, model_value)
-
-
-def _compare_joint(
-    model: pin.Model,
-    data: pin.Data,
-    jid: int,
-    fj: FileJoint,
-    parent_T: np.ndarray,
-    path: Path | None,
-    hint: str,
-) -> None:
-    """One joint against the file (``data``: Jacobians at the neutral configuration)."""
-    T = parent_T @ fj.origin
-    M, iq, iv = model.jointPlacements[jid], model.joints[jid].idx_q, model.joints[jid].idx_v
-    J = np.asarray(pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL)).reshape(6, -1)
-    axis = np.array(J[:3, iv] if fj.type == "prismatic" else J[3:, iv], dtype=float)
-    got: tuple[float, ...] = (model.effortLimit[iv], model.velocityLimit[iv])
-    want = fj.limits[2:]
-    if fj.type != "continuous":  # a continuous joint's position limits are on (cos, sin)
-        want, got = fj.limits, (model.lowerPositionLimit[iq], model.upperPositionLimit[iq], *got)
-    for attribute, file_value, model_value, scale in (
-        ("origin xyz", T[:3, 3], M.translation, MAX_LENGTH_M * 1e-6),
-        ("origin rotation", T[:3, :3], M.rotation, 1.0),
-        ("axis xyz", fj.axis, axis, 1.0),
-        ("limit (lower, upper, effort, velocity)", want, got, 1.0),
-        ("dynamics (damping, friction)", fj.dynamics, (model.damping[iv], model.friction[iv]), 1.0),
-    ):
-        if not _close(file_value, model_value, scale):
-            raise _mismatch(path, f"joint {fj.name!r}", attribute, file_value, model_value, hint)
-
-
-def _link_inertia(inertia: pin.Inertia | None, T: np.ndarray) -> pin.Inertia:
-    """A link's inertia in its body's joint frame (``T``: the link frame in that frame)."""
-    return pin.Inertia.Zero() if inertia is None else pin.SE3(T[:3, :3], T[:3, 3]).act(inertia)
-
-
-def _compare_body(
-    model: pin.Model,
-    jid: int,
-    by_child: dict[str, FileJoint],
-    inertials: dict[str, pin.Inertia | None],
-    path: Path | None,
-    hint: str,
-) -> None:
-    """The body's inertia against the sum of its links'; on a difference, the link (fixed
-    links are compared one by one with their frames) whose numbers Pinocchio read otherwise."""
-    name = model.names[jid]
-    links = [(lk, T) for lk in inertials for c, T in [_in_body_frame(lk, by_child)] if c == name]
-    total = pin.Inertia.Zero()
-    for link, T in links:
-        total = total + _link_inertia(inertials[link], T)
-    if _inertia_close(total, model.inertias[jid]):
-        return
-    for link, T in links:
-        if by_child[link].type != "fixed":
-            continue
-        want = _link_inertia(inertials[link], T)
-        exists = model.existFrame(link, pin.FrameType.BODY)
-        if exists and not _inertia_close(want, have := fixed_link_inertia(model, link)):
-            raise _inertia_mismatch(path, link, want, have, hint)
-    own = next((j.child for j in by_child.values() if j.name == name), name)
-    raise _inertia_mismatch(path, own, total, model.inertias[jid], hint)
 
 
 def _inertia_close(a: pin.Inertia, b: pin.Inertia) -> bool:
@@ -411,12 +347,88 @@ def _inertia_close(a: pin.Inertia, b: pin.Inertia) -> bool:
     )
 
 
-def _inertia_mismatch(
-    path: Path | None, link: str, want: pin.Inertia, have: pin.Inertia, hint: str
-) -> UrdfMismatchError:
-    where = f"link {link!r} <inertial>"
-    if not _close(want.mass, have.mass, max(want.mass, have.mass, 1e-300)):
-        return _mismatch(path, where, "mass [kg]", want.mass, have.mass, hint)
-    if not _close(want.lever, have.lever, 1e-3):
-        return _mismatch(path, where, "centre of mass [m]", want.lever, have.lever, hint)
-    return _mismatch(path, where, "rotational inertia [kg·m²]", want.inertia, have.inertia, hint)
+@dataclass(frozen=True)
+class _Comparison:
+    """Pinocchio's ``model`` against the file's joints (``by_child``: by child link)."""
+
+    model: pin.Model
+    by_child: dict[str, FileJoint]
+    path: Path | None
+    hint: str
+
+    def in_body_frame(self, link: str) -> tuple[str | None, np.ndarray]:
+        """The moving joint carrying ``link`` (``None``: the root), and the link frame in it."""
+        T = np.eye(4)
+        while link in self.by_child:  # a tree: Pinocchio has built it
+            j = self.by_child[link]
+            if j.type != "fixed":
+                return j.name, T
+            T = j.origin @ T
+            link = j.parent
+        return None, T
+
+    def mismatch(self, element: str, attribute: str, want: Any, got: Any) -> UrdfMismatchError:
+        fv = np.round(np.asarray(want, dtype=float), 12).tolist()
+        mv = np.round(np.asarray(got, dtype=float), 12).tolist()
+        msg = (
+            f"{element}: the file gives {attribute} = {fv}, but Pinocchio's URDF parser read "
+            f"{mv}{self.hint}; write every number of {element} plainly (no spaces inside the "
+            'quotes, no XML entities, e.g. value="5.0"), so that the model uses the numbers '
+            "checked"
+        )
+        return UrdfMismatchError(msg, self.path, element, attribute, want, got)
+
+    def joint(self, data: pin.Data, jid: int, fj: FileJoint) -> None:
+        """One joint (``data``: the Jacobians at the neutral configuration)."""
+        model = self.model
+        T = self.in_body_frame(fj.parent)[1] @ fj.origin
+        M, iq, iv = model.jointPlacements[jid], model.joints[jid].idx_q, model.joints[jid].idx_v
+        J = np.asarray(pin.getJointJacobian(model, data, jid, pin.LOCAL)).reshape(6, -1)
+        axis = np.array(J[:3, iv] if fj.type == "prismatic" else J[3:, iv], dtype=float)
+        got: tuple[float, ...] = (model.effortLimit[iv], model.velocityLimit[iv])
+        want = fj.limits[2:]
+        if fj.type != "continuous":  # a continuous joint's position limits are on (cos, sin)
+            want = fj.limits
+            got = (model.lowerPositionLimit[iq], model.upperPositionLimit[iq], *got)
+        friction = (model.damping[iv], model.friction[iv])
+        for attribute, file_value, model_value, scale in (
+            ("origin xyz", T[:3, 3], M.translation, MAX_LENGTH_M * 1e-6),
+            ("origin rotation", T[:3, :3], M.rotation, 1.0),
+            ("axis xyz", fj.axis, axis, 1.0),
+            ("limit (lower, upper, effort, velocity)", want, got, 1.0),
+            ("dynamics (damping, friction)", fj.dynamics, friction, 1.0),
+        ):
+            if not _close(file_value, model_value, scale):
+                raise self.mismatch(f"joint {fj.name!r}", attribute, file_value, model_value)
+
+    def body(self, jid: int, inertials: dict[str, pin.Inertia | None]) -> None:
+        """The body's inertia against the sum of its links'; on a difference, the link (fixed
+        links compared one by one) whose numbers Pinocchio read otherwise."""
+        name = self.model.names[jid]
+        links = [(lk, T) for lk in inertials for c, T in [self.in_body_frame(lk)] if c == name]
+        total = pin.Inertia.Zero()
+        for link, T in links:
+            total = total + _link_inertia(inertials[link], T)
+        if _inertia_close(total, self.model.inertias[jid]):
+            return
+        for link, T in links:
+            if self.by_child[link].type != "fixed":
+                continue
+            want = _link_inertia(inertials[link], T)
+            exists = self.model.existFrame(link, pin.FrameType.BODY)
+            if exists and not _inertia_close(want, have := fixed_link_inertia(self.model, link)):
+                raise self.inertia_mismatch(link, want, have)
+        own = next((j.child for j in self.by_child.values() if j.name == name), name)
+        raise self.inertia_mismatch(own, total, self.model.inertias[jid])
+
+    def inertia_mismatch(self, link: str, want: pin.Inertia, have: pin.Inertia) -> Exception:
+        where = f"link {link!r} <inertial>"
+        if not _close(want.mass, have.mass, max(want.mass, have.mass, 1e-300)):
+            return self.mismatch(where, "mass [kg]", want.mass, have.mass)
+        if not _close(want.lever, have.lever, 1e-3):
+            return self.mismatch(where, "centre of mass [m]", want.lever, have.lever)
+        return self.mismatch(where, "rotational inertia [kg·m²]", want.inertia, have.inertia)
+
+
+def _link_inertia(inertia: pin.Inertia | None, T: np.ndarray) -> pin.Inertia:
+    return pin.Inertia.Zero() if inertia is None else pin.SE3(T[:3, :3], T[:3, 3]).act(inertia)

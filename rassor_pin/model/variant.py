@@ -48,8 +48,6 @@ from .variant_edit import (
 
 REGOLITH_LINK = "regolith"
 """The link (fixed to the drum) that holds the regolith, by default."""
-
-
 _A2_HINT = (
     "; at a2 = 0 the drum's centre of mass is on its axis and the regolith mass cannot be "
     "identified (p2 = G2 = 0); a negative a2 breaks the q2 = 0 convention (load with "
@@ -67,25 +65,17 @@ def _finite(x: Any) -> bool:
 @dataclass(frozen=True)
 class VariantSettings:
     """What a variant changes, in the source's own frames (``None`` keeps the source's value;
-    links fixed to the arm or drum, other than the regolith link, keep their places).
-
-    Attributes:
-        arm_length: a1 [m] (> 0): the drum joint's origin moves along the arm's line (from the
-            arm joint's axis to the drum joint's); the arm link's centre of mass and its
-            visuals' and collisions' origins (and box sizes) along it scale by the same ratio.
-        arm_mass: m1 [kg] (>= 0): the arm link's own mass is set so that the arm body weighs
-            ``arm_mass``; its inertia scales, its centre of mass stays.
-        drum_mass: m_ex [kg] (>= 0): likewise for the empty drum (without the regolith link).
-        regolith_mass: m_reg [kg] (>= 0), inertia scaled, centre of mass kept; a source without
-            a regolith link gets a point mass on a fixed joint ``regolith_joint`` at the drum's
-            centre of mass (or at ``com_offset``).
-        com_offset: a2 [m] (> 0; at 0 the regolith mass is not identifiable): the drum link's
-            and the regolith link's centres of mass go ``com_offset`` from the drum axis, on
-            the arm's line at q2 = 0 (pointing away from the arm's pivot).
-        damping, friction: The joints' (f_v1, f_v2) [N·m·s/rad] and (f_s1, f_s2) [N·m] (>= 0).
-
-    A negative or non-finite mass, a length <= 0 or negative friction: NonPhysicalParameterError.
-    """
+    links fixed to the arm or drum, other than the regolith link, keep their places):
+    ``arm_length`` a1 [m] > 0 (the drum joint moves along the arm's line; the arm link's centre
+    of mass, visuals' and collisions' origins and box sizes along it scale by the same ratio);
+    ``arm_mass`` m1, ``drum_mass`` m_ex (without the regolith link) [kg] >= 0 (the link's own
+    mass set so that its body weighs that; inertia scaled, centre of mass kept);
+    ``regolith_mass`` m_reg [kg] >= 0 (a source without a regolith link gets a point mass on a
+    fixed joint ``regolith_joint`` at the drum's centre of mass, or at ``com_offset``);
+    ``com_offset`` a2 [m] > 0 (the drum's and regolith's centres of mass that far from the drum
+    axis, on the arm's line at q2 = 0, away from the pivot); ``damping`` (f_v1, f_v2)
+    [N·m·s/rad] and ``friction`` (f_s1, f_s2) [N·m] >= 0. A bad value:
+    NonPhysicalParameterError."""
 
     arm_length: float | None = None
     arm_mass: float | None = None
@@ -125,7 +115,7 @@ class VariantSettings:
 class Variant:
     """A validated variant: its URDF ``text``, the ``robot`` loaded from it (without geometry),
     the ``settings``, the ``source`` file (``None`` for text) and ``notes`` on what was done
-    beyond the settings (dropped elements, rewritten mesh paths, ...)."""
+    beyond the settings."""
 
     text: str
     robot: RobotModel
@@ -135,8 +125,7 @@ class Variant:
 
     @property
     def a2(self) -> float:
-        """Distance of the drum + regolith centre of mass from the drum axis,
-        a2 = G2 / (g m2) [m] (any drum, not only point masses)."""
+        """Drum + regolith centre of mass from the drum axis, a2 = G2 / (g m2) [m]."""
         paper = self.robot.require_paper()
         return float(paper.theta[4] / (self.robot.gravity * paper.m2))
 
@@ -152,26 +141,16 @@ def build_variant(
     **changes: Any,
 ) -> Variant:
     """Build and validate a variant of the ``source`` file (or ``source_text``) with
-    ``settings``, overridden by keyword ``changes`` (e.g. ``arm_length=0.4``); ``gravity``
-    [m/s²] and ``q_offset`` (q_paper = q_urdf + q_offset [rad]) as for :func:`load_model`.
-
-    Raises:
-        NonPhysicalParameterError: a bad setting, or a mass smaller than that of the links
-            fixed to the body.
-        UrdfError: the source, or the variant, does not fit the paper's structure.
-    """
+    ``settings``, overridden by keyword ``changes`` (e.g. ``arm_length=0.4``); ``gravity`` and
+    ``q_offset`` as for :func:`load_model`. NonPhysicalParameterError: a bad setting, or a mass
+    below that of the links fixed to the body; UrdfError: the source, or the variant, does not
+    fit the paper's structure."""
     settings = dataclasses.replace(settings or VariantSettings(), **changes)
     notes: list[str] = []
     path = None if source_text is not None else Path(source) if source is not None else urdf_path()
     text = read_urdf_file(path) if path is not None else str(source_text)
-    base = load_model(
-        path,
-        gravity,
-        q_offset=None if q_offset is None else tuple(q_offset),
-        urdf_string=source_text,
-        payload_links=_links(text, path, regolith_link),
-        with_geometry=False,
-    )
+    links = _links(text, path, regolith_link)
+    base = load_model(path, gravity, q_offset=q_offset, urdf_string=source_text, **links)
     base.require_paper()
     offset = base.q_offset.copy()
     _note_dropped(text, notes)
@@ -186,62 +165,51 @@ def build_variant(
         )
     except Exception as exc:  # yourdfpy raises many kinds
         raise UrdfParseError(f"yourdfpy could not read it ({exc})", path) from exc
-    ed = Editor(urdf)
-    _apply_settings(ed, base, settings, regolith_link, offset, path, notes)
+    ed = Editor(urdf, path, notes)
+    _apply_settings(ed, base, settings, regolith_link, offset)
     if source_text is None and path is not None:
-        _absolute_meshes(ed, path.parent, notes)
+        _absolute_meshes(ed, path.parent)
     if not settings.changes():
         notes.append("no changes requested: the variant is a normalized copy of the source")
     plain = _to_text(urdf, "")
-    robot = load_model(
-        urdf_string=plain,
-        gravity=gravity,
-        q_offset=tuple(offset.tolist()),
-        payload_links=_links(plain, None, regolith_link),
-        with_geometry=False,
-    )
+    links = _links(plain, None, regolith_link)
+    robot = load_model(urdf_string=plain, gravity=gravity, q_offset=tuple(offset), **links)
     # The header is an XML comment: the model it describes is the one just validated.
     final = _to_text(urdf, _header(path, settings, robot, offset))
     robot = dataclasses.replace(robot, urdf_text=final)
     return Variant(final, robot, settings, path, tuple(notes))
 
 
-def _links(text: str, path: Path | None, regolith_link: str) -> tuple[str, ...]:
-    """The payload links to load with: the regolith link if the URDF has it."""
+def _links(text: str, path: Path | None, regolith_link: str) -> dict[str, Any]:
+    """load_model's keywords: no geometry; the regolith link as payload if the URDF has it."""
     links = parse_xml(text, path).findall("link")
-    return (regolith_link,) if any(lk.get("name") == regolith_link for lk in links) else ()
+    has = any(lk.get("name") == regolith_link for lk in links)
+    return {"payload_links": (regolith_link,) if has else (), "with_geometry": False}
 
 
 def _apply_settings(
-    ed: Editor,
-    base: RobotModel,
-    settings: VariantSettings,
-    regolith_link: str,
-    offset: np.ndarray,
-    path: Path | None,
-    notes: list[str],
+    ed: Editor, base: RobotModel, settings: VariantSettings, regolith_link: str, offset: np.ndarray
 ) -> None:
-    """Edit the source's yourdfpy robot in place, one setting after the other."""
     arm_joint, drum_joint = (ed.joint(n) for n in base.joint_names)
     arm, drum = arm_joint.child, drum_joint.child
     has_regolith = base.require_paper().regolith_link is not None
     reg_joint = ed.joint_of_child(regolith_link) if has_regolith else None
     line = arm_line(arm_joint, drum_joint, offset)
     if settings.arm_length is not None:
-        set_arm_length(ed, arm, drum_joint, line, settings.arm_length, notes)
+        set_arm_length(ed, arm, drum_joint, line, settings.arm_length)
     if settings.arm_mass is not None:
-        set_body_mass(ed, arm, "arm", settings.arm_mass, set(), notes)
+        set_body_mass(ed, arm, "arm", settings.arm_mass, set())
     exclude = {regolith_link} if reg_joint is not None else set()
     if settings.drum_mass is not None:
-        set_body_mass(ed, drum, "drum", settings.drum_mass, exclude, notes)
+        set_body_mass(ed, drum, "drum", settings.drum_mass, exclude)
     if settings.regolith_mass is not None:
         if reg_joint is None:
-            reg_joint = add_regolith_link(ed, drum, regolith_link, line, settings.com_offset, notes)
-        set_own_mass(ed, regolith_link, settings.regolith_mass, "regolith_mass", notes)
+            reg_joint = add_regolith_link(ed, drum, regolith_link, line, settings.com_offset)
+        set_own_mass(ed, regolith_link, settings.regolith_mass, "regolith_mass")
     if settings.com_offset is not None:
-        set_com_offset(ed, drum, reg_joint, regolith_link, line, settings.com_offset, path)
+        set_com_offset(ed, drum, reg_joint, regolith_link, line, settings.com_offset)
         if others := ed.rigid_links(drum, exclude=exclude):
-            notes.append(
+            ed.notes.append(
                 f"links fixed to the drum ({', '.join(others)}) keep their places, so the "
                 "combined a2 differs from com_offset"
             )
@@ -267,8 +235,7 @@ def write_variant(
     **kwargs: Any,
 ) -> Variant:
     """Build a variant (arguments as :func:`build_variant`) and write it to ``out`` (its folder
-    is created), atomically; ``force`` replaces ``out`` if it exists, never the source file
-    (OutputExistsError, as for an existing ``out`` without ``force``)."""
+    created), atomically; ``force`` replaces ``out``, never the source (OutputExistsError)."""
     out = Path(out)
     src = Path(source) if source is not None else (None if "source_text" in kwargs else urdf_path())
     problem = None if src is None else input_file_problem(src)
@@ -289,34 +256,22 @@ def write_variant(
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     try:
         tmp.write_text(variant.text, encoding="utf-8")
-        if force:
-            os.replace(tmp, out)
-        else:
-            try:
-                os.link(tmp, out)  # atomic "create if absent"
-            except FileExistsError as exc:
-                raise UrdfError("appeared while the variant was being written", out) from exc
-            except OSError:  # no hard links (some file systems): fall back
-                if out.exists():
-                    raise UrdfError("already exists; pass --force to replace it", out) from None
-                os.replace(tmp, out)
+        if not force and out.exists():
+            raise OutputExistsError("appeared while the variant was being written", out)
+        os.replace(tmp, out)
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        tmp.unlink(missing_ok=True)
     return variant
 
 
 def _note_dropped(text: str, notes: list[str]) -> None:
     kept = ("link", "joint", "material")
     if dropped := sorted({c.tag for c in ET.fromstring(text) if c.tag not in kept}):
-        notes.append(
-            "yourdfpy keeps links, joints and materials only: dropped "
-            + ", ".join(f"<{t}>" for t in dropped)
-            + " elements of the source"
-        )
+        tags = ", ".join(f"<{t}>" for t in dropped)
+        notes.append(f"yourdfpy keeps links, joints and materials only: dropped {tags} elements")
 
 
-def _absolute_meshes(ed: Editor, folder: Path, notes: list[str]) -> None:
+def _absolute_meshes(ed: Editor, folder: Path) -> None:
     changed = 0
     for lk in ed.robot.links:
         for item in [*lk.visuals, *lk.collisions]:
@@ -327,7 +282,7 @@ def _absolute_meshes(ed: Editor, folder: Path, notes: list[str]) -> None:
                 mesh.filename = str((folder / name).resolve())
                 changed += 1
     if changed:
-        notes.append(f"{changed} relative mesh file name(s) made absolute (relative to {folder})")
+        ed.notes.append(f"{changed} relative mesh file name(s) made absolute (from {folder})")
 
 
 def _to_text(urdf: yourdfpy.URDF, header: str) -> str:

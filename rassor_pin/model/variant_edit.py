@@ -17,8 +17,7 @@ DIGITS = 12
 
 
 def _clean(x: float) -> float:
-    """``x`` rounded to :data:`DIGITS` significant digits (0.49999999999999994 → 0.5)."""
-    return float(f"{float(x):.{DIGITS}g}") + 0.0
+    return float(f"{float(x):.{DIGITS}g}") + 0.0  # 0.49999999999999994 → 0.5
 
 
 def _cleaned(v: np.ndarray) -> list[float]:
@@ -29,26 +28,18 @@ def _origin(T: np.ndarray | None) -> np.ndarray:
     return np.eye(4) if T is None else np.array(T, dtype=float)
 
 
-def _unit_axis(joint: yourdfpy.Joint) -> np.ndarray:
-    u = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), float)
-    return u / np.linalg.norm(u)
-
-
 class Editor:
-    """The source's yourdfpy robot with lookups by name."""
+    """The source's yourdfpy robot with lookups by name; its file ``path`` (``None`` for text),
+    the ``notes`` on what the edits did."""
 
-    def __init__(self, urdf: yourdfpy.URDF) -> None:
-        self.robot = urdf.robot
+    def __init__(self, urdf: yourdfpy.URDF, path: Path | None, notes: list[str]) -> None:
+        self.robot, self.path, self.notes = urdf.robot, path, notes
 
     def link(self, name: str) -> yourdfpy.Link:
-        if (lk := next((lk for lk in self.robot.links if lk.name == name), None)) is None:
-            raise UrdfError(f"no link named {name!r}")
-        return lk
+        return next(lk for lk in self.robot.links if lk.name == name)
 
     def joint(self, name: str) -> yourdfpy.Joint:
-        if (j := next((j for j in self.robot.joints if j.name == name), None)) is None:
-            raise UrdfError(f"no joint named {name!r}")
-        return j
+        return next(j for j in self.robot.joints if j.name == name)
 
     def joint_of_child(self, link: str) -> yourdfpy.Joint | None:
         return next((j for j in self.robot.joints if j.child == link), None)
@@ -70,18 +61,17 @@ class Editor:
         return 0.0 if inertial is None or inertial.mass is None else float(inertial.mass)
 
 
-def set_own_mass(ed: Editor, link: str, mass: float, name: str, notes: list[str]) -> None:
+def set_own_mass(ed: Editor, link: str, mass: float, name: str) -> None:
     """Give ``link`` its own mass [kg]; its inertia tensor scales, its centre of mass stays."""
     lk = ed.link(link)
-    if lk.inertial is None:
-        lk.inertial = yourdfpy.Inertial(origin=np.eye(4), mass=0.0, inertia=np.zeros((3, 3)))
+    lk.inertial = lk.inertial or yourdfpy.Inertial(np.eye(4), 0.0, np.zeros((3, 3)))
     inertial = lk.inertial
     old = 0.0 if inertial.mass is None else float(inertial.mass)
     tensor = np.zeros((3, 3)) if inertial.inertia is None else np.array(inertial.inertia, float)
     if old > 0:
         tensor = tensor * (mass / old)
     elif np.any(tensor != 0):
-        notes.append(
+        ed.notes.append(
             f"link {link!r} had no mass but a rotational inertia; its inertia tensor is kept "
             f"as it was for the new {name} = {mass:g} kg"
         )
@@ -105,7 +95,7 @@ class ArmLine:
 
 def arm_line(arm_joint: yourdfpy.Joint, drum_joint: yourdfpy.Joint, offset: np.ndarray) -> ArmLine:
     """The arm's line from joint 1's axis to joint 2's, in the arm's and the drum's frames."""
-    u1, u2 = _unit_axis(arm_joint), _unit_axis(drum_joint)
+    u1, u2 = (np.asarray(j.axis, float) / np.linalg.norm(j.axis) for j in (arm_joint, drum_joint))
     T2 = _origin(drum_joint.origin)
     p2 = T2[:3, 3].copy()
     p_perp = p2 - float(p2 @ u1) * u1
@@ -114,11 +104,11 @@ def arm_line(arm_joint: yourdfpy.Joint, drum_joint: yourdfpy.Joint, offset: np.n
     # in the drum link's frame at the paper's q2 = 0 (URDF angle −offset[1])
     d2 = (T2[:3, :3] @ pin.exp3(-float(offset[1]) * u2)).T @ d
     d2 = d2 - float(d2 @ u2) * u2
-    return ArmLine(u1=u1, u2=u2, p2=p2, a1=a1, d=d, d2=d2 / np.linalg.norm(d2))
+    return ArmLine(u1, u2, p2, a1, d, d2 / np.linalg.norm(d2))
 
 
 def set_arm_length(
-    ed: Editor, arm: str, drum_joint: yourdfpy.Joint, line: ArmLine, length: float, notes: list[str]
+    ed: Editor, arm: str, drum_joint: yourdfpy.Joint, line: ArmLine, length: float
 ) -> None:
     """Move the drum joint along the arm's line; scale the arm link's inertial origin, its
     visuals' and collisions' origins (and box sizes) along the line by the same ratio."""
@@ -141,15 +131,13 @@ def set_arm_length(
                     size[i] = _clean(size[i] * ratio)
             box.size = size
     if others := ed.rigid_links(arm, exclude=set()):
-        notes.append(
+        ed.notes.append(
             f"links fixed to the arm ({', '.join(others)}) keep their places; only the "
             f"arm link's centre of mass moved with the drum axis"
         )
 
 
-def set_body_mass(
-    ed: Editor, link: str, body: str, mass: float, exclude: set[str], notes: list[str]
-) -> None:
+def set_body_mass(ed: Editor, link: str, body: str, mass: float, exclude: set[str]) -> None:
     """Set ``link``'s own mass so that its body (with the links fixed to it, but not
     ``exclude``) weighs ``mass`` [kg]."""
     name = f"{body}_mass"
@@ -161,16 +149,11 @@ def set_body_mass(
             f"{body} ({', '.join(others)}); give at least {rest:g} kg"
         )
         raise NonPhysicalParameterError(msg, name, mass)
-    set_own_mass(ed, link, max(mass - rest, 0.0), name, notes)
+    set_own_mass(ed, link, max(mass - rest, 0.0), name)
 
 
 def add_regolith_link(
-    ed: Editor,
-    drum: str,
-    regolith_link: str,
-    line: ArmLine,
-    com_offset: float | None,
-    notes: list[str],
+    ed: Editor, drum: str, regolith_link: str, line: ArmLine, com_offset: float | None
 ) -> yourdfpy.Joint:
     """A massless point link on a fixed joint at the drum's centre of mass (or com_offset)."""
     a2 = com_offset
@@ -186,13 +169,13 @@ def add_regolith_link(
             raise NonPhysicalParameterError(msg, "com_offset", a2)
     T = np.eye(4)
     T[:3, 3] = _cleaned(a2 * line.d2)
-    inertial = yourdfpy.Inertial(origin=np.eye(4), mass=0.0, inertia=np.zeros((3, 3)))
+    inertial = yourdfpy.Inertial(np.eye(4), 0.0, np.zeros((3, 3)))
     ed.robot.links.append(yourdfpy.Link(name=regolith_link, inertial=inertial))
     joint = yourdfpy.Joint(
         name=f"{regolith_link}_joint", type="fixed", parent=drum, child=regolith_link, origin=T
     )
     ed.robot.joints.append(joint)
-    notes.append(
+    ed.notes.append(
         f"the source had no {regolith_link!r} link: added a point mass on a fixed joint "
         f"{joint.name!r}, {a2:g} m from the drum axis"
     )
@@ -206,7 +189,6 @@ def set_com_offset(
     regolith_link: str,
     line: ArmLine,
     a2: float,
-    path: Path | None,
 ) -> None:
     """Put the drum link's and the regolith link's centres of mass a2 from the drum axis."""
     lk = ed.link(drum)
@@ -221,7 +203,7 @@ def set_com_offset(
             f"the {regolith_link!r} link hangs from {reg_joint.parent!r}, not from the "
             f"drum link {drum!r}; com_offset can only move a regolith link fixed "
             "directly to the drum",
-            path,
+            ed.path,
         )
     Tj = _origin(reg_joint.origin)
     reg = ed.link(regolith_link)

@@ -15,25 +15,13 @@ from .._jit import jit
 
 __all__ = ["ROWS", "rk4_begin", "rk4_begin_smooth", "rk4_stage"]
 
-ROWS = (
-    "v",  # state rate at the start of the step
-    "q",  # joint coordinates at the start
-    "te",  # τ − f_s sgn (the Coulomb term is fixed over the step)
-    "tau1",  # first-stage torque te − F_v v
-    "q_acc",
-    "v_acc",  # Σ wᵢ kᵢ of RK4
-    "q_next",
-    "v_next",
-    "tau_next",  # the next stage's state and torque; after stage 4, the result
-    "offset",
-    "fv",
-    "fs",
-    "dt",  # [dt, 0, …]
-    "sgn",  # the Coulomb signs held over the step
-    "coulomb",  # [1 if any f_s != 0 else 0, …]
-    "cfg",  # Pinocchio's configuration of the stage (nq entries)
-)
-"""Row names of the workspace, in order."""
+ROWS = ("v", "q", "te", "tau1", "q_acc", "v_acc", "q_next", "v_next", "tau_next", "offset", "fv",
+        "fs", "dt", "sgn", "coulomb", "cfg")  # fmt: skip
+"""Row names of the workspace, in order: the state rate and coordinates at the start of the step,
+te = τ − f_s sgn (the Coulomb term is fixed over the step), the first stage's torque te − F_v v,
+the RK4 sums Σ wᵢ kᵢ of q and v, the next stage's state and torque (after stage 4 the result),
+the joint offsets and friction, [dt, 0, …], the Coulomb signs held over the step, [1 if any
+f_s != 0, …], and Pinocchio's configuration of the stage (nq entries)."""
 _V, _Q, _TE, _T1, _QA, _VA, _QN, _VN, _TN, _OFF, _FV, _FS, _DT, _SGN, _CO, _CFG = range(len(ROWS))
 
 

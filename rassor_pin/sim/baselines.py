@@ -36,15 +36,8 @@ from ..model.robot import RobotModel
 from .sensors import SensorModel, Sensors
 from .simulation import SimulationResult, simulate
 
-__all__ = [
-    "GRADIENT_ONLY_K_ICL",
-    "STATIC_POSE",
-    "GradientOnlyResult",
-    "StaticWeighing",
-    "gradient_only",
-    "gravity_torque",
-    "static_weighing",
-]
+__all__ = ["GRADIENT_ONLY_K_ICL", "STATIC_POSE", "GradientOnlyResult", "StaticWeighing",
+           "gradient_only", "gravity_torque", "static_weighing"]  # fmt: skip
 
 STATIC_POSE = (1.0, -math.pi / 2 - 1.0)
 """Default weighing pose [rad]: the paper trajectory's centre (arm at 57°, drum's centre of
@@ -63,14 +56,8 @@ def gravity_torque(robot: RobotModel, q: np.ndarray | tuple[float, float]) -> np
 
 @dataclass(frozen=True)
 class StaticWeighing:
-    """Result of :func:`static_weighing`.
-
-    Attributes:
-        estimate: The mass estimate (name ``"static"``).
-        tau_empty, tau_loaded: Mean measured torques [N·m], shape (2,).
-        q_measured: The pose as the encoders read it [rad], shape (2,).
-        gap_s: Time between the two readings [s].
-    """
+    """Result of :func:`static_weighing`: the estimate (``"static"``), the mean measured
+    torques empty and loaded [N·m], the pose as the encoders read it [rad], the gap [s]."""
 
     estimate: MassEstimate
     tau_empty: np.ndarray
@@ -112,23 +99,12 @@ def static_weighing(
     m_empty: float = 0.0,
     method: str = "arm",
 ) -> StaticWeighing:
-    """Weigh the regolith by the motor torques at rest, empty (calibration) and loaded.
-
-    The calibration reads τ over [0, average_s) with the regolith mass set to ``m_empty``,
-    the weighing over [gap_s, gap_s + average_s) with the robot's own regolith; both
-    through ``sensors`` (white noise, bias, drift; the pose through the encoders).
+    """Weigh the regolith by the motor torques at rest (module doc): the calibration reads τ
+    over [0, average_s) with the regolith mass ``m_empty``, the weighing over [gap_s, gap_s +
+    average_s) with the robot's own (the truth), both at ``rate`` [Hz] through ``sensors``
+    (perfect by default; its seed seeds the noise; the pose through the encoders);
     m̂_reg = m_empty + Δτ1 / (g a1 cos q̂1) (``"arm"``) or m_empty + (Δτ1 − Δτ2) / (g a1 cos q̂1)
-    (``"both"``), with Δτ = τ_loaded − τ_empty.
-
-    Args:
-        robot: The loaded robot of the paper's structure (its regolith mass is the truth).
-        sensors: Sensor model (perfect by default); its ``seed`` seeds the noise.
-        pose: Held pose q [rad] (cos q1 must not be ~0).
-        average_s: Averaging time of each reading [s].
-        rate: Sample rate of the torque sensor [Hz].
-        gap_s: Time from the calibration to the weighing [s] (drift accumulates).
-        m_empty: Regolith mass during the calibration [kg] (0: empty drum).
-        method: ``"arm"`` (arm motor only; needs cos(q1 + q2) = 0) or ``"both"``.
+    (``"both"``), Δτ = τ_loaded − τ_empty.
 
     Raises:
         ValueError: cos q1 ≈ 0 (the arm vertical: no lever arm), ``"arm"`` at a pose where
@@ -168,31 +144,16 @@ def static_weighing(
         std = math.sqrt(k / n) * sensors.tau_noise_std / abs(denom)
     elif sensors.perfect:
         std = 0.0
-    est = MassEstimate(
-        "static",
-        kg,
-        std,
-        True,
-        details={
-            "dtau1_Nm": float(d[0]),
-            "dtau2_Nm": float(d[1]),
-            "q1_rad": float(q_hat[0]),
-            "gap_s": float(gap_s),
-            "method_both": float(method == "both"),
-        },
-    )
+    details = {"dtau1_Nm": float(d[0]), "dtau2_Nm": float(d[1]), "q1_rad": float(q_hat[0]),
+               "gap_s": float(gap_s), "method_both": float(method == "both")}  # fmt: skip
+    est = MassEstimate("static", kg, std, True, details=details)
     return StaticWeighing(est, tau_e, tau_l, q_hat, float(gap_s))
 
 
 @dataclass(frozen=True, eq=False)
 class GradientOnlyResult:
-    """Result of :func:`gradient_only`.
-
-    Attributes:
-        result: The closed-loop run (k_icl = :data:`GRADIENT_ONLY_K_ICL`).
-        estimates: Every estimator that applies, on the final θ̂ alone (no history stack: the
-            gradient law has none).
-    """
+    """Result of :func:`gradient_only`: the run (k_icl = :data:`GRADIENT_ONLY_K_ICL`) and
+    every estimator that applies on its final θ̂ alone (the gradient law has no stack)."""
 
     result: SimulationResult
     estimates: dict[str, MassEstimate]
@@ -209,14 +170,8 @@ def gradient_only(
     gains: Gains | None = None,
     **simulate_kwargs: Any,
 ) -> GradientOnlyResult:
-    """The same closed loop with the ICL term switched off (k_icl = 1e-12): gradient-only
-    adaptation, θ̂̇ = Γ Y2ᵀ r.
-
-    Args:
-        robot, trajectory: As for :func:`rassor_pin.sim.simulation.simulate`.
-        gains: Gains (the robot's defaults); only ``k_icl`` is replaced.
-        **simulate_kwargs: Passed on to :func:`~rassor_pin.sim.simulation.simulate`.
-    """
+    """The same closed loop (:func:`~rassor_pin.sim.simulation.simulate`'s arguments) with the
+    ICL term switched off: ``gains`` (the robot's defaults) with k_icl = 1e-12, θ̂̇ = Γ Y2ᵀ r."""
     reg = Regressor(robot, simulate_kwargs.get("parameterization"))
     if gains is None:
         from ..control.gains_scaling import default_gains

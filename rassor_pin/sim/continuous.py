@@ -1,28 +1,25 @@
 """The paper's own simulation: a continuous-time controller and ICL integrals.
 
-:func:`rassor_pin.sim.simulation.simulate` runs what a robot runs, a digital controller at a
-fixed rate whose torque is held over each period and whose integrals ∫Y4 dσ are trapezoid
-sums of samples. The paper's §V simulation is a continuous-time system instead: the
-controller (15), the update law (26) and the integrals of eqs (19)–(25) are evaluated inside
-the plant's integrator. :func:`simulate_continuous` is that reading:
+:func:`rassor_pin.sim.simulation.simulate` runs what a robot runs: a digital controller at a
+fixed rate, its torque held over each period, its integrals ∫Y4 dσ trapezoid sums of samples.
+The paper's §V simulation is a continuous-time system instead, which :func:`simulate_continuous`
+reads as:
 
 * one state x = [q, q̇, θ̂, I_Y4, I_τ] with İ_Y4 = Y4(q, q̇) (N × p) and İ_τ = τ, integrated by
-  RK4 with the controller τ(t) = Y2(q, q̇, t) θ̂ + e + K r evaluated at every stage (the
-  regressors from the polar plan's blocks at each stage's q, any robot);
+  RK4 with the controller τ(t) = Y2(q, q̇, t) θ̂ + e + K r of eq. (15) evaluated at every stage
+  (the regressors from the polar plan's blocks at each stage's q, any robot);
 * the Coulomb sign sgn(q̇) of each stage is used by the plant's friction, the controller's
   feed-forward and Y4 alike, so the integrals and the plant agree (to the integrator's
   accuracy) also across velocity reversals;
 * ``rate`` is the stack's data rate (and the integrator's step): at each sample t_i > Δt the
   point 𝒴_i = Y3(q_i, q̇_i, q_{i−n}, q̇_{i−n}) + I_Y4(t_i) − I_Y4(t_{i−n}),
-  𝒯_i = I_τ(t_i) − I_τ(t_{i−n}) is offered to the :class:`~rassor_pin.control.icl.HistoryStack`
-  (its policy decides: the paper's takes every point with weight 1 until λ_min reaches 20),
-  and θ̂̇ = Γ Y2ᵀ r + k_icl Γ (b − S θ̂) uses the stack as it stands (all in the RK4 stages for
-  the paper's freezing policy; a stack that never freezes makes the ICL term stiff, and it is
-  then applied implicitly after each step).
+  𝒯_i = I_τ(t_i) − I_τ(t_{i−n}) is offered to the :class:`~rassor_pin.control.icl.HistoryStack`,
+  and θ̂̇ = Γ Y2ᵀ r + k_icl Γ (b − S θ̂) (eq. 26) uses the stack as it stands — in the RK4 stages
+  for a policy that freezes (the paper's); a stack that never freezes makes the ICL term stiff,
+  and it is then applied implicitly after each step.
 
-Perfect sensors, ideal actuators. The result is a :class:`SimulationResult` like
-:func:`simulate`'s (``tau_meas`` holds the mean torque of each period, so the offline rebuild
-of the stack integrates τ exactly).
+Perfect sensors, ideal actuators; ``tau_meas`` holds the mean torque of each period, so the
+offline rebuild of the stack integrates τ exactly.
 """
 
 from __future__ import annotations
@@ -62,25 +59,17 @@ class _ContinuousLoop:
     """The right-hand side f(t, x) of the closed loop and its RK4 step."""
 
     def __init__(
-        self,
-        reg: Regressor,
-        trajectory: CosineTrajectory,
-        gains: Gains,
-        stack: HistoryStack,
+        self, reg: Regressor, trajectory: CosineTrajectory, gains: Gains, stack: HistoryStack
     ) -> None:
-        self.reg = reg
-        self.L = _Layout(reg.n, reg.p)
-        self.plant = Plant(reg.robot)
-        self.traj = trajectory
-        self.G = gains.gamma_matrix(reg.p)
-        self.k, self.alpha, self.k_icl = (
-            gains.k_vector(reg.n),
-            float(gains.alpha),
-            float(gains.k_icl),
+        self.reg, self.L, self.plant, self.traj = (
+            reg,
+            _Layout(reg.n, reg.p),
+            Plant(reg.robot),
+            trajectory,
         )
-        self.stack = stack
-        self.S = np.zeros((reg.p, reg.p))
-        self.b = np.zeros(reg.p)
+        self.G, self.k = gains.gamma_matrix(reg.p), gains.k_vector(reg.n)
+        self.alpha, self.k_icl = float(gains.alpha), float(gains.k_icl)
+        self.stack, self.S, self.b = stack, np.zeros((reg.p, reg.p)), np.zeros(reg.p)
         # A stack that never freezes grows without bound: its ICL term is too stiff for
         # explicit RK4, so it is taken out of the RK4 stages and applied implicitly after
         # each step (Lie splitting, as the sampled estimator's backward Euler).
@@ -142,20 +131,9 @@ def simulate_continuous(
     lambda_every: int = 10,
     progress: Callable[[int], None] | None = None,
 ) -> SimulationResult:
-    """Run the continuous-time closed loop of the paper's §V (see the module docstring).
-
-    Args:
-        robot: The plant (and the controller's regressors).
-        trajectory: Desired trajectory.
-        gains: Gains and stack policy (the robot's defaults).
-        parameterization: θ's columns (the robot's default).
-        duration: Simulated time [s].
-        rate: The stack's data rate and the integrator's step 1/rate [Hz].
-        q0, dq0: Initial coordinates and rates (the sampled run's defaults).
-        theta_hat0: θ̂(0) (zeros by default).
-        lambda_every: Record λ_min every this many samples.
-        progress: Called with the number of samples done, every 1 % of the run.
-    """
+    """Run the continuous-time closed loop of the paper's §V (see the module docstring); the
+    arguments are :func:`~rassor_pin.sim.simulation.simulate`'s, ``rate`` being the stack's
+    data rate and the integrator's step 1/rate [Hz]."""
     from .simulation import _initial_state
 
     reg = Regressor(robot, parameterization)
@@ -188,14 +166,9 @@ def simulate_continuous(
             break
         x = loop.step(t, x, h)
         if not (np.all(np.isfinite(x)) and np.abs(x[L.v]).max() < MAX_RATE):
-            raise SimulationDivergedError(
-                f"the continuous closed loop diverged at t = {t + h:.4f} s (q = "
-                f"{x[L.q].tolist()}, q̇ = {x[L.v].tolist()}); lower the gains",
-                t + h,
-                x[L.q],
-                x[L.v],
-                x[L.th],
-            )
+            msg = (f"the continuous closed loop diverged at t = {t + h:.4f} s (q = "
+                   f"{x[L.q].tolist()}, q̇ = {x[L.v].tolist()}); lower the gains")  # fmt: skip
+            raise SimulationDivergedError(msg, t + h, x[L.q], x[L.v], x[L.th])
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1)
     return rec.result(reg, gains, float(rate), stack, time.perf_counter() - start)
@@ -239,16 +212,11 @@ class _Recorder:
         lam = np.array(self.lam) if self.lam else np.zeros((0, 2))
         return SimulationResult(
             t=self.t,
-            q=a["q"],
-            dq=a["dq"],
+            **a,  # type: ignore[arg-type]
             q_meas=a["q"].copy(),
             dq_meas=a["dq"].copy(),
-            qd=a["qd"],
-            dqd=a["dqd"],
             e=a["qd"] - a["q"],
-            tau_cmd=a["tau"],
-            tau=a["tau"].copy(),
-            tau_meas=a["tau_meas"],
+            tau_cmd=a["tau"].copy(),
             theta_hat=self.theta,
             theta=reg.param.theta_of(reg.robot),
             t_lambda=lam[:, 0],

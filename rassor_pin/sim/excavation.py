@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,13 +66,9 @@ class PayloadSchedule:
     def times(self) -> np.ndarray:
         return np.array([p[0] for p in self.points], dtype=float)
 
-    @property
-    def masses(self) -> np.ndarray:
-        return np.array([p[1] for p in self.points], dtype=float)
-
     def mass(self, t: float | np.ndarray) -> np.ndarray:
         """m_reg at t [kg]."""
-        return np.interp(t, self.times, self.masses)
+        return np.asarray(np.interp(t, self.times, [p[1] for p in self.points]))
 
 
 def _check_pair(name: str, pair: Sequence[float]) -> tuple[float, float]:
@@ -102,8 +98,6 @@ class Excavation:
     drum_torque: tuple[float, float] = (0.0, 0.0)
     correlation_time_s: float = CORRELATION_TIME_S
     seed: int = 0
-    _mu: np.ndarray = field(init=False, repr=False, compare=False)
-    _sd: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         prev = -math.inf
@@ -116,18 +110,14 @@ class Excavation:
                     (a, b),
                 )
             prev = b
-        arm, drum = (
-            _check_pair("arm_torque", self.arm_torque),
-            _check_pair("drum_torque", self.drum_torque),
-        )
+        for name in ("arm_torque", "drum_torque"):
+            _check_pair(name, getattr(self, name))
         if not (self.correlation_time_s > 0 and math.isfinite(self.correlation_time_s)):
             raise NonPhysicalParameterError(
                 f"correlation_time_s = {self.correlation_time_s!r} s must be > 0",
                 "correlation_time_s",
                 self.correlation_time_s,
             )
-        object.__setattr__(self, "_mu", np.array([arm[0], drum[0]]))
-        object.__setattr__(self, "_sd", np.array([arm[1], drum[1]]))
 
     def active(self, t: float | np.ndarray) -> np.ndarray:
         """Whether t [s] lies in an interval (t0 <= t < t1)."""
@@ -148,12 +138,12 @@ class Excavation:
         a = math.exp(-h / self.correlation_time_s)
         rng = np.random.default_rng(self.seed)
         on = self.active(t)
-        x = self._mu.copy()
-        scale = self._sd * math.sqrt(1.0 - a * a)
+        mu, sd = np.array([self.arm_torque, self.drum_torque], dtype=float).T
+        x, scale = mu.copy(), sd * math.sqrt(1.0 - a * a)
         for k in np.flatnonzero(on):
             if k == 0 or not on[k - 1]:
-                x = self._mu + self._sd * rng.standard_normal(2)
+                x = mu + sd * rng.standard_normal(2)
             else:
-                x = self._mu + a * (x - self._mu) + scale * rng.standard_normal(2)
+                x = mu + a * (x - mu) + scale * rng.standard_normal(2)
             out[k] = x
         return out

@@ -32,12 +32,8 @@ SWITCH_ITERATIONS = 6
 
 
 class Plant:
-    """RK4 on Pinocchio's ABA with viscous + Coulomb friction (see the module doc).
-
-    Args:
-        robot: The robot (its URDF's friction ``<dynamics damping friction>``).
-        variable_payload: The payload masses will change (the model is copied).
-    """
+    """RK4 on Pinocchio's ABA with the URDF's viscous + Coulomb friction (module doc); with
+    ``variable_payload`` the payload masses may change (the model is copied)."""
 
     def __init__(self, robot: RobotModel, variable_payload: bool = False) -> None:
         self.robot = robot
@@ -49,20 +45,13 @@ class Plant:
         self.fs = np.asarray(robot.model.friction, dtype=float).copy()
         self.has_coulomb = bool(np.any(self.fs != 0))
         self.cmap = robot.config_map
-        rows = {name: i for i, name in enumerate(_k.ROWS)}
-        self._w = np.zeros((len(_k.ROWS), max(n, nq)))
-        self._w[rows["offset"], :n] = robot.q_offset
-        self._w[rows["fv"], :n] = self.fv
-        self._w[rows["fs"], :n] = self.fs
-        self._w[rows["coulomb"], 0] = float(self.has_coulomb)
-        w = self._w
-        self._cfg = w[rows["cfg"], :nq]
-        self._v, self._t1 = w[rows["v"], :n], w[rows["tau1"], :n]
-        self._qn, self._vn, self._tn = (
-            w[rows["q_next"], :n],
-            w[rows["v_next"], :n],
-            w[rows["tau_next"], :n],
-        )
+        w = self._w = np.zeros((len(_k.ROWS), max(n, nq)))
+        row = {name: w[i, :n] for i, name in enumerate(_k.ROWS)}
+        row["offset"][:], row["fv"][:], row["fs"][:] = robot.q_offset, self.fv, self.fs
+        row["coulomb"][0] = float(self.has_coulomb)
+        self._cfg = w[_k.ROWS.index("cfg"), :nq]
+        self._v, self._t1 = row["v"], row["tau1"]
+        self._qn, self._vn, self._tn = row["q_next"], row["v_next"], row["tau_next"]
         self._sgn = np.zeros(n)
         self._bodies = self._payload_bodies()
         self._masses = np.array([p.mass for p in robot.payloads])

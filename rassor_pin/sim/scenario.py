@@ -4,61 +4,29 @@ payload schedules and excavation — one schema for every robot.
 Read from TOML (:func:`load_scenario`, parsed by :mod:`rassor_pin.sim.scenario_parse`); every
 key is optional and falls back on the robot's defaults — for the paper's robot its Table 1
 and §V set-up (:func:`default_scenario`). Unknown keys and bad values raise
-:class:`~rassor_pin.exceptions.ScenarioError` naming the key. Sections and keys (SI units;
-"per joint" lists have one entry per joint in Pinocchio's order, or one for all):
+:class:`~rassor_pin.exceptions.ScenarioError` naming the key. The sections and keys are listed
+in ``scenarios/README.md``; ready-made scenarios ship beside it (``dig``: dig–haul–dump with
+the paper's arm; ``two_drums``: both drums of rassor_full), loaded by their bare name
+(:func:`resolve_scenario`).
 
-.. code-block:: toml
-
-    [robot]       # urdf = "rassor_full.urdf" (a shipped name, or a path relative to this
-                  # file), gravity [m/s²], payload_links = ["front_regolith", …] (default:
-                  # the links named regolith/payload), q_offset [per joint],
-                  # payload_masses = {front_regolith = 2.0} [kg] (regolith_mass [kg]: the
-                  # one payload's), parameterization = "paper" | "base" | "split"
-    [gains]       # k [per joint or one], alpha [1/s], gamma (one, p or p×p), k_icl,
-                  # window [s], lambda_stop, policy ("cumulative" | "paper"), data_gain
-                  # [1/s], skip_reversals (bool); missing keys: the robot's defaults
-    [initial]     # q, dq [per joint], theta_hat (p numbers)
-    [trajectory]  # q1 = {offset = 1.0, cos = [[0.1, 1.0, 0.0]]}, … qN
-                  # (q_i(t) = offset + Σ A cos(ω t + φ); A rad or m, ω rad/s, φ rad)
-    [run]         # duration [s], rate [Hz], substeps, sampling = "sampled" (the digital
-                  # controller at `rate`, default) | "continuous" (the paper's own
-                  # simulation, see rassor_pin.sim.continuous)
-    [sensors]     # q_noise_std, dq_noise_std, tau_noise_std, tau_bias [per joint],
-                  # tau_drift [per joint, N·m/s], encoder_counts_per_rev, rate_sensor (bool),
-                  # velocity_filter_hz [Hz], seed
-    [actuators]   # saturate (bool), effort_scale, tau_limit [per joint]
-    [payload.<link>]     # schedule = [[t_s, kg], …] (piecewise linear); [payload] for the
-                         # robot's one payload link
-    [excavation.<link>]  # intervals = [[t0_s, t1_s], …], arm_torque and drum_torque =
-                         # [mean, std] [N·m] (the link's joint and its parent joint),
-                         # correlation_time_s, seed; [excavation] for the one payload link
-    [tracker]     # enabled (bool; default on with a schedule or intervals), flags (bool:
-                  # tell it the intervals; false: it detects them)
-
-The two-drum RASSOR, digging different masses with each drum:
-
-.. code-block:: toml
-
-    [robot]
-    urdf = "rassor_full.urdf"
-    payload_links = ["front_regolith", "rear_regolith"]
-    [payload.front_regolith]
-    schedule = [[0.0, 0.0], [12.0, 0.0], [20.0, 2.6], [40.0, 2.6], [41.0, 0.2]]
-    [excavation.front_regolith]
-    intervals = [[12.0, 20.0], [40.0, 41.0]]
-    arm_torque = [1.5, 2.0]
-    drum_torque = [-3.0, 3.0]
+Before a run, :func:`check_cost` estimates its time from the plant's cost per RK4 step,
+measured on the scenario's robot, and refuses one that would take longer than
+:data:`MAX_RUN_S`.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
+
+import numpy as np
 
 from .._files import not_a_regular_file
 from ..exceptions import ScenarioError
+from .scenario_parse import merge_overrides, parse_scenario
 from .scenario_types import (
     SAMPLINGS,
     InitialSettings,
@@ -69,46 +37,62 @@ from .scenario_types import (
 )
 from .simulation import SimulationResult, simulate
 
-if TYPE_CHECKING:
-    pass
-
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = [
-    "SAMPLINGS",
-    "InitialSettings",
-    "RobotSettings",
-    "RunSettings",
-    "Scenario",
-    "TrackerChoice",
-    "apply_overrides",
-    "default_scenario",
-    "load_scenario",
-    "read_scenario_data",
-    "run_scenario",
-]
+__all__ = ["MAX_RUN_S", "SAMPLINGS", "InitialSettings", "RobotSettings", "RunSettings", "Scenario",
+           "TrackerChoice", "apply_overrides", "check_cost", "default_scenario", "load_scenario",
+           "parse_scenario", "read_scenario_data", "resolve_scenario", "run_scenario",
+           "scenario_dir"]  # fmt: skip
+
+MAX_RUN_S = 6 * 3600.0
+"""Longest run [s of wall time, estimated] that :func:`run_scenario` starts."""
+CONTROL_PERIOD_S = 20e-6
+"""Cost of one control period besides the plant [s]: the controller, sensors and records
+(measured ≥ 20 µs on the 2-joint arm, benchmarks/bench_simulation.py; more joints cost more, so
+this bounds the estimate from below)."""
+TIMED_STEPS = 200
+"""RK4 steps timed to measure the plant's cost per step on the scenario's robot."""
 
 
 def default_scenario() -> Scenario:
     """The paper's simulation (Table 1, §V): 3 kg regolith, lunar gravity, 20 s at 1 kHz."""
-    from .scenario_parse import parse_scenario
-
     return parse_scenario({})
 
 
+def scenario_dir() -> Path:
+    """The shipped scenarios: ``scenarios/`` of a source checkout, or
+    ``<prefix>/share/rassor-pin/scenarios`` of an installed package."""
+    here = Path(__file__).resolve().parents[2] / "scenarios"
+    return here if here.is_dir() else Path(sys.prefix) / "share" / "rassor-pin" / "scenarios"
+
+
+def resolve_scenario(value: str | Path) -> Path:
+    """The file a scenario argument names: a shipped scenario for a bare name (``dig`` or
+    ``dig.toml``) not found in the working folder, else the path itself."""
+    path = Path(value)
+    if not path.exists() and path.name == str(value):
+        shipped = scenario_dir() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
+        if shipped.is_file():
+            return shipped
+    return path
+
+
 def read_scenario_data(path: str | Path) -> dict[str, Any]:
-    """The TOML mapping of a scenario file (UTF-8; a byte-order mark is skipped).
+    """The TOML mapping of a scenario file or shipped name (UTF-8; a byte-order mark skipped).
 
     Raises:
         ScenarioError: missing file, not a regular file, not UTF-8, bad TOML.
     """
-    p = Path(path)
+    p = resolve_scenario(path)
     problem = not_a_regular_file(p)
     if problem is not None:
-        raise ScenarioError(f"cannot be read: {problem}", "file", str(p), p)
+        shipped = ", ".join(sorted(f.stem for f in scenario_dir().glob("*.toml")))
+        raise ScenarioError(
+            f"cannot be read: {problem} (shipped scenarios: {shipped})", "file", str(p), p
+        )
     try:
         raw = p.read_bytes()
     except OSError as exc:
@@ -116,13 +100,9 @@ def read_scenario_data(path: str | Path) -> dict[str, Any]:
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"is not UTF-8 text (byte {exc.start} is 0x{raw[exc.start]:02x}); "
-            "give a TOML scenario file",
-            "file",
-            str(p),
-            p,
-        ) from None
+        msg = f"is not UTF-8 text (byte {exc.start} is 0x{raw[exc.start]:02x})"
+        msg += "; give a TOML scenario file"
+        raise ScenarioError(msg, "file", str(p), p) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -130,51 +110,75 @@ def read_scenario_data(path: str | Path) -> dict[str, Any]:
 
 
 def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """Read and validate a scenario file, with dotted-key overrides (``{"run.duration": 5}``)
-    applied before validation.
+    """Read and validate a scenario file (or a shipped scenario's name), with dotted-key
+    overrides (``{"run.duration": 5}``) applied before validation.
 
     Raises:
         ScenarioError: a bad file, an unknown key or a bad value (naming the key).
         UrdfError, NonPhysicalParameterError: the robot it names cannot be used.
     """
-    from .scenario_parse import merge_overrides, parse_scenario
-
-    p = Path(path)
-    data = merge_overrides(read_scenario_data(p), overrides or {})
-    return parse_scenario(data, p)
+    p = resolve_scenario(path)
+    return parse_scenario(merge_overrides(read_scenario_data(p), overrides or {}), p)
 
 
 def apply_overrides(scenario: Scenario, overrides: Mapping[str, Any]) -> Scenario:
     """The scenario with dotted-key overrides, validated like a scenario file."""
-    from .scenario_parse import merge_overrides, parse_scenario
-
     if not overrides:
         return scenario
     return parse_scenario(merge_overrides(scenario.to_dict(), overrides), scenario.source)
 
 
+def check_cost(scenario: Scenario) -> float:
+    """The run's estimated wall time [s]: periods × (:data:`CONTROL_PERIOD_S` + substeps × the
+    plant's cost per RK4 step, timed over :data:`TIMED_STEPS` steps on this robot).
+
+    Raises:
+        ScenarioError: the estimate exceeds :data:`MAX_RUN_S` (naming the key to lower).
+    """
+    from .plant import Plant
+
+    run, robot = scenario.run, scenario.robot
+    periods = round(run.duration * run.rate) + 1
+    if periods * (1 + run.substeps) < 1e6:  # certainly short: not worth timing
+        return periods * (CONTROL_PERIOD_S + run.substeps * 5e-6)
+    plant, q, dq = Plant(robot), np.zeros(robot.nv), np.full(robot.nv, 0.1)
+    plant.step(q, dq, np.zeros(robot.nv), 1e-3, 2)  # compiled (or read from the cache) first
+    start = time.perf_counter()
+    plant.step(q, dq, np.zeros(robot.nv), 1e-3, TIMED_STEPS)
+    per_step = (time.perf_counter() - start) / TIMED_STEPS
+    seconds = periods * (CONTROL_PERIOD_S + run.substeps * per_step)
+    if seconds > MAX_RUN_S:
+        key, value = (
+            ("run.substeps", run.substeps) if run.substeps > 1 else ("run.duration", run.duration)
+        )
+        raise ScenarioError(
+            f"= {value}: the run would take about {seconds / 3600:.3g} h here ({periods:,} "
+            f"control periods × {run.substeps} RK4 steps of {per_step * 1e6:.3g} µs, measured), "
+            f"more than the {MAX_RUN_S / 3600:g} h allowed: give fewer substeps (1 is the "
+            "default), a shorter duration or a lower rate",
+            key,
+            value,
+            scenario.source,
+        )
+    return seconds
+
+
 def run_scenario(
     scenario: Scenario, progress: Callable[[int], None] | None = None
 ) -> SimulationResult:
-    """Simulate a scenario.
+    """Simulate a scenario (after :func:`check_cost`).
 
     Raises:
         SimulationDivergedError: the run diverged.
-        ScenarioError: the continuous-time reading asked with what it does not model.
+        ScenarioError: too long a run, or the continuous-time reading asked with what it does
+            not model.
     """
-    if scenario.run.sampling == "continuous":
-        return _run_continuous(scenario, progress)
-    return simulate(
-        scenario.robot,
-        scenario.trajectory,
-        scenario.gains,
-        progress=progress,
-        **scenario.simulate_kwargs(),
-    )
-
-
-def _run_continuous(scenario: Scenario, progress: Callable[[int], None] | None) -> SimulationResult:
-    """The paper's continuous-time simulation (perfect sensors, constant payloads)."""
+    check_cost(scenario)
+    kw = scenario.simulate_kwargs()
+    if scenario.run.sampling == "sampled":
+        return simulate(
+            scenario.robot, scenario.trajectory, scenario.gains, progress=progress, **kw
+        )
     from .continuous import simulate_continuous
 
     if not scenario.sensors.perfect or scenario.payloads or scenario.excavation:
@@ -185,16 +189,11 @@ def _run_continuous(scenario: Scenario, progress: Callable[[int], None] | None) 
             "continuous",
             scenario.source,
         )
-    kw = scenario.simulate_kwargs()
+    keep = ("parameterization", "duration", "rate", "q0", "dq0", "theta_hat0")
     return simulate_continuous(
         scenario.robot,
         scenario.trajectory,
         scenario.gains,
-        parameterization=scenario.param,
-        duration=scenario.run.duration,
-        rate=scenario.run.rate,
-        q0=kw["q0"],
-        dq0=kw["dq0"],
-        theta_hat0=kw["theta_hat0"],
         progress=progress,
+        **{k: kw[k] for k in keep},
     )

@@ -1,6 +1,5 @@
-"""The types of a simulation scenario: its robot settings, initial state, run settings,
-tracker choice and the validated :class:`Scenario` (read by :mod:`rassor_pin.sim.scenario_parse`,
-loaded and run by :mod:`rassor_pin.sim.scenario`)."""
+"""The types of a simulation scenario (read by :mod:`rassor_pin.sim.scenario_parse`, loaded
+and run by :mod:`rassor_pin.sim.scenario`)."""
 
 from __future__ import annotations
 
@@ -22,15 +21,8 @@ from .sensors import ActuatorModel, SensorModel
 if TYPE_CHECKING:
     from ..estimation.online import TrackerSettings
 
-__all__ = [
-    "SAMPLINGS",
-    "InitialSettings",
-    "RobotSettings",
-    "RunSettings",
-    "Scenario",
-    "TrackerChoice",
-]
-
+__all__ = ["SAMPLINGS", "InitialSettings", "RobotSettings", "RunSettings", "Scenario",
+           "TrackerChoice"]  # fmt: skip
 
 SAMPLINGS = ("sampled", "continuous")
 """Values of ``[run] sampling``."""
@@ -70,11 +62,12 @@ class RunSettings:
 
 @dataclass(frozen=True)
 class TrackerChoice:
-    """``[tracker]``: run the online mass tracker (``None``: when a payload changes) and
-    whether it is told the excavation intervals."""
+    """``[tracker]``: run the online mass tracker (``None``: when a payload changes), whether
+    it is told the excavation intervals, and its tuning ((field, value) of TrackerSettings)."""
 
     enabled: bool | None = None
     flags: bool = True
+    settings: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,20 +120,16 @@ class Scenario:
     def tracker_settings(self) -> TrackerSettings | None:
         """The tracker to run: on when asked, or by default when a payload changes."""
         on = self.tracker.enabled
-        if on is None:
-            on = bool(self.payloads) or bool(self.excavation)
-        if not on:
+        if not (bool(self.payloads or self.excavation) if on is None else on):
             return None
         from ..estimation.online import TrackerSettings
 
-        return TrackerSettings(window=self.gains.window)
+        return TrackerSettings(window=self.gains.window, **dict(self.tracker.settings))
 
     def masses_true_final(self) -> dict[str, float]:
         """Each payload link's true mass at the end of the run [kg]."""
-        out = self.robot.payload_masses()
-        for link, sched in self.payloads.items():
-            out[link] = float(sched.mass(self.run.duration))
-        return out
+        end = {k: float(s.mass(self.run.duration)) for k, s in self.payloads.items()}
+        return {**self.robot.payload_masses(), **end}
 
     def to_dict(self) -> dict[str, Any]:
         """The TOML-file form (what it was read from, paths absolute)."""

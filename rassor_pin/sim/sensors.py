@@ -42,19 +42,16 @@ class SensorModel:
     """What the controller measures (defaults: perfect sensors).
 
     Attributes:
-        q_noise_std: White noise on q [rad or m].
-        dq_noise_std: White noise on q̇ [rad/s or m/s] (when q̇ is sensed).
-        tau_noise_std: White noise on the measured torque [N·m or N].
-        tau_bias: Constant torque-sensor bias per joint (or one for all; () none).
-        tau_drift: Linear torque-sensor drift per joint [N·m/s] (or one for all).
-        encoder_counts_per_rev: Quantize q to this many counts per revolution (revolute and
-            continuous joints; prismatic joints are not quantized).
-        rate_sensor: Whether q̇ is sensed (with ``dq_noise_std``). Without a rate sensor —
-            and always with an encoder — the controller gets the library's own velocity
-            estimate: the backward difference of the readings through a first-order
-            low-pass filter at ``velocity_filter_hz``, starting at rest (the mass estimate
-            does not use it: see :mod:`rassor_pin.estimation.smoothing`).
-        velocity_filter_hz: Cut-off of that filter [Hz].
+        q_noise_std, dq_noise_std, tau_noise_std: White noise on q [rad or m], on q̇ (when
+            sensed) and on the measured torque [N·m or N].
+        tau_bias, tau_drift: Torque-sensor bias [N·m] and linear drift [N·m/s] per joint (or
+            one for all; () none).
+        encoder_counts_per_rev: Quantize q to this many counts per revolution (not the
+            prismatic joints).
+        rate_sensor: Whether q̇ is sensed. Without a rate sensor — and always with an encoder —
+            the controller gets the backward difference of the readings through a first-order
+            low-pass filter at ``velocity_filter_hz`` [Hz], starting at rest (the mass
+            estimate does not use it: see :mod:`rassor_pin.estimation.smoothing`).
         seed: Seed of the noise generator.
     """
 
@@ -84,15 +81,14 @@ class SensorModel:
     @property
     def perfect(self) -> bool:
         """No noise, bias, drift or quantization, and a rate sensor."""
-        return (
-            self.q_noise_std == 0
-            and self.dq_noise_std == 0
-            and self.tau_noise_std == 0
-            and not any(self.tau_bias)
-            and not any(self.tau_drift)
-            and self.encoder_counts_per_rev is None
-            and self.rate_sensor
+        noise = (
+            self.q_noise_std,
+            self.dq_noise_std,
+            self.tau_noise_std,
+            *self.tau_bias,
+            *self.tau_drift,
         )
+        return not any(noise) and self.encoder_counts_per_rev is None and self.rate_sensor
 
     @property
     def senses_rates(self) -> bool:
@@ -102,13 +98,9 @@ class SensorModel:
 
 @dataclass(frozen=True)
 class ActuatorModel:
-    """Torque limits (defaults: ideal actuators).
-
-    Attributes:
-        saturate: Clip τ at the URDF's ``<limit effort>`` (times ``effort_scale``).
-        effort_scale: Multiplier on the URDF effort limits.
-        tau_limit: Explicit limits per joint [N·m or N] (or one for all); overrides the URDF's.
-    """
+    """Torque limits (defaults: ideal actuators): with ``saturate`` τ is clipped at the URDF's
+    ``<limit effort>`` times ``effort_scale``, or at ``tau_limit`` [N·m or N] per joint (or
+    one for all) when given."""
 
     saturate: bool = False
     effort_scale: float = 1.0
@@ -141,21 +133,16 @@ class Sensors:
 
     def __init__(self, model: SensorModel, robot: RobotModel, dt: float) -> None:
         n = robot.nv
-        self.m, self.dt, self.n = model, dt, n
+        self.m, self.dt, self.n, self.perfect = model, dt, n, model.perfect
         self.rng = np.random.default_rng(model.seed)
         self.bias = _per_joint("tau_bias", model.tau_bias, n)
         self.drift = _per_joint("tau_drift", model.tau_drift, n)
-        self.count_rad = (
-            None
-            if model.encoder_counts_per_rev is None
-            else 2 * math.pi / model.encoder_counts_per_rev
-        )
+        counts = model.encoder_counts_per_rev
+        self.count_rad = None if counts is None else 2 * math.pi / counts
         self.quantized = np.array([t != "prismatic" for t in robot.joint_types])
-        wc = 2 * math.pi * model.velocity_filter_hz
-        self.beta = math.exp(-wc * dt)
+        self.beta = math.exp(-2 * math.pi * model.velocity_filter_hz * dt)
         self._prev_q: np.ndarray | None = None
         self._dq_f = np.zeros(n)
-        self.perfect = model.perfect
 
     def read(self, t: float, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The measured (q, q̇) of the true state at t."""

@@ -49,37 +49,30 @@ STACK_PERIOD_S = 0.1
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """Every signal of one closed-loop run, one row per control period (N joints, P payload
-    links, p parameters).
+    """Every signal of one closed-loop run, one row per control period (n samples, N joints,
+    P payload links, p parameters; arrays (n, N) unless said).
 
     Attributes:
-        t: Sample times [s], (n,).
-        q, dq: True joint coordinates and rates, (n, N).
-        q_meas, dq_meas: Measured coordinates and rates, (n, N).
-        qd, dqd: Desired coordinates and rates, (n, N).
-        e: Tracking error q_d − q (true), (n, N).
+        t: Sample times [s], (n,). q, dq: True state. q_meas, dq_meas: Measured.
+        qd, dqd: Desired. e: Tracking error q_d − q (true).
         tau_cmd, tau, tau_meas: Commanded, applied (saturated) and measured torque (over the
-            previous period), (n, N).
-        theta_hat: θ̂ used at each sample, (n, p).
-        theta: The true θ at t = 0, (p,) (:attr:`theta_true` when the payload changes).
+            previous period).
+        theta_hat: θ̂ used at each sample, (n, p). theta: The true θ at t = 0, (p,)
+            (:attr:`theta_true` when the payload changes).
         t_lambda, lambda_min: λ_min{Σ 𝒴ᵢᵀ𝒴ᵢ} sampled every ``lambda_every`` periods.
         t_stack, S_hist: Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ at 10 Hz, (m,) and (m, p, p): the metric of the data seen
             so far, in which the mass history projects θ̂(t) (causally).
         excitation_time: When λ_min first reached the threshold [s], or ``None``.
-        stack_points: Points in the history stack at the end.
-        S, b: Final Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ.
-        robot: The plant's model. param: The controller's parameterization.
-        gains: The gains used. rate: Control rate [Hz].
-        wall_s: Wall-clock time of the loop [s] (compilation excluded: :attr:`compile_s`).
+        stack_points, S, b: The history stack's points, Σ wᵢ 𝒴ᵢᵀ𝒴ᵢ and Σ wᵢ 𝒴ᵢᵀ𝒯ᵢ at the end.
+        robot, param, gains, rate: The plant's model, the controller's parameterization and
+            gains, the control rate [Hz].
+        wall_s: Wall-clock time of the loop [s], compilation (``compile_s``) excluded.
         rate_sensed: Whether ``dq_meas`` came from a rate sensor.
-        m_true: Each payload link's true mass at each sample [kg], (n, P), or ``None``
-            (constant: the robot's).
-        excavating: Whether each payload link is being dug or dumped at each sample, (n, P),
-            or ``None``.
+        m_true: Each payload link's true mass [kg], (n, P), or ``None`` (the robot's).
+        excavating: Whether each payload link is dug or dumped, (n, P), or ``None``.
         m_hat_online, m_std_online: The online tracker's mass and σ per link [kg], (n, P),
             held between its 10 Hz readings (``None`` without a tracker).
         tracker: The :class:`~rassor_pin.estimation.online.MassTracker`, or ``None``.
-        compile_s: Time spent compiling kernels during the run [s] (0 on a warm cache).
     """
 
     t: np.ndarray
@@ -179,23 +172,17 @@ def simulate(
 
     Args:
         robot: The plant (and, through its URDF's structure, the controller's regressors).
-        trajectory: Desired trajectory of the robot's N joints.
-        gains: Controller gains and stack policy (the robot's defaults).
-        parameterization: The controller's θ (the robot's default).
-        duration: Simulated time [s]; must exceed the window Δt.
-        rate: Control rate [Hz].
-        q0, dq0: Initial coordinates and rates.
-        theta_hat0: θ̂(0) (zeros by default).
+        gains, parameterization: The controller's (the robot's defaults).
+        duration, rate: Simulated time [s] (more than the window Δt), control rate [Hz].
+        q0, dq0, theta_hat0: Initial state (θ̂(0) zeros by default).
         sensors, actuators: Sensor and actuator models (perfect and ideal by default).
-        substeps: RK4 steps per control period.
-        lambda_every: Record λ_min every this many periods.
+        substeps: RK4 steps per control period. lambda_every: Record λ_min every this many.
         implicit: Implicit ICL update (explicit Euler if ``False``, for comparison).
         progress: Called with the number of periods done, every 1 % of the run.
-        payloads: Each named payload link's mass over time (default: the robot's, constant).
-        excavation: Each named payload link's digging/dumping intervals and torques.
-        tracker: Run the online mass tracker as the controller's observer.
-        tracker_flags: Tell the tracker when each link is being dug or dumped (``False``:
-            it detects the changes).
+        payloads, excavation: Each named payload link's mass over time (default: the robot's,
+            constant), digging/dumping intervals and torques.
+        tracker: Run the online mass tracker as the controller's observer; ``tracker_flags``:
+            tell it when each link is dug or dumped (``False``: it detects the changes).
 
     Raises:
         SimulationDivergedError: the state became non-finite or ran away.
@@ -235,13 +222,12 @@ def _initial_state(
     robot: RobotModel, trajectory: Trajectory, q0: np.ndarray | None, dq0: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
     n = robot.nv
-    if q0 is None:
-        if robot.paper is not None:
-            q0 = np.array(PAPER_Q0)
-        else:
-            des = np.empty((3, n))
-            trajectory.evaluate_into(0.0, des)
-            q0 = des[0].copy()
+    if q0 is None and robot.paper is not None:
+        q0 = np.array(PAPER_Q0)
+    elif q0 is None:
+        des = np.empty((3, n))
+        trajectory.evaluate_into(0.0, des)
+        q0 = des[0]
     q = np.array(q0, dtype=float).reshape(-1)
     dq = np.zeros(n) if dq0 is None else np.array(dq0, dtype=float).reshape(-1)
     if q.shape != (n,) or dq.shape != (n,) or not np.all(np.isfinite(np.r_[q, dq])):
@@ -254,25 +240,13 @@ def _controller(  # type: ignore[no-untyped-def]
 ) -> ICLController:
     """The controller of a run, with the online mass tracker as its observer if asked."""
     from ..dynamics.regressor import Regressor
+    from ..estimation.online import MassTracker
 
     reg = Regressor(robot, parameterization)
+    obs = None if tracker is None else MassTracker(robot, rate, tracker, parameterization=reg.param)
     limits = (actuators or ActuatorModel()).limits(robot)
-    observer = None
-    if tracker is not None:
-        from ..estimation.online import MassTracker
-
-        observer = MassTracker(robot, rate, tracker, parameterization=reg.param)
-    return ICLController(
-        robot,
-        trajectory,
-        gains,
-        rate,
-        regressor=reg,
-        theta_hat0=theta_hat0,
-        implicit=implicit,
-        tau_limit=limits,
-        observer=observer,
-    )
+    return ICLController(robot, trajectory, gains, rate, regressor=reg, theta_hat0=theta_hat0,
+                         implicit=implicit, tau_limit=limits, observer=obs)  # fmt: skip
 
 
 class _Record:
@@ -295,19 +269,11 @@ class _Record:
     def result(
         self, robot: RobotModel, controller: ICLController, rate: float, wall: float
     ) -> SimulationResult:
-        a, stack = self.a, controller.stack
+        stack = controller.stack
         return SimulationResult(
             t=self.t,
-            q=a["q"],
-            dq=a["dq"],
-            q_meas=a["q_meas"],
-            dq_meas=a["dq_meas"],
-            qd=a["qd"],
-            dqd=a["dqd"],
-            tau_cmd=a["tau_cmd"],
-            tau=a["tau"],
-            tau_meas=a["tau_meas"],
-            e=a["qd"] - a["q"],
+            **self.a,  # type: ignore[arg-type]
+            e=self.a["qd"] - self.a["q"],
             theta_hat=self.theta,
             theta=controller.param.theta_of(robot),
             t_lambda=np.asarray(self.lam_t),
@@ -329,13 +295,11 @@ class _Record:
 class _Dig:
     """Per-period payload masses, excavation torques and flags of a run (precomputed)."""
 
-    def __init__(
-        self, mass: np.ndarray | None, torque: np.ndarray | None, flags: np.ndarray, tell: bool
-    ) -> None:
+    def __init__(self, mass: np.ndarray | None, torque: np.ndarray | None, flags: np.ndarray,
+                 tell: bool) -> None:  # fmt: skip
         self.mass, self.torque, self.flags, self.tell = mass, torque, flags, tell
-        P = flags.shape[1]
-        self.m_hat = np.full((flags.shape[0], P), np.nan)
-        self.m_std = np.full((flags.shape[0], P), np.nan)
+        self.m_hat: np.ndarray = np.full(flags.shape, np.nan)
+        self.m_std: np.ndarray = np.full(flags.shape, np.nan)
 
     @classmethod
     def make(
@@ -363,10 +327,9 @@ class _Dig:
             flags[:, k] = exc.active(t)
             arm, drum = _roles(robot, name)
             tq = exc.torques(t)
-            assert torque is not None
-            torque[:, drum] += tq[:, 1]
+            torque[:, drum] += tq[:, 1]  # type: ignore[index]
             if arm is not None:
-                torque[:, arm] += tq[:, 0]
+                torque[:, arm] += tq[:, 0]  # type: ignore[index]
         return cls(mass, torque, flags, tell)
 
     def flag(self, k: int) -> np.ndarray | None:
@@ -408,7 +371,7 @@ def _dig_fields(dig: _Dig | None, rec: _Record, observer: Any) -> dict[str, Any]
         observer.flush()
         seen_any = np.isfinite(dig.m_hat)
         idx = np.maximum.accumulate(np.where(seen_any, np.arange(rec.n)[:, None], 0), axis=0)
-        cols = np.arange(dig.m_hat.shape[1])[None, :]
+        cols = np.arange(dig.m_hat.shape[-1])[None, :]
         seen = seen_any[idx, cols]
         out["m_hat_online"] = np.where(seen, dig.m_hat[idx, cols], np.nan)
         out["m_std_online"] = np.where(seen, dig.m_std[idx, cols], np.nan)
@@ -418,28 +381,17 @@ def _dig_fields(dig: _Dig | None, rec: _Record, observer: Any) -> dict[str, Any]
 
 def _diverged(t: float, q: np.ndarray, dq: np.ndarray, theta: np.ndarray) -> None:
     """Raise :class:`SimulationDivergedError` for the state (q, q̇) reached at t."""
-    raise SimulationDivergedError(
-        f"the closed loop diverged at t = {t:.4f} s (q = {np.round(q, 6).tolist()}, "
-        f"q̇ = {np.round(dq, 6).tolist()}); lower the gains (k, gamma, k_icl) or the "
-        "trajectory's speed, or check the torque limits",
-        t,
-        q,
-        dq,
-        theta,
-    )
+    msg = (f"the closed loop diverged at t = {t:.4f} s (q = {np.round(q, 6).tolist()}, q̇ = "
+           f"{np.round(dq, 6).tolist()}); lower the gains (k, gamma, k_icl) or the trajectory's "
+           "speed, or check the torque limits")  # fmt: skip
+    raise SimulationDivergedError(msg, t, q, dq, theta)
 
 
 def _loop(  # type: ignore[no-untyped-def]
-    controller: ICLController,
-    plant: Plant,
-    sens: Sensors,
-    rec: _Record,
-    state: tuple[np.ndarray, np.ndarray],
-    substeps: int,
-    lambda_every: int,
-    progress: Callable[[int], None] | None,
-    dig: _Dig | None = None,
-) -> None:
+    controller: ICLController, plant: Plant, sens: Sensors, rec: _Record,
+    state: tuple[np.ndarray, np.ndarray], substeps: int, lambda_every: int,
+    progress: Callable[[int], None] | None, dig: _Dig | None = None,
+) -> None:  # fmt: skip
     """Run the closed loop over every period of ``rec``."""
     q, dq = state
     n, h, a = rec.n, controller.dt, rec.a

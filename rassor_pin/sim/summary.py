@@ -22,19 +22,19 @@ from ..estimation.physical import physical_masses
 from ..params import I_G2, I_P2, format_with_std
 from .simulation import SimulationResult
 
-__all__ = [
-    "RMS_FROM_S",
-    "RunSummary",
-    "eq17_rms_after",
-    "final_stack",
-    "mass_history",
-    "settle_time",
-    "summarize",
-]
+__all__ = ["RMS_FROM_S", "RunSummary", "eq17_rms_after", "final_stack", "mass_history",
+           "settle_time", "summarize"]  # fmt: skip
 
 RMS_FROM_S = 7.0
 """Start of the paper's RMS window [s] (§V: "the root mean square error after 7 seconds")."""
 CHANGED = "the payload changed during the run: the whole run has no one mass (see the tracker)"
+_PAPER_NAMES = {"m_reg_true_kg": "mass_true_kg", "m_reg_hat_final_kg": "mass_hat_kg",
+                "m_reg_std_kg": "mass_std_kg", "m_reg_crb_std_kg": "crb_std_kg",
+                "default_estimator": "estimator",
+                "mass_rms_after_7s_g": "rms_after_7s_g",
+                "mass_abs_error_final_g": "error_final_g", "time_to_1pct_s": "time_to_1pct_s",
+                "time_to_0p1pct_s": "time_to_0p1pct_s"}  # fmt: skip
+"""The one-payload robot's figures at the top level under the paper route's names."""
 
 
 def settle_time(t: np.ndarray, err: np.ndarray, bound: float) -> float | None:
@@ -90,11 +90,12 @@ def final_stack(result: SimulationResult) -> StackData:
     torque-offset and drift columns (so ``physical`` can absorb a torque-sensor bias and
     drift, see :mod:`rassor_pin.estimation.windows`), or the controller's own stack if the run
     is too short for that."""
-    from ..estimation.windows import rebuild_stack
+    from ..estimation.windows import efficient_stack
 
     velocity = "auto" if result.rate_sensed else "integrated"
     try:
-        return rebuild_stack(result, offsets=True, drift=True, velocity=velocity)
+        model = payload_model(result)
+        return efficient_stack(result, model, velocity, offsets=True, drift=True)
     except (ValueError, np.linalg.LinAlgError):
         return StackData(np.array(result.S), np.array(result.b), int(result.stack_points))
 
@@ -115,10 +116,13 @@ def _link_figures(
     rms = _g(float(np.sqrt(np.mean(err_g[after] ** 2)))) if after.any() else None
     bound = max(abs(m_true), 1e-9)
     kg = final.kg if final.identifiable and math.isfinite(final.kg) else None
+    crb = float(getattr(final, "crb_std_kg", math.nan))  # the tracker's readings have none
     return {
         "mass_true_kg": m_true,
         "mass_hat_kg": kg,
         "mass_std_kg": _g(final.std_kg) if kg is not None else None,
+        "crb_std_kg": _g(crb) if kg is not None else None,
+        "efficiency": _g(abs(kg - m_true) / crb) if kg is not None and crb > 0 else None,
         "identifiable": kg is not None,
         "reason": final.reason,
         "estimator": "online tracker" if result.tracker is not None else DEFAULT_ESTIMATOR,
@@ -130,9 +134,9 @@ def _link_figures(
 
 
 def _changed(result: SimulationResult) -> bool:
-    return bool(result.m_true is not None and np.ptp(result.m_true, axis=0).max() > 0) or (
-        result.excavating is not None and bool(result.excavating.any())
-    )
+    """Whether a payload's mass changed or it was dug during the run."""
+    moved = result.m_true is not None and np.ptp(result.m_true, axis=0).max() > 0
+    return bool(moved or (result.excavating is not None and result.excavating.any()))
 
 
 @dataclass(frozen=True)
@@ -186,22 +190,10 @@ class RunSummary:
             else:
                 out[key] = None if isinstance(value, float) and not math.isfinite(value) else value
         h = self.headline
-        if h is not None:
-            out.update(
-                m_reg_true_kg=h["mass_true_kg"],
-                m_reg_hat_final_kg=h["mass_hat_kg"],
-                m_reg_std_kg=h["mass_std_kg"],
-                default_estimator=h["estimator"],
-                mass_rms_after_7s_g=h["rms_after_7s_g"],
-                mass_abs_error_final_g=h["error_final_g"],
-                time_to_1pct_s=h["time_to_1pct_s"],
-                time_to_0p1pct_s=h["time_to_0p1pct_s"],
-            )
-        return out
+        return out if h is None else {**out, **{k: h[v] for k, v in _PAPER_NAMES.items()}}
 
     def text(self) -> str:
-        """A human summary: one headline per payload link, the trips, then the details (the
-        headline's mass is the default estimator's)."""
+        """A human summary: one headline per payload link, the trips, then the details."""
         return summary_text(self)
 
 
@@ -213,11 +205,9 @@ def summarize(result: SimulationResult) -> RunSummary:
     m_hat = mass_history(result, model)
     finals, online, trips = _finals(result, model, stack)
     found = estimate_all(result.theta_hat[-1], model, stack=stack) if model.links else {}
-    first: dict[str, dict[str, Any]] = (
-        {n: {"name": n, "identifiable": False, "reason": CHANGED} for n in found}
-        if _changed(result)
-        else {n: e.to_dict() for n, e in found.items()}
-    )
+    changed = _changed(result)
+    first = {n: {"name": n, "identifiable": False, "reason": CHANGED} if changed else e.to_dict()
+             for n, e in found.items()}  # fmt: skip
     e_norm = np.linalg.norm(result.e, axis=1)
     after = result.t >= RMS_FROM_S
     names = result.param.names
@@ -227,7 +217,7 @@ def summarize(result: SimulationResult) -> RunSummary:
             for k, link in enumerate(model.links)
         },
         estimators=first,
-        eq17_rms_after_7s_g=eq17_rms_after(result),
+        eq17_rms_after_7s_g=None if changed else eq17_rms_after(result),
         lambda_min_final=float(result.lambda_min[-1]) if result.lambda_min.size else 0.0,
         excitation_time_s=result.excitation_time,
         tracking_error_final=float(e_norm[-1]),
@@ -262,16 +252,9 @@ def _finals(
         return physical_masses(model, stack), None, None
     tr = result.tracker
     readings = {link: tr.mass_estimate(link) for link in model.links}
-    online = {
-        link: {
-            "kg": r.kg,
-            "std_kg": r.std_kg,
-            "identifiable": r.identifiable,
-            "since_change_s": r.since_change_s,
-            "changes_s": list(tr.changes[k]),
-        }
-        for k, (link, r) in enumerate(readings.items())
-    }
+    online = {link: {"kg": r.kg, "std_kg": r.std_kg, "identifiable": r.identifiable,
+                     "since_change_s": r.since_change_s, "changes_s": list(tr.changes[k])}
+              for k, (link, r) in enumerate(readings.items())}  # fmt: skip
     return readings, online, [trip.to_dict() for trip in tr.trips()]
 
 
@@ -282,41 +265,29 @@ def _fmt(x: float | None, unit: str = "", fmt: str = ".4g") -> str:
     return "n/a" if x is None else f"{x:{fmt}}{unit}"
 
 
-def _link_line(link: str, f: dict[str, Any]) -> list[str]:
-    kg, std = f["mass_hat_kg"], f["mass_std_kg"]
-    est = (
-        format_with_std(kg, std if std is not None else float("nan"), "kg")
-        if kg is not None
-        else f"not identifiable ({f['reason']})"
-    )
-    return [
-        f"payload {link!r}: true {f['mass_true_kg']:.4g} kg, estimated {est} ({f['estimator']})",
-        f"  RMS error after 7 s: {_fmt(f['rms_after_7s_g'], ' g')}; final error "
-        f"{_fmt(f['error_final_g'], ' g')}; "
-        f"error below 1 % from {_fmt(f['time_to_1pct_s'], ' s')}, "
-        f"below 0.1 % from {_fmt(f['time_to_0p1pct_s'], ' s')}",
-    ]
+def _mass(kg: float | None, std: float | None, ok: bool = True, reason: str = "") -> str:
+    """``1.234 ± 0.005 kg``, or ``not identifiable (reason)``: the headline's and the list's."""
+    if kg is None or not ok:
+        return f"not identifiable ({reason})" if reason else "not identifiable"
+    return format_with_std(kg, std if std is not None else float("nan"), "kg")
 
 
 def _trip_lines(trips: list[dict[str, Any]] | None) -> list[str]:
     if trips is None:
         return []
-    if not trips:
-        return ["trips: none"]
-    out = ["trips (dumped mass):"]
+    out = ["trips (dumped mass):" if trips else "trips: none"]
     for tr in trips:
-        status = (
-            f"  [{tr['status']}: {tr.get('reason', '')}]" if tr.get("status", "ok") != "ok" else ""
-        )
+        status = tr.get("status", "ok")
+        note = f"  [{status}: {tr.get('reason', '')}]" if status != "ok" else ""
         out.append(
             f"  {tr['trip']:3d}  {tr['link']:>16s}  at {tr['t_dump_s']:8.2f} s  "
-            f"{format_with_std(tr['dumped_kg'], tr['std_kg'], 'kg')}{status}"
+            f"{format_with_std(tr['dumped_kg'], tr['std_kg'], 'kg')}{note}"
         )
     return out
 
 
 def summary_text(s: RunSummary) -> str:
-    """A human summary of a run."""
+    """A human summary of a run: one headline per payload link, the trips, then the details."""
     rt = f"real-time factor {s.real_time_factor:.1f}×"
     if s.compile_s > 0.05:
         rt += f"; compiling kernels took {s.compile_s:.1f} s more, once"
@@ -325,8 +296,16 @@ def summary_text(s: RunSummary) -> str:
         f"policy {s.policy!r}, parameters {s.parameterization!r}",
     ]
     for link, f in s.payloads.items():
-        lines += _link_line(link, f)
-    if s.eq17_rms_after_7s_g is not None or "eq17" in s.estimators:
+        est = _mass(f["mass_hat_kg"], f["mass_std_kg"], reason=f["reason"])
+        lines += [
+            f"payload {link!r}: true {f['mass_true_kg']:.4g} kg, estimated {est} "
+            f"({f['estimator']})",
+            f"  RMS error after 7 s: {_fmt(f['rms_after_7s_g'], ' g')}; final error "
+            f"{_fmt(f['error_final_g'], ' g')}; error below 1 % from "
+            f"{_fmt(f['time_to_1pct_s'], ' s')}, below 0.1 % from "
+            f"{_fmt(f['time_to_0p1pct_s'], ' s')}",
+        ]
+    if s.eq17_rms_after_7s_g is not None:
         lines.append(
             f"  eq. (17), the paper's estimate: RMS after 7 s {_fmt(s.eq17_rms_after_7s_g, ' g')}"
         )
@@ -337,21 +316,19 @@ def summary_text(s: RunSummary) -> str:
         f"tracking error at the end: {s.tracking_error_final:.3g}; peak |τ| = "
         + ", ".join(f"{x:.3g}" for x in s.tau_max),
     ]
-    if s.estimators:
-        first = next(iter(s.payloads), "")
-        lines.append(f"estimators on the whole run, payload {first!r} (final):")
-        for name, est in s.estimators.items():
-            kg, std = est.get("mass_kg"), est.get("std_kg")
-            val = (
-                format_with_std(kg, std if std is not None else float("nan"), "kg")
-                if kg is not None
-                else "n/a"
-            )
-            note = (
-                "" if est.get("identifiable") else f"  (not identifiable: {est.get('reason', '')})"
-            )
+    reasons = {e.get("reason") for e in s.estimators.values() if not e.get("identifiable")}
+    head = f"estimators on the whole run, payload {next(iter(s.payloads), '')!r} (final)"
+    if len(reasons) == 1 and not any(e.get("identifiable") for e in s.estimators.values()):
+        lines.append(f"{head}: {', '.join(s.estimators)} not identifiable ({reasons.pop()})")
+    elif s.estimators:
+        lines.append(head + ":")
+        for name, e in s.estimators.items():
+            ok = bool(e.get("identifiable"))
+            val = _mass(e.get("mass_kg"), e.get("std_kg")) if ok else "n/a"
+            note = "" if ok else f"  (not identifiable: {e.get('reason', '')})"
             lines.append(f"  {name:18s} {val:>24s}{note}")
     lines.append("θ̂ vs θ:")
-    for name, hat in s.theta_hat_final.items():
-        lines.append(f"  {name:18s} {hat:+.8g}  (true {s.theta_true[name]:+.8g})")
+    lines += [
+        f"  {n:18s} {v:+.8g}  (true {s.theta_true[n]:+.8g})" for n, v in s.theta_hat_final.items()
+    ]
     return "\n".join(lines)

@@ -1,19 +1,13 @@
 """Monte Carlo sweeps: many closed-loop runs over seeds and scenario fields, in parallel.
 
-One run is a pure function of (scenario, seed) → one row (:func:`run_one`), picklable, so a
-sweep runs the same on the machine's cores (:class:`concurrent.futures.ProcessPoolExecutor`)
-or on a Dask cluster (optional extra ``dask``: ``pip install 'rassor-pin[dask]'``).
-
-A row holds the swept fields (units in the column names), the seed, the true mass of the first
-payload link (``m_reg_true_kg``) and, for every estimator that applies to it
-(:func:`rassor_pin.estimation.estimators.estimate_all`) and every baseline, ``<name>_kg``,
-``<name>_std_kg``, ``<name>_identifiable`` and ``<name>_error_g``; a robot with more payload
-links has ``physical`` also per link (``physical@<link>_kg``, …, ``m_<link>_true_kg``). The
-estimators see the run's history stack rebuilt with torque-offset and drift columns
-(:func:`rassor_pin.estimation.windows.rebuild_stack`). Baselines: ``static`` (torque weighing at
-rest, :func:`rassor_pin.sim.baselines.static_weighing`, the paper's structure) always,
-``gradient`` (no ICL term, the default estimator on its θ̂) with ``gradient=True`` (a second
-simulation per run).
+One run is a pure function of (scenario, seed) → one row (:func:`run_one`), picklable, so a sweep
+runs the same on the machine's cores (a process pool) or on a Dask cluster (extra ``dask``). A
+row holds the swept fields (units in the column names), the seed, the first payload link's true
+mass (``m_reg_true_kg``) and, for every estimator that applies (:func:`rassor_pin.estimation.
+estimators.estimate_all`, on the history stack rebuilt with torque-offset and drift columns) and
+every baseline (``static`` weighing at rest on the paper's structure; ``gradient``, no ICL term,
+with ``gradient=True``), ``<name>_kg``, ``_std_kg``, ``_identifiable`` and ``_error_g``; a robot
+with more payload links has ``physical`` per link too (``physical@<link>_kg``, …).
 """
 
 from __future__ import annotations
@@ -40,46 +34,21 @@ from ..estimation.physical import MassEstimate, physical_masses
 from ..estimation.windows import rebuild_stack
 from ..exceptions import RassorError, ScenarioError
 from .baselines import gradient_only, static_weighing
-from .scenario import Scenario, apply_overrides, default_scenario, run_scenario
+from .scenario import Scenario, apply_overrides, check_cost, default_scenario, run_scenario
 from .scenario_parse import parse_scenario
 
-__all__ = [
-    "BASELINES",
-    "FIELD_UNITS",
-    "SweepTask",
-    "column_name",
-    "columns",
-    "error_names",
-    "expand_grid",
-    "make_tasks",
-    "parse_set",
-    "plot_errors",
-    "run_one",
-    "run_sweep",
-    "run_task",
-    "write_csv",
-]
+__all__ = ["BASELINES", "FIELD_UNITS", "SweepTask", "column_name", "columns", "error_names",
+           "expand_grid", "make_tasks", "parse_set", "plot_errors", "run_one", "run_sweep",
+           "run_task", "setting_label", "sweep_settings", "write_csv"]  # fmt: skip
 
 FIELD_UNITS: dict[str, str] = {
-    "robot.gravity": "m_s2",
-    "robot.regolith_mass": "kg",
-    "robot.q_offset": "rad",
-    "gains.window": "s",
-    "gains.alpha": "1_s",
-    "gains.data_gain": "1_s",
-    "initial.q": "rad",
-    "initial.dq": "rad_s",
-    "run.duration": "s",
-    "run.rate": "Hz",
-    "sensors.q_noise_std": "rad",
-    "sensors.dq_noise_std": "rad_s",
-    "sensors.tau_noise_std": "Nm",
-    "sensors.tau_bias": "Nm",
-    "sensors.tau_drift": "Nm_s",
-    "sensors.encoder_counts_per_rev": "counts",
-    "sensors.velocity_filter_hz": "Hz",
-    "actuators.tau_limit": "Nm",
-}
+    "robot.gravity": "m_s2", "robot.regolith_mass": "kg", "robot.q_offset": "rad",
+    "gains.window": "s", "gains.alpha": "1_s", "gains.data_gain": "1_s", "initial.q": "rad",
+    "initial.dq": "rad_s", "run.duration": "s", "run.rate": "Hz", "sensors.q_noise_std": "rad",
+    "sensors.dq_noise_std": "rad_s", "sensors.tau_noise_std": "Nm", "sensors.tau_bias": "Nm",
+    "sensors.tau_drift": "Nm_s", "sensors.encoder_counts_per_rev": "counts",
+    "sensors.velocity_filter_hz": "Hz", "actuators.tau_limit": "Nm",
+}  # fmt: skip
 """Units appended to the column name of a swept field (``sensors.tau_noise_std_Nm``)."""
 
 BASELINES = ("static", "gradient")
@@ -101,19 +70,15 @@ def column_name(key: str) -> str:
 
 def _split_values(text: str) -> list[str]:
     """Split ``a,b,[c,d]`` at the commas outside brackets."""
-    out, depth, cur = [], 0, ""
+    out: list[str] = []
+    depth, cur = 0, ""
     for ch in text:
-        if ch in "[(":
-            depth += 1
-        elif ch in "])":
-            depth -= 1
+        depth += (ch in "[(") - (ch in "])")
         if ch == "," and depth == 0:
-            out.append(cur)
-            cur = ""
+            out, cur = [*out, cur], ""
         else:
             cur += ch
-    out.append(cur)
-    return [v.strip() for v in out if v.strip()]
+    return [v.strip() for v in [*out, cur] if v.strip()]
 
 
 def _parse_value(text: str) -> Any:
@@ -151,12 +116,8 @@ def parse_set(text: str) -> tuple[str, list[Any]]:
 
 def expand_grid(sets: Sequence[tuple[str, Sequence[Any]]]) -> list[dict[str, Any]]:
     """The Cartesian product of the swept values: one dict {key: value} per grid point."""
-    if not sets:
-        return [{}]
     keys = [k for k, _ in sets]
-    return [
-        dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in sets))
-    ]
+    return [dict(zip(keys, c, strict=True)) for c in itertools.product(*(v for _, v in sets))]
 
 
 def _per_joint(key: str, value: Any, scenario: Scenario) -> Any:
@@ -185,19 +146,12 @@ def run_one(
     gradient: bool = False,
     static: bool = True,
 ) -> dict[str, Any]:
-    """One Monte Carlo run → one row (plain str/float/int/bool values).
-
-    Args:
-        scenario: The base scenario.
-        seed: Sensor-noise seed (replaces ``sensors.seed``).
-        overrides: Dotted-key overrides (see :func:`rassor_pin.sim.scenario.apply_overrides`),
-            recorded in the row.
-        gradient: Also run the gradient-only baseline (a second simulation).
-        static: Also compute the static-weighing baseline (cheap; the paper's structure).
-
-    A run that fails (diverges, bad value) gives a row with ``status`` = the error message
-    and NaN estimates instead of raising, so one bad grid point does not stop a sweep.
-    """
+    """One Monte Carlo run → one row (plain str/float/int/bool values): the scenario with
+    ``sensors.seed`` = ``seed`` and the dotted-key ``overrides`` (recorded in the row), the
+    gradient-only baseline with ``gradient`` (a second simulation), static weighing with
+    ``static`` (cheap; the paper's structure). A run that fails (diverges, bad value) gives a
+    row with ``status`` = the error message and NaN estimates, so one bad grid point does not
+    stop a sweep."""
     overrides = dict(overrides or {})
     row: dict[str, Any] = {column_name(k): _cell(v) for k, v in overrides.items()}
     row["seed"] = int(seed)
@@ -255,9 +209,7 @@ def _gradient_columns(row: dict[str, Any], sc: Scenario, m_true: float) -> None:
 
 
 def _cell(v: Any) -> Any:
-    if isinstance(v, list | tuple):
-        return json.dumps(list(v))
-    return v
+    return json.dumps(list(v)) if isinstance(v, list | tuple) else v
 
 
 @dataclass(frozen=True)
@@ -295,7 +247,7 @@ def make_tasks(
     base = scenario or default_scenario()
     grid = expand_grid(sets)
     for point in grid:  # raises ScenarioError now rather than in a worker
-        apply_overrides(base, {k: _per_joint(k, v, base) for k, v in point.items()})
+        check_cost(apply_overrides(base, {k: _per_joint(k, v, base) for k, v in point.items()}))
     data = base.to_dict()
     return [SweepTask(data, base.source, int(s), dict(p), gradient) for p in grid for s in seeds]
 
@@ -308,18 +260,12 @@ def run_sweep(
     progress: bool = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run every task in parallel; rows come back in task order.
+    """Run every task (from :func:`make_tasks`) in parallel; rows come back in task order.
 
-    Args:
-        tasks: From :func:`make_tasks`.
-        jobs: Worker processes (default: the machine's cores). ``1`` runs in this process.
-        dask: ``None`` (process pool), ``"local"`` (a Dask LocalCluster of ``jobs`` worker
-            processes) or a scheduler address ``tcp://host:8786``.
-        progress: Show a tqdm progress bar (on stderr).
-        on_row: Called with each row as it arrives.
-
-    Raises:
-        ImportError: ``dask`` given but dask.distributed is not installed.
+    ``jobs`` worker processes (default: the machine's cores; ``1``: in this process), or with
+    ``dask`` a Dask ``"local"`` LocalCluster of ``jobs`` workers or a scheduler address
+    (``tcp://host:8786``; ImportError without dask.distributed); a tqdm bar on stderr with
+    ``progress``; ``on_row`` called with each row as it arrives.
     """
     from tqdm.auto import tqdm
 
@@ -340,10 +286,14 @@ def run_sweep(
             for i, t in enumerate(tasks):
                 done(i, run_task(t))
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as ex:
+            ex, finished = ProcessPoolExecutor(max_workers=jobs), False
+            try:  # on an interrupt the queued runs are dropped, not waited for
                 futures = {ex.submit(run_task, t): i for i, t in enumerate(tasks)}
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
+                finished = True
+            finally:
+                ex.shutdown(wait=finished, cancel_futures=True)
     finally:
         bar.close()
     return [r for r in rows if r is not None]
@@ -357,14 +307,13 @@ def _run_dask(
         from dask.distributed import as_completed as dask_completed
     except ImportError as exc:  # pragma: no cover - exercised without the extra
         raise ImportError("--dask needs dask.distributed: pip install 'rassor-pin[dask]'") from exc
-    cluster = None
-    if address == "local":
-        cluster = LocalCluster(
-            n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None
-        )
-        client = Client(cluster)
-    else:
-        client = Client(address)
+    local = address == "local"
+    cluster = (
+        LocalCluster(n_workers=jobs, threads_per_worker=1, dashboard_address=None)
+        if local
+        else None
+    )
+    client = Client(cluster if local else address)
     try:
         futures = client.map(run_task, list(tasks), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
@@ -381,11 +330,7 @@ def _run_dask(
 
 def columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """All columns of the rows, in first-seen order."""
-    seen: dict[str, None] = {}
-    for r in rows:
-        for k in r:
-            seen.setdefault(k, None)
-    return list(seen)
+    return list(dict.fromkeys(k for r in rows for k in r))
 
 
 def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
@@ -397,11 +342,9 @@ def write_csv(rows: Sequence[Mapping[str, Any]], path: str | Path) -> Path:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         for r in rows:
+            cells = ((c, r.get(c, "")) for c in cols)
             w.writerow(
-                {
-                    k: ("" if isinstance(v, float) and not math.isfinite(v) else v)
-                    for k, v in ((c, r.get(c, "")) for c in cols)
-                }
+                {k: "" if isinstance(v, float) and not math.isfinite(v) else v for k, v in cells}
             )
     return p
 
@@ -411,14 +354,14 @@ def error_names(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     return [c[: -len("_error_g")] for c in columns(rows) if c.endswith("_error_g")]
 
 
-def _sweep_settings(rows: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[tuple[Any, ...]]]:
+def sweep_settings(rows: Sequence[Mapping[str, Any]]) -> tuple[list[str], list[tuple[Any, ...]]]:
     """The swept-field columns whose values differ between rows, and each row's setting."""
     cols = [c for c in columns(rows) if "." in c]
     cols = [c for c in cols if len({repr(r.get(c)) for r in rows}) > 1]
     return cols, [tuple(r.get(c) for c in cols) for r in rows]
 
 
-def _setting_label(cols: Sequence[str], values: Sequence[Any]) -> str:
+def setting_label(cols: Sequence[str], values: Sequence[Any]) -> str:
     """``"tau_noise_std = 0.01 Nm, regolith_mass = 3 kg"`` for one grid setting."""
     units = {column_name(k): (k, u) for k, u in FIELD_UNITS.items()}
     parts = []
@@ -440,7 +383,7 @@ def plot_errors(
     import matplotlib.pyplot as plt
 
     names = error_names(rows)
-    cols, setting = _sweep_settings(rows)
+    cols, setting = sweep_settings(rows)
     groups = list(dict.fromkeys(setting))
     fig, ax = plt.subplots(figsize=(max(7.0, 1.3 * len(names) + 4), 5.0), constrained_layout=True)
     width = 0.8 / max(len(groups), 1)
@@ -457,18 +400,13 @@ def plot_errors(
                 continue
             every.extend(d.tolist())
             color = f"C{g}"
-            ax.boxplot(
-                [d],
-                positions=[x],
-                widths=0.8 * width,
-                showfliers=False,
-                boxprops={"color": color},
-                whiskerprops={"color": color},
-                capprops={"color": color},
-                medianprops={"color": "k"},
-            )
+            props: dict[str, Any] = {
+                f"{p}props": {"color": color} for p in ("box", "whisker", "cap")
+            }
+            ax.boxplot([d], positions=[x], widths=0.8 * width, showfliers=False,
+                       medianprops={"color": "k"}, **props)  # fmt: skip
             jitter = rng.uniform(-0.25, 0.25, d.size) * width
-            label = _setting_label(cols, values) if i == 0 else None
+            label = setting_label(cols, values) if i == 0 else None
             ax.plot(x + jitter, d, "o", ms=3, alpha=0.7, color=color, label=label)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_yscale("symlog", linthresh=1.0)
@@ -477,8 +415,7 @@ def plot_errors(
         ax.set_ylim(-top if min(every) < 0 else -1.0, top)
     for i in range(1, len(names)):
         ax.axvline(i + 0.5, color="0.85", lw=0.8)
-    ax.set_xticks(np.arange(1, len(names) + 1))
-    ax.set_xticklabels(names, rotation=30, ha="right")
+    ax.set_xticks(np.arange(1, len(names) + 1), names, rotation=30, ha="right")
     ax.set_xlim(0.5, len(names) + 0.5)
     ax.set_ylabel("final m̂_reg − m_reg [g]")
     n_ok = sum(1 for r in rows if r.get("status") == "ok")

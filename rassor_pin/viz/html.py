@@ -1,43 +1,29 @@
 """One self-contained HTML file of a run that plays offline (no server, no network).
 
 meshcat's :class:`meshcat.animation.Animation` and ``static_html()``, plus an overlay with t,
-each payload link's m̂ and true mass (and the paper's â2), whose script is ``overlay.js``,
-shipped beside this module. Opening ``file.html#t=3.5`` shows the run paused at t = 3.5 s.
+each payload link's m̂ and true mass (and the paper's â2), whose script is ``overlay.js``
+beside this module. Opening ``file.html#t=3.5`` shows the run paused at t = 3.5 s.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from ..model.robot import RobotModel
-from .playback import playback_of
-from .progress import Progress, steps
-from .timing import DEFAULT_FPS, check_fps, check_speed
+from .playback import frame_indices, playback_of
+from .timing import DEFAULT_FPS, Progress, check_fps, check_speed, steps
 
-__all__ = ["export_html", "inject_overlay", "overlay_data", "overlay_html"]
+__all__ = ["export_html", "inject_overlay", "overlay_data"]
 
 _OVERLAY_BOX = """
 <div id="rassor-overlay" style="position:absolute;left:8px;bottom:8px;z-index:10;
  font:13px/1.35 monospace;color:#222;background:rgba(255,255,255,0.82);padding:6px 9px;
  border-radius:4px;pointer-events:none;white-space:pre"></div>
 """
-
-
-@cache
-def _overlay_script() -> str:
-    """The overlay's JavaScript (package data ``rassor_pin/viz/overlay.js``)."""
-    return resources.files(__package__).joinpath("overlay.js").read_text(encoding="utf-8")
-
-
-def overlay_html(data: dict[str, Any]) -> str:
-    """The overlay's box and script, with the run's ``data`` (JSON, no NaN) filled in."""
-    script = _overlay_script().replace("__DATA__", json.dumps(data, allow_nan=False))
-    return f"{_OVERLAY_BOX}<script>\n{script}</script>\n"
 
 
 def _num(v: float) -> float | None:
@@ -49,13 +35,10 @@ def overlay_data(
 ) -> dict[str, Any]:
     """The overlay's data: per frame t [s], each link's m̂ and true mass [kg], â2 [m]."""
     links = [
-        {
-            "name": link,
-            "m": [_num(f.m_hat[k]) for f in frames],
-            "m_true": [_num(f.m_true[k]) for f in frames],
-        }
+        {"name": link, "m": [_num(f.m_hat[k]) for f in frames],
+         "m_true": [_num(f.m_true[k]) for f in frames]}
         for k, link in enumerate(robot.payload_links)
-    ]
+    ]  # fmt: skip
     a2 = [_num(f.a2_hat) for f in frames]
     return {
         "robot": robot.name,
@@ -70,10 +53,12 @@ def overlay_data(
 
 
 def inject_overlay(html: str, data: dict[str, Any]) -> str:
-    """meshcat's static page with the overlay inserted before its embedded scene (so that
-    the overlay sees every drawing command)."""
+    """meshcat's static page with the overlay's box and script (the run's ``data`` as JSON)
+    inserted before its embedded scene, so that the overlay sees every drawing command."""
+    script = resources.files(__package__).joinpath("overlay.js").read_text(encoding="utf-8")
     data = dict(data, commands=html.count('fetch("data:'))
-    overlay = overlay_html(data)
+    script = script.replace("__DATA__", json.dumps(data, allow_nan=False))
+    overlay = f"{_OVERLAY_BOX}<script>\n{script}</script>\n"
     marker = '<script id="embedded-json"></script>'
     if marker in html:
         return html.replace(marker, overlay + marker, 1)
@@ -90,52 +75,32 @@ def export_html(
     markers: bool = True,
     progress: Progress = None,
 ) -> Path:
-    """Write a run as ONE self-contained HTML file that plays offline (no server, no network).
+    """Write a run (result, :class:`~rassor_pin.viz.replay.Replay` or playback) as ONE
+    self-contained HTML file at ``path`` (folders created) that plays offline; returns it.
 
-    The file holds meshcat's viewer, the robot's geometry and the run as a meshcat animation
-    (robot at q, ghost at q_d, each payload link's mass sphere and true-mass ring, the
-    paper's centres of mass on its arm), with an overlay of t [s] and each link's m̂ and true
-    mass [kg]. It plays once on opening; meshcat's "Open Controls" → Animations has
-    play/pause/reset and a time scrubber. ``file.html#t=3.5`` (or ``?t=3.5``) opens it paused
-    at t = 3.5 s of simulated time. A meshcat server is started for the export and stopped
-    before returning.
-
-    Args:
-        run: A simulation result, :class:`~rassor_pin.viz.replay.Replay` or playback (a
-            robot loaded without geometry shows its URDF's, reloaded).
-        path: The HTML file to write (folders are created).
-        speed: Playback speed: 1 = real time, 2 = twice as fast.
-        fps: Frames per second of simulated time [1/s].
-        ghost: Show the desired pose q_d as a translucent ghost.
-        markers: Show the payload markers.
-        progress: ``True``: a progress bar on stderr (tqdm, with a total); ``None`` (the
-            default): one when stderr is a terminal; ``False``: none; or a function called
-            with (steps done, total steps).
-
-    Returns:
-        The path written.
-
-    Raises:
-        ValueError: a bad speed or fps.
+    The file holds meshcat's viewer, the robot's geometry (reloaded if the robot was loaded
+    without) and the run as an animation at ``speed`` × real time, ``fps`` frames per second
+    of simulated time (robot, ``ghost`` at q_d, the payload ``markers``), with an overlay of t
+    [s] and each link's m̂ and true mass [kg]. It plays once on opening; meshcat's "Open
+    Controls" → Animations has play/pause/reset and a scrubber; ``file.html#t=3.5`` (or
+    ``?t=3.5``) opens it paused at t = 3.5 s. A meshcat server runs for the export only.
+    ``progress``: see :mod:`rassor_pin.viz.timing`. ValueError: a bad speed or fps.
     """
+    from .viewer import Viewer
+
     speed, fps = check_speed(speed), check_fps(fps)
     play = playback_of(run)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    from .playback import frame_indices
-    from .viewer import Viewer
-
     n = int(frame_indices(play.t, fps)[0].size)
     with (
         steps(progress, 2 * n + 3, f"html {out.name}") as step,
         Viewer(play.robot, ghost=ghost, markers=markers) as viewer,
     ):
         step(1)
-        scene = viewer.scene
-        frames = scene.run_frames(play, fps, step)
-        scene.send(frames[0])
-        anim = scene.animation(frames, fps, speed, step)
-        viewer.vis.set_animation(anim, play=True)
+        frames = viewer.scene.run_frames(play, fps, step)
+        viewer.scene.send(frames[0])
+        viewer.vis.set_animation(viewer.scene.animation(frames, fps, speed, step), play=True)
         step(1)
         html = viewer.static_html()
         step(1)

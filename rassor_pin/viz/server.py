@@ -14,7 +14,6 @@ import os
 import subprocess
 import sys
 import threading
-import time
 import weakref
 
 __all__ = ["SERVER_START_TIMEOUT", "MeshcatServer"]
@@ -36,19 +35,16 @@ runpy.run_module("meshcat.servers.zmqserver", run_name="__main__")
 """
 
 
-def _stop_process(proc: subprocess.Popen[bytes] | None, timeout: float = 5.0) -> None:
-    if proc is None or proc.poll() is not None:
-        if proc is not None:
-            with contextlib.suppress(Exception):
-                proc.wait(timeout=0)
-        return
-    with contextlib.suppress(ProcessLookupError):
-        proc.terminate()
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
+def _stop_process(proc: subprocess.Popen[bytes], timeout: float = 5.0) -> None:
+    if proc.poll() is None:
         with contextlib.suppress(ProcessLookupError):
-            proc.kill()
+            proc.terminate()
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                proc.kill()
+    with contextlib.suppress(Exception):
         proc.wait(timeout=timeout)
 
 
@@ -93,45 +89,34 @@ class MeshcatServer:
         self._drain.start()
 
     def _read_urls(self) -> tuple[str, str]:
-        assert self.process.stdout is not None
         found: dict[str, str] = {}
-        deadline = time.monotonic() + SERVER_START_TIMEOUT
-        result: list[bytes] = []
 
         def read_lines() -> None:
-            assert self.process.stdout is not None
             while len(found) < 2:
-                line = self.process.stdout.readline()
+                line = self.process.stdout.readline()  # type: ignore[union-attr]
                 if not line:
                     return
-                result.append(line)
-                text = line.decode("utf-8", "replace").strip()
-                for key in ("zmq_url", "web_url"):
-                    if text.startswith(key + "="):
-                        found[key] = text.split("=", 1)[1]
+                key, _, value = line.decode("utf-8", "replace").strip().partition("=")
+                if key in ("zmq_url", "web_url"):
+                    found[key] = value
 
         reader = threading.Thread(target=read_lines, daemon=True)
         reader.start()
-        reader.join(max(0.0, deadline - time.monotonic()))
+        reader.join(SERVER_START_TIMEOUT)
         if len(found) < 2:
             code = self.process.poll()
+            why = (
+                f"exit status {code}" if code is not None else f"within {SERVER_START_TIMEOUT:g} s"
+            )
             raise RuntimeError(
-                "the meshcat server did not start "
-                + (
-                    f"(exit status {code})"
-                    if code is not None
-                    else f"within {SERVER_START_TIMEOUT:g} s"
-                )
-                + "; check that `python -m meshcat.servers.zmqserver` runs"
+                f"the meshcat server did not start ({why}); check that "
+                "`python -m meshcat.servers.zmqserver` runs"
             )
         return found["zmq_url"], found["web_url"]
 
     def _drain_stdout(self) -> None:
-        stream = self.process.stdout
-        if stream is None:
-            return
         with contextlib.suppress(Exception):
-            while stream.readline():
+            while self.process.stdout.readline():  # type: ignore[union-attr]
                 pass
 
     @property

@@ -13,7 +13,7 @@ one per module, all fed the same integral windows (𝒴, 𝒯) and history stack
 
 from __future__ import annotations
 
-import importlib
+import numpy as np
 
 from ..icl import ICLEstimator
 from .base import UpdateLaw
@@ -22,20 +22,22 @@ __all__ = ["LAW_NAMES", "UpdateLaw", "make_law"]
 
 LAW_NAMES = ("icl", "drem", "rls", "kalman")
 """The update laws by name (``icl``: the paper's, the default)."""
-_CLASSES = {"drem": "drem:DREMLaw", "rls": "rls:RLSLaw", "kalman": "kalman:KalmanLaw"}
 
 
-def make_law(name: str, estimator: ICLEstimator, gamma: object) -> UpdateLaw | None:
+def make_law(name: str, estimator: ICLEstimator, gamma: np.ndarray) -> UpdateLaw | None:
     """The law ``name`` on an estimator's window and stack (``None`` for ``icl``: the compiled
     step is the law); ``gamma`` (Γ, p×p) sets its initial gain or covariance.
 
     Raises:
         ValueError: an unknown name.
     """
+    from . import drem, kalman, rls
+
+    laws: dict[str, type[UpdateLaw]] = {
+        "drem": drem.DREMLaw,
+        "rls": rls.RLSLaw,
+        "kalman": kalman.KalmanLaw,
+    }
     if name not in LAW_NAMES:
         raise ValueError(f"law {name!r} is not one of {LAW_NAMES}")
-    if name == "icl":
-        return None
-    module, cls = _CLASSES[name].split(":")
-    law: UpdateLaw = getattr(importlib.import_module(f".{module}", __name__), cls)(estimator, gamma)
-    return law
+    return laws[name](estimator, gamma) if name != "icl" else None
