@@ -20,7 +20,6 @@ import numpy as np
 
 from rassor_pin.control.controller import Gains, ICLController
 from rassor_pin.control.trajectory import paper_trajectory
-from rassor_pin.dynamics.regressor import Regressor
 from rassor_pin.exceptions import SimulationDivergedError
 from rassor_pin.model.loading import load_model
 from rassor_pin.sim.scenario import parse_scenario, run_scenario

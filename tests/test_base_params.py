@@ -245,7 +245,7 @@ def test_zero_gravity_drops_the_gravity_only_moments() -> None:
 
 @pytest.mark.parametrize("name", ["rassor.urdf", "rassor_drum.urdf"])
 def test_paper_theta_is_a_map_of_the_base_parameters(name: str) -> None:
-    """docs/general-urdf.md: p1 = ZZ1R + ZZ2, p2 = ZZ2, p3 = a1 MX2, G1 = g MX1R, G2 = g MX2;
+    """docs/base-parameters.md: p1 = ZZ1R + ZZ2, p2 = ZZ2, p3 = a1 MX2, G1 = g MX1R, G2 = g MX2;
     MZ1, MZ2 (the off-axis sine terms) do not enter θ. The same map from the split base
     parameters (gravity columns @g), and it inverts embedding(paper, split)."""
     g = LUNAR_GRAVITY

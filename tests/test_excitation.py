@@ -185,7 +185,10 @@ def test_design_respects_every_limit(designs, name):
     assert result.excitation.identifiable_from is not None
 
 
-@pytest.mark.parametrize("name", list(ROBOTS))
+@pytest.mark.parametrize(
+    "name",  # six joints: the closed loop takes minutes here, so a slow system test
+    [pytest.param(n, marks=pytest.mark.slow) if n == "ur5_payload" else n for n in ROBOTS],
+)
 def test_payloads_identified_in_a_short_simulation(designs, name, tmp_path):
     robot, _, result = designs[name]
     doc = scenario_document(result, robot, duration=SIM_DURATION_S, urdf=str(robot.urdf_path))

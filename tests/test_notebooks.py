@@ -77,6 +77,7 @@ def test_notebook_is_committed_executed(path: Path) -> None:
         assert pngs > 0, f"{path.name}: no figure in its committed outputs"
 
 
+@pytest.mark.slow  # minutes; the fast suite keeps the import and committed-outputs checks
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs_headless(path: Path, tmp_path: Path) -> None:
     """A copy of the notebook, read into memory, executes; the committed file is not touched."""

@@ -720,7 +720,7 @@ def test_embedding_needs_a_split_target_of_the_same_robot():
 
 @pytest.mark.parametrize("name", ["rassor", "rassor_drum"])
 def test_paper_regressors_through_the_base_map(name, plan):
-    """θ = T θ_b (docs/general-urdf.md): Y_θ T = Y_b on the base columns θ expresses (all but
+    """θ = T θ_b (docs/base-parameters.md): Y_θ T = Y_b on the base columns θ expresses (all but
     the off-axis MZ1, MZ2), for Y1, Y2, momentum and Y4; and Y_θ θ = Y_b θ_b on the URDF's
     own parameters."""
     robot = robot_of(name)

@@ -118,7 +118,13 @@ def _check_payloads(
     assert res.excitation_time is not None
 
 
-@pytest.mark.parametrize("name", list(ROBOTS))
+SLOW_ROBOTS = {"ur5_payload"}
+"""Six joints: minutes per closed-loop run here, so in the slow system tests (`-m slow`)."""
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_ROBOTS else n for n in ROBOTS]
+)
 def test_every_payload_within_1pct_by_10s(robots, name: str) -> None:
     """From rest (§V's q(0) on the paper's robot, q_d(0) on the others), the robot's default
     parameterization and gains, noise-free: every payload within 1 % by 10 s."""
@@ -140,7 +146,7 @@ def test_every_payload_within_1pct_by_10s(robots, name: str) -> None:
     [
         ("rassor_full", {"front_regolith": 1.2, "rear_regolith": 4.5}, 6.0),
         ("excavator_3dof", {"payload": 150.0}, RUN_S),
-        ("ur5_payload", {"payload": 0.7}, 6.0),
+        pytest.param("ur5_payload", {"payload": 0.7}, 6.0, marks=pytest.mark.slow),
     ],
 )
 def test_payload_masses_other_than_the_urdf(

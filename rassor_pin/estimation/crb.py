@@ -275,7 +275,8 @@ def velocity_moment(
         Pm = P * rows[:, :, None]
         eiv[: reg.p, : reg.p] += 2 * STRIDE * sig[i] ** 2 * np.einsum("kri,krj->ij", Pm, Pm)
         X = np.einsum("kra,krb->kab", D, P)
-        T += STRIDE * sig[i] ** 2 * np.einsum("kab,kcd->abcd", X, X)
+        X2 = X.reshape(X.shape[0], -1)  # Σ_k X_k ⊗ X_k as one matrix product (BLAS)
+        T += STRIDE * sig[i] ** 2 * (X2.T @ X2).reshape(T.shape)
     return eiv, T
 
 

@@ -429,8 +429,8 @@ def _payload_stack(
         st,
         [
             "no rate columns: the mass estimators use velocity-free Hann-weighted windows "
-            f"(windows.log_stack, {st.points} windows; rates only in the Coriolis and Coulomb terms, "
-            "from a zero-phase Savitzky–Golay fit of q)"
+            f"(windows.log_stack, {st.points} windows; rates only in the Coriolis and Coulomb "
+            "terms, from a zero-phase Savitzky–Golay fit of q)"
         ],
         plain,
     )
