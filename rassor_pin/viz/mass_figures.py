@@ -169,9 +169,12 @@ def mass_panel(
         a.plot(*truth, "k--", lw=1.0, label="true mass")
     for i, tc in enumerate(changes):
         a.axvline(tc, color="C3", ls=":", lw=1.0, label=change_label if i == 0 else None)
+    span = float(t[-1] - t[0]) if len(t) > 1 else 1.0
     for trip in trips:
+        late = trip.t_dump_s > t[-1] - 0.25 * span  # label to the left of the line, not clipped
         a.annotate(f"trip {trip.trip}: {trip.dumped_kg:.3f} kg", (trip.t_dump_s, 0.95),
-                   xycoords=("data", "axes fraction"), xytext=(4, -10), textcoords="offset points",
+                   xycoords=("data", "axes fraction"), xytext=(-4 if late else 4, -10),
+                   textcoords="offset points", ha="right" if late else "left",
                    fontsize=8, color="C3", bbox=ft.LABEL_BOX)  # fmt: skip
     limits, full = ft.steady_limits(t, kg)
     lo, hi = limits or full
