@@ -185,6 +185,27 @@ def efficient_stack(
     return least_variance(model, [rebuild_stack(result, window_s=w, **kw) for w in windows])
 
 
+def _measured_windows(
+    result: MeasuredRun, reg: Regressor, length: float, nw: int, skip_stops: bool
+) -> tuple[np.ndarray, ...]:
+    """The windows of :func:`rebuild_stack` on measured rates: (ends, 𝒴, 𝒯, rows kept, window
+    lengths, ∫ σ dσ for the drift column)."""
+    h = 1.0 / float(result.rate)
+    ks, calY, calT, rev = window_data(result, reg, length)
+    rows = np.ones((ks.size, reg.n), dtype=bool)
+    if result.gains.policy.skips_reversals:
+        rows = rev == 0
+        if skip_stops:
+            dq = np.asarray(getattr(result, "dq_meas", None), dtype=float)
+            rows &= _unseen_crossings(dq, ks, nw) == 0
+    wsum = np.full(ks.size, nw * h)
+    ct = np.concatenate([[0.0], np.cumsum(np.asarray(result.t, dtype=float))])
+    # τ_meas[j] is read at t_j and held over [t_{j−1}, t_j]: ∫ σ dσ ≈ h Σ t_j (exact for
+    # the sensor model's drift d t_j).
+    tint = h * (ct[ks + 1] - ct[ks + 1 - nw])
+    return ks, calY, calT, rows, wsum, tint
+
+
 def rebuild_stack(
     result: MeasuredRun,
     *,
@@ -229,19 +250,9 @@ def rebuild_stack(
             result, window_s=length, online=online, regressor=reg
         )
     else:
-        nw = n_window
-        ks, calY, calT, rev = window_data(result, reg, length)
-        rows = np.ones((ks.size, reg.n), dtype=bool)
-        if policy.skips_reversals:
-            rows = rev == 0
-            if skip_stops:
-                rows &= _unseen_crossings(np.asarray(dq, dtype=float), ks, nw) == 0
-        wsum = np.full(ks.size, nw * h)
-        t = np.asarray(result.t, dtype=float)
-        ct = np.concatenate([[0.0], np.cumsum(t)])
-        # τ_meas[j] is read at t_j and held over [t_{j−1}, t_j]: ∫ σ dσ ≈ h Σ t_j (exact for
-        # the sensor model's drift d t_j).
-        tint = h * (ct[ks + 1] - ct[ks + 1 - nw])
+        ks, calY, calT, rows, wsum, tint = _measured_windows(
+            result, reg, length, n_window, skip_stops
+        )
     calY, calT = calY * rows[:, :, None], calT * rows
     keep = rows.any(axis=1)
     ks, calY, calT, rows, wsum, tint = (x[keep] for x in (ks, calY, calT, rows, wsum, tint))
